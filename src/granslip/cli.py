@@ -1,0 +1,89 @@
+"""The ``granslip`` command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def _cmd_md(args) -> int:
+    from granslip.engine import ContactLaw, Simulation, measure
+    from granslip.io import lammps
+
+    law = ContactLaw.from_lammps(args.pair)
+    periodic = tuple(b == "p" for b in args.boundary.split())
+    if len(periodic) != 2:
+        raise SystemExit("--boundary: give two letters, e.g. 'p p' or 'p f'")
+    state = lammps.read_data(args.datafile, periodic=periodic, disc=args.disc)
+    sim = Simulation(state, law, dt=args.timestep, skin=args.skin, viscous=args.viscous,
+                     threads=args.threads)
+    sim.setup()
+    dump = open(args.dump, "w") if args.dump else None
+    cdump = open(args.dump_contacts, "w") if args.dump_contacts else None
+    every = args.dump_every or max(args.run, 1)
+
+    def write_frames():
+        if dump:
+            dump.write(lammps.dump_custom_frame(state))
+        if cdump:
+            cdump.write(lammps.dump_local_frame(state, measure.contacts(sim)))
+
+    t0 = time.perf_counter()
+    try:
+        write_frames()
+        done = 0
+        while done < args.run:
+            n = min(every - state.step % every, args.run - done)
+            sim.run(n)
+            done += n
+            if state.step % every == 0 or done == args.run:
+                write_frames()
+    finally:
+        for fh in (dump, cdump):
+            if fh:
+                fh.close()
+    wall = time.perf_counter() - t0
+    rate = state.n * args.run / wall if wall > 0 else float("inf")
+    print(f"granslip md: {args.run} steps of {state.n} disks ({law.to_lammps()}) in "
+          f"{wall:.3f} s, {rate:.3g} particle-steps/s, {sim.neighbor_builds} neighbor builds")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from granslip import __version__
+
+    p = argparse.ArgumentParser(prog="granslip", description=__doc__)
+    p.add_argument("--version", action="version", version=f"granslip {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    md = sub.add_parser("md", help="run a LAMMPS data file with LAMMPS' granular pair syntax")
+    md.add_argument("datafile")
+    md.add_argument("--pair", required=True,
+                    help="e.g. 'gran/hertz/history 2e5 NULL 500 NULL 0.5 1'")
+    md.add_argument("--timestep", type=float, required=True)
+    md.add_argument("--run", type=int, required=True, help="number of timesteps")
+    md.add_argument("--viscous", type=float, default=0.0, help="fix viscous gamma")
+    md.add_argument("--disc", action="store_true", help="disk inertia (fix nve/sphere disc)")
+    md.add_argument("--skin", type=float, default=0.3, help="neighbor skin (neighbor bin)")
+    md.add_argument("--boundary", default="p p", help="'p p', 'p f', 'f p' or 'f f'")
+    md.add_argument("--dump", help="dump custom file (id type x y vx vy omegaz fx fy tqz "
+                    "radius)")
+    md.add_argument("--dump-every", type=int, default=0)
+    md.add_argument("--dump-contacts", help="per-contact dump local file")
+    md.add_argument("--threads", type=int, default=1)
+    md.set_defaults(func=_cmd_md)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"granslip: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

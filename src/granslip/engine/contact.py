@@ -1,0 +1,301 @@
+r"""Contact laws of LAMMPS ``pair gran/hooke/history`` and ``pair gran/hertz/history`` in 2D.
+
+For a pair i, j with branch vector :math:`\mathbf r_{ij} = \mathbf x_i - \mathbf x_j`,
+:math:`r = |\mathbf r_{ij}|`, overlap :math:`\Delta = R_i + R_j - r > 0`, relative velocity
+:math:`\mathbf v_{ij} = \mathbf v_i - \mathbf v_j` and effective mass
+:math:`m_{\rm eff} = m_i m_j/(m_i+m_j)` (the other particle's mass if one is a wall particle,
+LAMMPS' frozen-particle rule), one evaluation does (paper symbols; LAMMPS names in brackets):
+
+* normal part: :math:`v_{nn} = \mathbf v_{ij}\cdot\mathbf r_{ij}` [``vnnr``], and the scalar
+
+  .. math:: c = \big(k_n \Delta / r - m_{\rm eff}\gamma_n v_{nn}/r^2\big)\, p
+     \quad [\texttt{ccel}],
+
+  with :math:`p = 1` (Hooke) or :math:`p = \sqrt{\Delta R_{ij}}`, :math:`R_{ij} = R_iR_j/(R_i+R_j)`
+  (Hertz, ``polyhertz``), so :math:`\mathbf F^{(n)}_{ij} = c\,\mathbf r_{ij}`, i.e.
+  :math:`F_n = k_n\Delta p - m_{\rm eff}\gamma_n p\, v_n`: the paper's
+  :math:`k_n = k_n'\sqrt{\Delta R_{ij}}`, :math:`\gamma_n = \gamma_n'\sqrt{\Delta R_{ij}}` with
+  LAMMPS' factor :math:`m_{\rm eff}` in the damping. With ``limit_damping`` a negative
+  (attractive) :math:`c` is set to 0.
+* tangential relative velocity at the contact, including rotation,
+  :math:`\mathbf v_t = \mathbf v_{ij} - (\mathbf v_{ij}\cdot\hat{\mathbf n})\hat{\mathbf n}
+  - \tfrac{R_i\omega_i + R_j\omega_j}{r}\,\hat{\mathbf z}\times\mathbf r_{ij}` [``vtr``];
+* shear history :math:`\mathbf t_{ij}` [``shear``]: incremented by :math:`\mathbf v_t\,dt`,
+  then rotated into the current tangent plane by removing its component along
+  :math:`\mathbf r_{ij}` (LAMMPS projects without restoring the length);
+* tangential force
+  :math:`\mathbf F^{(t)} = -p\,(k_t\mathbf t_{ij} + m_{\rm eff}\gamma_t\mathbf v_t)` [``fs``];
+* Coulomb truncation: if :math:`|\mathbf F^{(t)}| > \mu |c\, r|` [``fs > fn``, ``xmu``] the
+  force is scaled to :math:`\mu|c\,r|` and the history reset to the spring length that gives it,
+  :math:`\mathbf t \leftarrow (\mu|c r|/|\mathbf F^{(t)}|)(\mathbf t + m_{\rm eff}\gamma_t
+  \mathbf v_t/k_t) - m_{\rm eff}\gamma_t\mathbf v_t/k_t`. The contact is then *truncated* for
+  this evaluation: this is where a frictional slip is seen, at every timestep;
+* force on i :math:`c\,\mathbf r_{ij} + \mathbf F^{(t)}` (minus that on j) and torques
+  :math:`\tau_i = -R_i\,(\mathbf r_{ij}\times\mathbf F^{(t)})_z/r`, :math:`\tau_j` likewise
+  with :math:`R_j`.
+
+Defaults as LAMMPS: ``kt = NULL`` means :math:`2k_n/7`, ``gammat = NULL`` means
+:math:`\gamma_n/2`, ``dampflag = 0`` sets :math:`\gamma_t = 0`. The arithmetic is done in the
+same order as LAMMPS so both agree to round-off.
+
+Units: lengths in the small diameter a = 1, masses in the disk mass. Hooke :math:`k_n` is a
+force per length and Hertz :math:`k_n` a force per length squared; in 2D a pressure is a force
+per length, so the pressure scale set by the normal stiffness is :math:`P_0 = k_n a^{\alpha-1}`
+with :math:`\alpha` = 1 (Hooke) or 3/2 (Hertz), numerically :math:`P_0 = k_n` for a = 1.
+:math:`P/P_0` is then the dimensionless pressure of the theory (about the typical
+:math:`(\Delta/a)^{\alpha}`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from granslip.engine.state import SLIPPED, TOUCHING, TRUNCATED
+
+HOOKE = 0
+HERTZ = 1
+
+# evaluation modes
+MODE_STEP = 0  # a timestep: increment and rotate the history, commit it
+MODE_SETUP = 1  # LAMMPS' setup evaluation: no increment/rotation, truncation still commits
+MODE_MEASURE = 2  # read-only: nothing in the history changes
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    """Parameters of ``pair gran/{hooke,hertz}/history`` (same names and meaning)."""
+
+    model: str = "hertz"
+    kn: float = 2.0e5
+    kt: float | None = None
+    gamman: float = 0.0
+    gammat: float | None = None
+    xmu: float = 0.5
+    dampflag: int = 1
+    limit_damping: bool = False
+
+    def __post_init__(self) -> None:
+        if self.model not in ("hooke", "hertz"):
+            raise ValueError(f"model: '{self.model}' is not a contact law; use 'hooke' or "
+                             "'hertz'")
+        for name in ("kn", "kt", "gamman", "gammat", "xmu"):
+            val = getattr(self, name)
+            if val is not None and (not math.isfinite(val) or val < 0):
+                raise ValueError(f"{name}: must be a finite number >= 0, got {val}")
+        if self.kn <= 0:
+            raise ValueError(f"kn: the normal stiffness must be positive, got {self.kn}")
+        if self.dampflag not in (0, 1):
+            raise ValueError(f"dampflag: must be 0 or 1, got {self.dampflag}")
+        if self.xmu > 0 and self.kt_value <= 0:
+            raise ValueError("kt: a frictional contact (xmu > 0) needs kt > 0")
+
+    @property
+    def kt_value(self) -> float:
+        return 2.0 * self.kn / 7.0 if self.kt is None else float(self.kt)
+
+    @property
+    def gammat_value(self) -> float:
+        if self.dampflag == 0:
+            return 0.0
+        return 0.5 * self.gamman if self.gammat is None else float(self.gammat)
+
+    @property
+    def alpha(self) -> float:
+        """Exponent of the normal force, F_n ~ overlap^alpha."""
+        return 1.5 if self.model == "hertz" else 1.0
+
+    @property
+    def p0(self) -> float:
+        """Pressure scale P0 = kn a^(alpha-1) with a = 1 (see the module docstring)."""
+        return float(self.kn)
+
+    def kernel_args(self) -> tuple:
+        return (HERTZ if self.model == "hertz" else HOOKE, float(self.kn), self.kt_value,
+                float(self.gamman), self.gammat_value, float(self.xmu),
+                bool(self.limit_damping))
+
+    @classmethod
+    def from_lammps(cls, text: str) -> ContactLaw:
+        """Parse a LAMMPS pair_style line, e.g. ``gran/hertz/history 2e5 NULL 50 NULL 0.5 1``."""
+        words = text.split()
+        if words and words[0] == "pair_style":
+            words = words[1:]
+        styles = {"gran/hooke/history": "hooke", "gran/hertz/history": "hertz"}
+        if not words or words[0] not in styles:
+            raise ValueError(f"pair style '{text}': supported are {', '.join(styles)}")
+        args = words[1:]
+        if len(args) not in (6, 7):
+            raise ValueError(f"pair style '{text}': expected 'kn kt gamman gammat xmu dampflag "
+                             "[limit_damping]'")
+        if len(args) == 7 and args[6] != "limit_damping":
+            raise ValueError(f"pair style '{text}': unknown keyword '{args[6]}'")
+
+        def num(s):
+            return None if s == "NULL" else float(s)
+
+        return cls(model=styles[words[0]], kn=float(args[0]), kt=num(args[1]),
+                   gamman=float(args[2]), gammat=num(args[3]), xmu=float(args[4]),
+                   dampflag=int(args[5]), limit_damping=len(args) == 7)
+
+    def to_lammps(self) -> str:
+        def fmt(v):
+            return "NULL" if v is None else repr(float(v))
+
+        s = (f"gran/{self.model}/history {self.kn!r} {fmt(self.kt)} {self.gamman!r} "
+             f"{fmt(self.gammat)} {self.xmu!r} {self.dampflag}")
+        return s + (" limit_damping" if self.limit_damping else "")
+
+
+@nb.njit(cache=True)
+def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius, mass, wall,
+               law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out):
+    """Evaluate pairs p0..p1-1, adding forces and torques into ``out`` (N, 3).
+
+    ``rec`` (P, 3), if not empty, receives per pair the signed normal force ``c r`` and the
+    tangential force vector. Returns nothing; history arrays are updated per ``mode``.
+    """
+    record = rec.shape[0] > 0
+    for p in range(p0, p1):
+        i = pi[p]
+        j = pj[p]
+        delx = x[i, 0] - (x[j, 0] + shift[p, 0])
+        dely = x[i, 1] - (x[j, 1] + shift[p, 1])
+        rsq = delx * delx + dely * dely
+        radi = radius[i]
+        radj = radius[j]
+        radsum = radi + radj
+        if rsq >= radsum * radsum:
+            if mode != MODE_MEASURE:
+                # an open pair has no history (slip marks stay until reset)
+                shear[p, 0] = 0.0
+                shear[p, 1] = 0.0
+                flags[p] &= SLIPPED
+            if record:
+                rec[p, 0] = 0.0
+                rec[p, 1] = 0.0
+                rec[p, 2] = 0.0
+            continue
+        r = math.sqrt(rsq)
+        rinv = 1.0 / r
+        rsqinv = 1.0 / rsq
+        vr1 = v[i, 0] - v[j, 0]
+        vr2 = v[i, 1] - v[j, 1]
+        vnnr = vr1 * delx + vr2 * dely
+        vn1 = delx * vnnr * rsqinv
+        vn2 = dely * vnnr * rsqinv
+        vt1 = vr1 - vn1
+        vt2 = vr2 - vn2
+        wr3 = (radi * omega[i] + radj * omega[j]) * rinv
+        mi = mass[i]
+        mj = mass[j]
+        meff = mi * mj / (mi + mj)
+        if wall[i] >= 0:
+            meff = mj
+        if wall[j] >= 0:
+            meff = mi
+        damp = meff * gamman * vnnr * rsqinv
+        ccel = kn * (radsum - r) * rinv - damp
+        poly = 1.0
+        if law == HERTZ:
+            poly = math.sqrt((radsum - r) * radi * radj / radsum)
+            ccel *= poly
+        if limit_damping and ccel < 0.0:
+            ccel = 0.0
+        vtr1 = vt1 + dely * wr3
+        vtr2 = vt2 - delx * wr3
+        s1 = shear[p, 0]
+        s2 = shear[p, 1]
+        if mode == MODE_STEP:
+            s1 += vtr1 * dt
+            s2 += vtr2 * dt
+        shrmag = math.sqrt(s1 * s1 + s2 * s2)
+        if mode == MODE_STEP:
+            rsht = (s1 * delx + s2 * dely) * rsqinv
+            s1 -= rsht * delx
+            s2 -= rsht * dely
+        if law == HERTZ:
+            fs1 = -poly * (kt * s1 + meff * gammat * vtr1)
+            fs2 = -poly * (kt * s2 + meff * gammat * vtr2)
+        else:
+            fs1 = -(kt * s1 + meff * gammat * vtr1)
+            fs2 = -(kt * s2 + meff * gammat * vtr2)
+        fs = math.sqrt(fs1 * fs1 + fs2 * fs2)
+        fn = xmu * abs(ccel * r)
+        truncated = fs > fn
+        if truncated:
+            if shrmag != 0.0 and kt > 0.0:  # kt = 0 only with xmu = 0 (validated)
+                dv1 = meff * gammat * vtr1 / kt
+                dv2 = meff * gammat * vtr2 / kt
+                s1 = (fn / fs) * (s1 + dv1) - dv1
+                s2 = (fn / fs) * (s2 + dv2) - dv2
+                fs1 *= fn / fs
+                fs2 *= fn / fs
+            else:
+                fs1 = 0.0
+                fs2 = 0.0
+        if mode != MODE_MEASURE:
+            shear[p, 0] = s1
+            shear[p, 1] = s2
+            fl = flags[p]
+            if truncated:
+                if not (fl & TRUNCATED):
+                    onsets[p] += 1
+                flags[p] = fl | TOUCHING | TRUNCATED | SLIPPED
+            else:
+                flags[p] = (fl & SLIPPED) | TOUCHING
+        if record:
+            rec[p, 0] = ccel * r
+            rec[p, 1] = fs1
+            rec[p, 2] = fs2
+        fx = delx * ccel + fs1
+        fy = dely * ccel + fs2
+        tor3 = rinv * (delx * fs2 - dely * fs1)
+        out[i, 0] += fx
+        out[i, 1] += fy
+        out[i, 2] -= radi * tor3
+        out[j, 0] -= fx
+        out[j, 1] -= fy
+        out[j, 2] -= radj * tor3
+
+
+@nb.njit(cache=True, parallel=True)
+def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v, omega,
+                          radius, mass, wall, law, kn, kt, gamman, gammat, xmu, limit_damping,
+                          dt, mode, rec, out):
+    npair = pi.shape[0]
+    n = out.shape[0]
+    for t in nb.prange(nchunk):
+        bt = buf[t]
+        bt[:, :] = 0.0
+        p0 = (t * npair) // nchunk
+        p1 = ((t + 1) * npair) // nchunk
+        pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius, mass,
+                   wall, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, bt)
+    for i in nb.prange(n):
+        for c in range(3):
+            s = 0.0
+            for t in range(nchunk):
+                s += buf[t, i, c]
+            out[i, c] = s
+
+
+@nb.njit(cache=True)
+def pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v, omega, radius, mass,
+                wall, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out):
+    """All pair forces into ``out`` (overwritten). ``nchunk`` > 1 uses per-thread buffers."""
+    if nchunk <= 1:
+        out[:, :] = 0.0
+        pair_range(0, pi.shape[0], pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
+                   mass, wall, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
+                   out)
+    else:
+        _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v, omega,
+                              radius, mass, wall, law, kn, kt, gamman, gammat, xmu,
+                              limit_damping, dt, mode, rec, out)
+
+
+EMPTY_REC = np.zeros((0, 3))

@@ -1,0 +1,146 @@
+r"""Measurements of a packing, as arrays (freud style: ``compute()``, then read properties).
+
+Conventions
+-----------
+* Stress: :math:`\sigma_{\alpha\beta} = \frac1V\sum_{c} r^\alpha_{ij} F^\beta_{ij}` over
+  touching contacts c = (i, j), each once, with :math:`\mathbf r_{ij} = \mathbf x_i -
+  (\mathbf x_j + \text{image shift})` the branch vector (the periodic image actually in contact)
+  and :math:`\mathbf F_{ij}` the contact force on i (normal + tangential, damping included).
+  This equals the paper's :math:`\frac1{2V}\sum_{j\ne i}`. Contacts of free particles with
+  wall particles are included with their full branch vector, so that the stress is the one the
+  walls carry. Positive pressure is compressive.
+* :math:`P = \mathrm{tr}\,\sigma / d` with d = 2; in 2D a pressure is a force per length.
+* V: the region the caller names (for walls, the area between the wall centre lines minus
+  half a wall-particle diameter, see `granslip.protocol.packing`); default the box area.
+* Coordination: contacts of free particles (free-free counted for both, free-wall for the
+  free one). Rattlers (free particles with fewer than ``rattler_contacts`` contacts, removed
+  recursively) are reported separately: ``z`` is over non-rattlers.
+* Mobilized contact: :math:`|F_t| \ge \mu F_n (1-\varepsilon)`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from granslip.engine.state import SLIPPED, TRUNCATED
+
+
+@dataclass
+class Contacts:
+    """Touching contacts at one instant (each pair once)."""
+
+    i: np.ndarray  # particle indices (current order)
+    j: np.ndarray
+    tag_i: np.ndarray
+    tag_j: np.ndarray
+    branch: np.ndarray  # (C, 2) r_ij, from j (image) to i
+    overlap: np.ndarray
+    fn: np.ndarray  # signed normal force c r (positive repulsive), damping included
+    ft: np.ndarray  # (C, 2) tangential force on i
+    mu_fn: np.ndarray  # Coulomb limit mu |F_n|
+    truncated: np.ndarray  # bool: truncated at the last timestep
+    slipped: np.ndarray  # bool: truncated at least once since the last reset
+    wall_contact: np.ndarray  # bool: one partner is a wall particle
+
+    @property
+    def ft_norm(self) -> np.ndarray:
+        return np.hypot(self.ft[:, 0], self.ft[:, 1])
+
+    @property
+    def force(self) -> np.ndarray:
+        """Total contact force on i, (C, 2)."""
+        n = self.branch / np.linalg.norm(self.branch, axis=1)[:, None]
+        return self.fn[:, None] * n + self.ft
+
+    def mobilized(self, eps: float = 1e-3) -> np.ndarray:
+        return self.ft_norm >= self.mu_fn * (1.0 - eps)
+
+    def __len__(self) -> int:
+        return len(self.i)
+
+
+def contacts(sim) -> Contacts:
+    """Touching contacts of ``sim`` evaluated read-only at its current state."""
+    s = sim.state
+    rec, _ = sim.contact_forces()
+    c = s.contacts
+    branch_all = s.x[c.i] - (s.x[c.j] + c.shift)
+    r = np.linalg.norm(branch_all, axis=1)
+    overlap_all = s.radius[c.i] + s.radius[c.j] - r
+    touch = overlap_all > 0
+    i, j = c.i[touch], c.j[touch]
+    fn = rec[touch, 0]
+    return Contacts(
+        i=i, j=j, tag_i=s.tag[i], tag_j=s.tag[j], branch=branch_all[touch],
+        overlap=overlap_all[touch], fn=fn, ft=rec[touch, 1:3],
+        mu_fn=sim.law.xmu * np.abs(fn),
+        truncated=(c.flags[touch] & TRUNCATED) > 0, slipped=(c.flags[touch] & SLIPPED) > 0,
+        wall_contact=(s.wall[i] >= 0) | (s.wall[j] >= 0))
+
+
+def stress_tensor(con: Contacts, volume: float) -> np.ndarray:
+    f = con.force
+    return np.einsum("ca,cb->ab", con.branch, f) / volume
+
+
+def pressure(sigma: np.ndarray) -> float:
+    return float(np.trace(sigma) / sigma.shape[0])
+
+
+def packing_fraction(state, area: float) -> float:
+    """Disk area of the free particles over ``area``."""
+    free = state.wall < 0
+    return float(np.pi * np.sum(state.radius[free] ** 2) / area)
+
+
+def coordination(state, con: Contacts, rattler_contacts: int = 2) -> dict:
+    """Mean coordination of free particles, with rattlers removed recursively."""
+    n = state.n
+    free = state.wall < 0
+    active = np.ones(len(con), bool)
+    alive = free.copy()
+    while True:
+        counts = np.zeros(n, np.int64)
+        np.add.at(counts, con.i[active], 1)
+        np.add.at(counts, con.j[active], 1)
+        ratt = alive & (counts < rattler_contacts)
+        if not ratt.any():
+            break
+        alive &= ~ratt
+        active &= (alive[con.i] | ~free[con.i]) & (alive[con.j] | ~free[con.j])
+    counts_all = np.zeros(n, np.int64)
+    np.add.at(counts_all, con.i, 1)
+    np.add.at(counts_all, con.j, 1)
+    nfree = int(free.sum())
+    nnr = int(alive.sum())
+    return {
+        "z_all": float(counts_all[free].sum() / max(nfree, 1)),
+        "z": float(counts[alive].sum() / nnr) if nnr else 0.0,
+        "rattlers": nfree - nnr,
+    }
+
+
+def kinetic_energy(state) -> tuple[float, float]:
+    """(translational, rotational) kinetic energy of the free particles."""
+    free = state.wall < 0
+    kt = 0.5 * float(np.sum(state.mass[free, None] * state.v[free] ** 2))
+    kr = 0.5 * float(np.sum(state.moment[free] * state.omega[free] ** 2))
+    return kt, kr
+
+
+def residuals(state, contact_ft: np.ndarray, con: Contacts) -> tuple[float, float]:
+    """Largest net contact force and torque on a free particle, relative to the mean contact
+    force (torque relative to mean force times mean radius). ``contact_ft`` is the per-particle
+    contact force/torque (no damping term)."""
+    free = state.wall < 0
+    if len(con) == 0 or not free.any():
+        return 0.0, 0.0
+    fmean = float(np.mean(np.linalg.norm(con.force, axis=1)))
+    if fmean == 0.0:
+        return 0.0, 0.0
+    fmax = float(np.max(np.hypot(contact_ft[free, 0], contact_ft[free, 1])))
+    tmax = float(np.max(np.abs(contact_ft[free, 2])))
+    rmean = float(np.mean(state.radius[free]))
+    return fmax / fmean, tmax / (fmean * rmean)

@@ -1,0 +1,211 @@
+"""Cell list + Verlet list with a skin, and exact transfer of the contact history.
+
+A rebuild (when any particle has moved more than half the skin since the last one):
+
+1. wrap positions into periodic directions (image counters keep the unwrapped trajectory);
+2. sort particles by cell, so that neighbors sit close in memory (the force loop then streams
+   through nearly contiguous data);
+3. list every pair (i < j) with ``|r_ij| < R_i + R_j + skin`` from a 3x3 cell stencil;
+4. carry each old pair's shear history, slip flags and onset count to the new list. A contact
+   that persists keeps its history to the bit (with the sign flipped if the sorting reversed
+   i and j); a pair that left the list had stopped touching, so only its slip marks survive,
+   in the state's ``lost_*`` counters.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from granslip.engine.state import SLIPPED, TOUCHING, ContactHistory, State
+
+
+class NeighborError(RuntimeError):
+    pass
+
+
+@nb.njit(cache=True)
+def _cell_index(x, lo, cell, ncx, ncy):
+    n = x.shape[0]
+    out = np.empty(n, np.int64)
+    for i in range(n):
+        cx = int(np.floor((x[i, 0] - lo[0]) / cell[0]))
+        cy = int(np.floor((x[i, 1] - lo[1]) / cell[1]))
+        cx = min(max(cx, 0), ncx - 1)
+        cy = min(max(cy, 0), ncy - 1)
+        out[i] = cy * ncx + cx
+    return out
+
+
+@nb.njit(cache=True)
+def _list_pairs(x, radius, wall, cellid, ncx, ncy, px, py, lx, ly, skin, fill,
+                row_start, pi, pj, shift):
+    """Two-pass pair search over a 3x3 stencil; particles must be sorted by cell.
+
+    With ``fill`` False it only counts pairs per particle into ``row_start``.
+    """
+    n = x.shape[0]
+    ncell = ncx * ncy
+    cstart = np.zeros(ncell + 1, np.int64)
+    for i in range(n):
+        cstart[cellid[i] + 1] += 1
+    for c in range(ncell):
+        cstart[c + 1] += cstart[c]
+    for i in range(n):
+        cnt = 0
+        k = row_start[i]
+        c = cellid[i]
+        cx = c % ncx
+        cy = c // ncx
+        for dy in range(-1, 2):
+            ny = cy + dy
+            sy = 0.0
+            if ny < 0:
+                if not py:
+                    continue
+                ny += ncy
+                sy = -ly
+            elif ny >= ncy:
+                if not py:
+                    continue
+                ny -= ncy
+                sy = ly
+            for dx in range(-1, 2):
+                nx = cx + dx
+                sx = 0.0
+                if nx < 0:
+                    if not px:
+                        continue
+                    nx += ncx
+                    sx = -lx
+                elif nx >= ncx:
+                    if not px:
+                        continue
+                    nx -= ncx
+                    sx = lx
+                nc = ny * ncx + nx
+                for j in range(cstart[nc], cstart[nc + 1]):
+                    if j <= i or (wall[i] >= 0 and wall[j] >= 0):
+                        continue
+                    ddx = x[i, 0] - (x[j, 0] + sx)
+                    ddy = x[i, 1] - (x[j, 1] + sy)
+                    rc = radius[i] + radius[j] + skin
+                    if ddx * ddx + ddy * ddy < rc * rc:
+                        if fill:
+                            pi[k] = i
+                            pj[k] = j
+                            shift[k, 0] = sx
+                            shift[k, 1] = sy
+                            k += 1
+                        else:
+                            cnt += 1
+        if not fill:
+            row_start[i + 1] = cnt
+    if not fill:
+        for i in range(n):
+            row_start[i + 1] += row_start[i]
+
+
+@nb.njit(cache=True)
+def _transfer_history(oi, oj, oshear, oflags, oonsets, inv, row_start, nj, nshear, nflags,
+                      nonsets):
+    """Copy per-pair state from the old list to the new one; returns what was dropped."""
+    lost_slipped = 0
+    lost_onsets = 0
+    lost_touching = 0
+    for p in range(oi.shape[0]):
+        if oflags[p] == 0 and oonsets[p] == 0:
+            continue
+        a = inv[oi[p]]
+        b = inv[oj[p]]
+        sign = 1.0
+        if a > b:
+            a, b = b, a
+            sign = -1.0
+        found = -1
+        for k in range(row_start[a], row_start[a + 1]):
+            if nj[k] == b:
+                found = k
+                break
+        if found >= 0:
+            nshear[found, 0] = sign * oshear[p, 0]
+            nshear[found, 1] = sign * oshear[p, 1]
+            nflags[found] = oflags[p]
+            nonsets[found] = oonsets[p]
+        else:
+            if oflags[p] & TOUCHING:
+                lost_touching += 1
+            if oflags[p] & SLIPPED:
+                lost_slipped += 1
+            lost_onsets += oonsets[p]
+    return lost_slipped, lost_onsets, lost_touching
+
+
+def rebuild(state: State, skin: float) -> None:
+    """Rebuild the neighbor list of ``state`` in place (see module docstring)."""
+    box = state.box
+    length = box.length
+    # 1. wrap periodic directions
+    for d in range(2):
+        if box.periodic[d]:
+            shift = np.floor((state.x[:, d] - box.lo[d]) / length[d]).astype(np.int32)
+            if np.any(shift):
+                state.x[:, d] -= shift * length[d]
+                state.image[:, d] += shift
+    if not np.all(np.isfinite(state.x)):
+        raise NeighborError("non-finite particle positions: the run has blown up "
+                            "(reduce the timestep or check the contact parameters)")
+    # 2. cell grid: cells at least one cutoff wide
+    cutoff = 2.0 * float(state.radius.max()) + skin
+    lo = np.where(box.periodic, box.lo, state.x.min(axis=0) - 1e-9)
+    hi = np.where(box.periodic, box.hi, state.x.max(axis=0) + 1e-9)
+    span = hi - lo
+    ncell = np.maximum(np.floor(span / cutoff).astype(np.int64), 1)
+    for d in range(2):
+        if box.periodic[d] and ncell[d] < 3:
+            raise NeighborError(
+                f"periodic box length {length[d]:.4g} along {'xy'[d]} is shorter than 3 "
+                f"neighbor cutoffs ({3 * cutoff:.4g}); use a larger box or a smaller skin")
+    cell = span / ncell
+    ncx, ncy = int(ncell[0]), int(ncell[1])
+    cellid = _cell_index(state.x, lo, cell, ncx, ncy)
+    n = state.n
+    order = np.argsort(cellid, kind="stable")
+    inv = np.empty(n, np.int64)
+    inv[order] = np.arange(n)
+    if np.any(order != np.arange(n)):
+        _permute(state, order)
+        cellid = cellid[order]
+    # 3. list pairs
+    row_start = np.zeros(n + 1, np.int64)
+    dummy_i = np.zeros(0, np.int32)
+    dummy_s = np.zeros((0, 2))
+    px, py = box.periodic
+    args = (state.x, state.radius, state.wall, cellid, ncx, ncy, px, py,
+            float(length[0]), float(length[1]), float(skin))
+    _list_pairs(*args, False, row_start, dummy_i, dummy_i, dummy_s)
+    npairs = int(row_start[-1])
+    pi = np.empty(npairs, np.int32)
+    pj = np.empty(npairs, np.int32)
+    pshift = np.empty((npairs, 2))
+    _list_pairs(*args, True, row_start, pi, pj, pshift)
+    # 4. carry the history over
+    old = state.contacts
+    new = ContactHistory(pi, pj, pshift, np.zeros((npairs, 2)), np.zeros(npairs, np.uint8),
+                         np.zeros(npairs, np.int32), row_start)
+    lost_slipped, lost_onsets, lost_touching = _transfer_history(
+        old.i, old.j, old.shear, old.flags, old.onsets, inv, row_start, pj, new.shear,
+        new.flags, new.onsets)
+    if lost_touching:
+        raise NeighborError(f"{lost_touching} touching contacts vanished from the neighbor "
+                            "list: particles moved more than the skin between checks")
+    state.lost_slipped += int(lost_slipped)
+    state.lost_onsets += int(lost_onsets)
+    state.contacts = new
+    state.x_build[:] = state.x
+
+
+def _permute(state: State, order: np.ndarray) -> None:
+    for name in ("x", "v", "omega", "force_torque", "radius", "mass", "moment", "wall", "tag",
+                 "ptype", "image", "x_build"):
+        setattr(state, name, np.ascontiguousarray(getattr(state, name)[order]))

@@ -1,0 +1,130 @@
+"""A `Simulation` binds a `State` to the operations that advance it.
+
+HOOMD-blue's split: the state holds data, the simulation holds the contact law, timestep,
+skin, damping and thread count, and advances the state; measurements (`granslip.engine.measure`)
+read the state without changing it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numba
+import numpy as np
+
+from granslip.engine import neighbor
+from granslip.engine.contact import (
+    EMPTY_REC,
+    MODE_MEASURE,
+    MODE_SETUP,
+    ContactLaw,
+    pair_forces,
+)
+from granslip.engine.integrate import apply_viscous, run_verlet
+from granslip.engine.state import State
+
+
+class Simulation:
+    """Damped (or undamped) velocity-Verlet dynamics of a 2D frictional packing.
+
+    Parameters
+    ----------
+    state : the packing; it is advanced in place.
+    law : the contact law (`ContactLaw`).
+    dt : timestep.
+    skin : Verlet skin; the list is rebuilt when a particle moved more than ``skin / 2``.
+    viscous : global viscous damping coefficient gamma_v (``fix viscous``): F -= gamma_v v.
+    threads : threads of the force loop (results agree to round-off across thread counts and
+        are bit-identical for a fixed count).
+    """
+
+    def __init__(self, state: State, law: ContactLaw, dt: float, *, skin: float = 0.3,
+                 viscous: float = 0.0, threads: int = 1):
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"dt: the timestep must be a positive number, got {dt}")
+        if skin <= 0:
+            raise ValueError(f"skin: must be positive, got {skin}")
+        if viscous < 0:
+            raise ValueError(f"viscous: the damping coefficient must be >= 0, got {viscous}")
+        self.state = state
+        self.law = law
+        self.dt = float(dt)
+        self.skin = float(skin)
+        self.viscous = float(viscous)
+        self.threads = max(1, int(threads))
+        self.force_evaluations = 0
+        self.neighbor_builds = 0
+        self.kernel_seconds = 0.0
+        self._ready = False
+        self._buf = np.zeros((0, 0, 3))
+
+    # -- set-up -----------------------------------------------------------------------------
+    def rebuild(self) -> None:
+        neighbor.rebuild(self.state, self.skin)
+        self.neighbor_builds += 1
+        n = self.state.n
+        if self.threads > 1 and self._buf.shape[:2] != (self.threads, n):
+            self._buf = np.zeros((self.threads, n, 3))
+
+    def setup(self) -> None:
+        """Build the neighbor list and evaluate forces without advancing the history.
+
+        This is LAMMPS' setup (``update->setupflag``): the shear history is neither
+        incremented nor rotated, Coulomb truncation still applies.
+        """
+        self.rebuild()
+        self._evaluate(MODE_SETUP, EMPTY_REC, self.state.force_torque)
+        if self.viscous > 0:
+            s = self.state
+            apply_viscous(self.viscous, s.v, s.force_torque, s.wall)
+        self._ready = True
+
+    def invalidate(self) -> None:
+        """Call after changing positions or radii from outside (e.g. an affine strain step)."""
+        self._ready = False
+
+    # -- dynamics ---------------------------------------------------------------------------
+    def run(self, nsteps: int) -> None:
+        """Advance ``nsteps`` timesteps."""
+        if not self._ready:
+            self.setup()
+        s = self.state
+        law = self.law.kernel_args()
+        nchunk = self.threads
+        numba.set_num_threads(min(nchunk, numba.config.NUMBA_NUM_THREADS))
+        half_skin_sq = (0.5 * self.skin) ** 2
+        left = int(nsteps)
+        resume = False
+        t0 = time.perf_counter()
+        while left > 0:
+            c = s.contacts
+            done, resume = run_verlet(
+                left, resume, self.dt, self.viscous, half_skin_sq, s.x, s.v, s.omega,
+                s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.i, c.j,
+                c.shift, c.shear, c.flags, c.onsets, *law, nchunk, self._buf, EMPTY_REC)
+            self.force_evaluations += done
+            s.step += done
+            left -= done
+            if resume:  # the next step has drifted; rebuild before its force evaluation
+                self.rebuild()
+        s.time += nsteps * self.dt
+        self.kernel_seconds += time.perf_counter() - t0
+
+    def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
+        s = self.state
+        c = s.contacts
+        numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+        pair_forces(self.threads, self._buf, c.i, c.j, c.shift, c.shear, c.flags, c.onsets,
+                    s.x, s.v, s.omega, s.radius, s.mass, s.wall, *self.law.kernel_args(),
+                    self.dt, mode, rec, out)
+
+    def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per pair (signed normal force, tangential force vector) and per particle contact
+        force/torque, evaluated read-only at the current state (no viscous term)."""
+        if not self._ready:
+            self.setup()
+        rec = np.zeros((len(self.state.contacts), 3))
+        out = np.zeros((self.state.n, 3))
+        self._evaluate(MODE_MEASURE, rec, out)
+        return rec, out

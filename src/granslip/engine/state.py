@@ -1,0 +1,197 @@
+"""The explicit dynamical state of a 2D packing of disks.
+
+Everything a run needs to continue bit-for-bit lives here, as flat numpy arrays (so a GPU
+backend can hold the same arrays later): positions, velocities, spins, the forces and torques
+of the last evaluation, and the per-contact shear history with its slip flags. Nothing is
+hidden inside the integrator or the neighbor list (jax-md's rule).
+
+Particle kinds: ``wall[i] == -1`` marks a free particle; ``wall[i] == k >= 0`` a particle of
+wall group ``k``. A wall particle moves only with its prescribed velocity ``v[i]``, feels no
+dynamics, never interacts with other wall particles, and the force its contacts exert on it is
+recorded (the wall's reaction force).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# Per-contact flag bits.
+TOUCHING = np.uint8(1)  # the disks overlap at the last force evaluation
+TRUNCATED = np.uint8(2)  # Coulomb-truncated (|F_t| capped at mu F_n) at the last evaluation
+SLIPPED = np.uint8(4)  # truncated at least once since the last `State.reset_slip_marks()`
+
+DISK_INERTIA = 0.5  # I = m r^2 / 2, a disk (LAMMPS `fix nve/sphere disc`)
+SPHERE_INERTIA = 0.4  # I = 2/5 m r^2, LAMMPS' default even in 2D
+
+
+@dataclass
+class Box:
+    """Axis-aligned simulation box; each direction periodic or not.
+
+    In a non-periodic direction the bounds only set the reference volume; particles may move
+    anywhere (walls confine them).
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    periodic: tuple[bool, bool] = (True, True)
+
+    def __post_init__(self) -> None:
+        self.lo = np.asarray(self.lo, dtype=np.float64).copy()
+        self.hi = np.asarray(self.hi, dtype=np.float64).copy()
+        self.periodic = (bool(self.periodic[0]), bool(self.periodic[1]))
+        if np.any(self.hi <= self.lo):
+            raise ValueError(f"box: hi {self.hi} must exceed lo {self.lo} in both directions")
+
+    @property
+    def length(self) -> np.ndarray:
+        return self.hi - self.lo
+
+    @property
+    def area(self) -> float:
+        return float(np.prod(self.length))
+
+
+@dataclass
+class ContactHistory:
+    """Neighbor pairs (i < j) and their per-contact state.
+
+    ``shift[p]`` is the periodic image offset: the branch vector is
+    ``x[i] - (x[j] + shift[p])``. ``shear[p]`` is the elastic tangential displacement of i
+    relative to j (LAMMPS' ``shear`` history), zero for a pair that is not touching.
+    ``onsets[p]`` counts stick-to-slip transitions since the last reset. ``row_start`` is the
+    CSR index of the pairs by ``i``.
+    """
+
+    i: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+    j: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+    shift: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    shear: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    flags: np.ndarray = field(default_factory=lambda: np.zeros(0, np.uint8))
+    onsets: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+    row_start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
+
+    def __len__(self) -> int:
+        return len(self.i)
+
+
+class State:
+    """Particles, box and contact history of one packing.
+
+    Parameters are per-particle arrays. ``mass`` defaults to 1 (the paper's unit mass);
+    ``moment`` defaults to ``inertia * mass * radius**2`` with ``inertia`` 1/2 (disks).
+    """
+
+    ARRAYS = ("x", "v", "omega", "force_torque", "radius", "mass", "moment", "wall", "tag",
+              "ptype", "image", "x_build")
+
+    def __init__(self, x, radius, box: Box, *, v=None, omega=None, mass=None, moment=None,
+                 inertia: float = DISK_INERTIA, wall=None, tag=None, ptype=None):
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        n = len(x)
+        if x.shape != (n, 2):
+            raise ValueError(f"positions must have shape (N, 2), got {x.shape}")
+        self.box = box
+        self.x = x.copy()
+        self.radius = _per_particle(radius, n, "radius")
+        if np.any(self.radius <= 0):
+            raise ValueError("radius: every radius must be positive")
+        self.v = np.zeros((n, 2)) if v is None else np.array(v, dtype=np.float64).reshape(n, 2)
+        self.omega = np.zeros(n) if omega is None else _per_particle(omega, n, "omega")
+        self.mass = np.ones(n) if mass is None else _per_particle(mass, n, "mass")
+        if np.any(self.mass <= 0):
+            raise ValueError("mass: every mass must be positive")
+        self.moment = (inertia * self.mass * self.radius**2 if moment is None
+                       else _per_particle(moment, n, "moment"))
+        self.wall = (np.full(n, -1, np.int32) if wall is None
+                     else np.asarray(wall, dtype=np.int32).copy())
+        self.tag = np.arange(1, n + 1, dtype=np.int64) if tag is None else np.asarray(
+            tag, dtype=np.int64).copy()
+        self.ptype = np.ones(n, np.int32) if ptype is None else np.asarray(
+            ptype, dtype=np.int32).copy()
+        self.force_torque = np.zeros((n, 3))  # fx, fy, torque_z of the last evaluation
+        self.image = np.zeros((n, 2), np.int32)
+        self.x_build = self.x.copy()
+        self.contacts = ContactHistory()
+        self.step = 0
+        self.time = 0.0
+        # slip marks of pairs that left the neighbor list since the last reset
+        self.lost_slipped = 0
+        self.lost_onsets = 0
+
+    # -- views ------------------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return len(self.x)
+
+    @property
+    def force(self) -> np.ndarray:
+        return self.force_torque[:, :2]
+
+    @property
+    def torque(self) -> np.ndarray:
+        return self.force_torque[:, 2]
+
+    @property
+    def free(self) -> np.ndarray:
+        return self.wall < 0
+
+    def unwrapped(self) -> np.ndarray:
+        return self.x + self.image * self.box.length
+
+    # -- slip bookkeeping ---------------------------------------------------------------------
+    def reset_slip_marks(self) -> None:
+        """Start a new slip count (e.g. at the start of a quasistatic step)."""
+        self.contacts.flags &= np.uint8(~SLIPPED & 0xFF)
+        self.contacts.onsets[:] = 0
+        self.lost_slipped = 0
+        self.lost_onsets = 0
+
+    def slip_counts(self) -> tuple[int, int]:
+        """(distinct contacts that slipped, stick-to-slip transitions) since the last reset."""
+        c = self.contacts
+        distinct = int(np.count_nonzero(c.flags & SLIPPED)) + self.lost_slipped
+        onsets = int(c.onsets.sum()) + self.lost_onsets
+        return distinct, onsets
+
+    # -- (de)serialisation for exact checkpoints ----------------------------------------------
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        out = {name: getattr(self, name) for name in self.ARRAYS}
+        c = self.contacts
+        out.update(c_i=c.i, c_j=c.j, c_shift=c.shift, c_shear=c.shear, c_flags=c.flags,
+                   c_onsets=c.onsets, c_row_start=c.row_start,
+                   box_lo=self.box.lo, box_hi=self.box.hi,
+                   box_periodic=np.array(self.box.periodic),
+                   counters=np.array([self.step, self.lost_slipped, self.lost_onsets],
+                                     dtype=np.int64),
+                   time=np.array([self.time]))
+        return out
+
+    @classmethod
+    def from_arrays(cls, a) -> State:
+        box = Box(a["box_lo"], a["box_hi"], tuple(bool(p) for p in a["box_periodic"]))
+        s = cls.__new__(cls)
+        s.box = box
+        for name in cls.ARRAYS:
+            setattr(s, name, np.array(a[name]))
+        s.contacts = ContactHistory(np.array(a["c_i"]), np.array(a["c_j"]),
+                                    np.array(a["c_shift"]), np.array(a["c_shear"]),
+                                    np.array(a["c_flags"]), np.array(a["c_onsets"]),
+                                    np.array(a["c_row_start"]))
+        s.step, s.lost_slipped, s.lost_onsets = (int(c) for c in a["counters"])
+        s.time = float(a["time"][0])
+        return s
+
+    def copy(self) -> State:
+        return State.from_arrays({k: np.copy(v) for k, v in self.to_arrays().items()})
+
+
+def _per_particle(value, n: int, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{name}: expected {n} values, got shape {arr.shape}")
+    return arr.copy()

@@ -1,0 +1,1 @@
+"""Files: LAMMPS data and dump files, snapshots, checkpoints, run directories."""

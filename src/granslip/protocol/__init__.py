@@ -1,0 +1,1 @@
+"""The experiment: packing preparation, quasistatic compression/decompression, relaxation."""

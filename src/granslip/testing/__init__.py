@@ -1,0 +1,1 @@
+"""Reference runs for validation (LAMMPS side-by-side), used by tests and benchmarks."""
