@@ -39,6 +39,7 @@ class Contacts:
     overlap: np.ndarray
     fn: np.ndarray  # signed normal force c r (positive repulsive), damping included
     ft: np.ndarray  # (C, 2) tangential force on i
+    shear: np.ndarray  # (C, 2) shear history (elastic tangential displacement of i)
     mu_fn: np.ndarray  # Coulomb limit mu |F_n|
     truncated: np.ndarray  # bool: truncated at the last timestep
     slipped: np.ndarray  # bool: truncated at least once since the last reset
@@ -74,7 +75,7 @@ def contacts(sim) -> Contacts:
     fn = rec[touch, 0]
     return Contacts(
         i=i, j=j, tag_i=s.tag[i], tag_j=s.tag[j], branch=branch_all[touch],
-        overlap=overlap_all[touch], fn=fn, ft=rec[touch, 1:3],
+        overlap=overlap_all[touch], fn=fn, ft=rec[touch, 1:3], shear=c.shear[touch],
         mu_fn=sim.law.xmu * np.abs(fn),
         truncated=(c.flags[touch] & TRUNCATED) > 0, slipped=(c.flags[touch] & SLIPPED) > 0,
         wall_contact=(s.wall[i] >= 0) | (s.wall[j] >= 0))
@@ -144,3 +145,23 @@ def residuals(state, contact_ft: np.ndarray, con: Contacts) -> tuple[float, floa
     tmax = float(np.max(np.abs(contact_ft[free, 2])))
     rmean = float(np.mean(state.radius[free]))
     return fmax / fmean, tmax / (fmean * rmean)
+
+
+def elastic_energy(sim, con: Contacts | None = None) -> float:
+    """Energy stored in the contact springs.
+
+    Normal: kn d^2/2 (Hooke) or 2/5 kn sqrt(R_ij) d^(5/2) (Hertz). Tangential: kt |t|^2/2
+    (Hooke) or kt sqrt(R_ij d) |t|^2/2 (Hertz, at the current stiffness: the Mindlin spring has
+    no potential, so this is exact only at fixed overlap).
+    """
+    s = sim.state
+    con = contacts(sim) if con is None else con
+    shear2 = np.sum(con.shear**2, axis=1)
+    d = con.overlap
+    law = sim.law
+    if law.model == "hooke":
+        return float(0.5 * law.kn * np.sum(d**2) + 0.5 * law.kt_value * np.sum(shear2))
+    ri, rj = s.radius[con.i], s.radius[con.j]
+    reff = ri * rj / (ri + rj)
+    return float(np.sum(0.4 * law.kn * np.sqrt(reff) * d**2.5)
+                 + 0.5 * law.kt_value * np.sum(np.sqrt(reff * d) * shear2))

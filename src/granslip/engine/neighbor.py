@@ -110,9 +110,9 @@ def _list_pairs(x, radius, wall, cellid, ncx, ncy, px, py, lx, ly, skin, fill,
 def _transfer_history(oi, oj, oshear, oflags, oonsets, inv, row_start, nj, nshear, nflags,
                       nonsets):
     """Copy per-pair state from the old list to the new one; returns what was dropped."""
-    lost_slipped = 0
     lost_onsets = 0
     lost_touching = 0
+    dropped_slipped = np.zeros(oi.shape[0], np.bool_)
     for p in range(oi.shape[0]):
         if oflags[p] == 0 and oonsets[p] == 0:
             continue
@@ -136,9 +136,9 @@ def _transfer_history(oi, oj, oshear, oflags, oonsets, inv, row_start, nj, nshea
             if oflags[p] & TOUCHING:
                 lost_touching += 1
             if oflags[p] & SLIPPED:
-                lost_slipped += 1
+                dropped_slipped[p] = True
             lost_onsets += oonsets[p]
-    return lost_slipped, lost_onsets, lost_touching
+    return dropped_slipped, lost_onsets, lost_touching
 
 
 def rebuild(state: State, skin: float) -> None:
@@ -170,6 +170,7 @@ def rebuild(state: State, skin: float) -> None:
     ncx, ncy = int(ncell[0]), int(ncell[1])
     cellid = _cell_index(state.x, lo, cell, ncx, ncy)
     n = state.n
+    old_tag = state.tag
     order = np.argsort(cellid, kind="stable")
     inv = np.empty(n, np.int64)
     inv[order] = np.arange(n)
@@ -193,16 +194,33 @@ def rebuild(state: State, skin: float) -> None:
     old = state.contacts
     new = ContactHistory(pi, pj, pshift, np.zeros((npairs, 2)), np.zeros(npairs, np.uint8),
                          np.zeros(npairs, np.int32), row_start)
-    lost_slipped, lost_onsets, lost_touching = _transfer_history(
+    dropped, lost_onsets, lost_touching = _transfer_history(
         old.i, old.j, old.shear, old.flags, old.onsets, inv, row_start, pj, new.shear,
         new.flags, new.onsets)
     if lost_touching:
         raise NeighborError(f"{lost_touching} touching contacts vanished from the neighbor "
                             "list: particles moved more than the skin between checks")
-    state.lost_slipped += int(lost_slipped)
     state.lost_onsets += int(lost_onsets)
+    # A pair that slipped, left the list and comes back is still the same contact for the
+    # count of distinct slipped contacts: remember it by its particle tags.
+    lost = state.lost_slipped_keys
+    if dropped.any():
+        lost = np.union1d(lost, pair_keys(old_tag[old.i[dropped]], old_tag[old.j[dropped]]))
+    if len(lost):
+        back = np.isin(pair_keys(state.tag[pi], state.tag[pj]), lost)
+        if back.any():
+            new.flags[back] |= SLIPPED
+            lost = np.setdiff1d(lost, pair_keys(state.tag[pi[back]], state.tag[pj[back]]))
+    state.lost_slipped_keys = lost
     state.contacts = new
     state.x_build[:] = state.x
+
+
+def pair_keys(tag_i: np.ndarray, tag_j: np.ndarray) -> np.ndarray:
+    """An order-independent int64 key of a particle pair from its tags."""
+    lo = np.minimum(tag_i, tag_j).astype(np.int64)
+    hi = np.maximum(tag_i, tag_j).astype(np.int64)
+    return (lo << 32) | hi
 
 
 def _permute(state: State, order: np.ndarray) -> None:

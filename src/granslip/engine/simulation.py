@@ -80,6 +80,16 @@ class Simulation:
             apply_viscous(self.viscous, s.v, s.force_torque, s.wall)
         self._ready = True
 
+    def resume(self) -> None:
+        """Continue a state that already holds its neighbor list and the forces of its last
+        step (a checkpoint): nothing is re-evaluated, so the run continues bit for bit."""
+        s = self.state
+        if len(s.contacts.row_start) != s.n + 1:
+            raise ValueError("resume: the state has no neighbor list; call setup() instead")
+        if self.threads > 1 and self._buf.shape[:2] != (self.threads, s.n):
+            self._buf = np.zeros((self.threads, s.n, 3))
+        self._ready = True
+
     def invalidate(self) -> None:
         """Call after changing positions or radii from outside (e.g. an affine strain step)."""
         self._ready = False

@@ -117,8 +117,9 @@ class State:
         self.contacts = ContactHistory()
         self.step = 0
         self.time = 0.0
-        # slip marks of pairs that left the neighbor list since the last reset
-        self.lost_slipped = 0
+        # slip marks of pairs that left the neighbor list since the last reset: the pairs that
+        # slipped (keys of their tags, see `neighbor.pair_keys`) and their onsets
+        self.lost_slipped_keys = np.zeros(0, np.int64)
         self.lost_onsets = 0
 
     # -- views ------------------------------------------------------------------------------
@@ -146,13 +147,13 @@ class State:
         """Start a new slip count (e.g. at the start of a quasistatic step)."""
         self.contacts.flags &= np.uint8(~SLIPPED & 0xFF)
         self.contacts.onsets[:] = 0
-        self.lost_slipped = 0
+        self.lost_slipped_keys = np.zeros(0, np.int64)
         self.lost_onsets = 0
 
     def slip_counts(self) -> tuple[int, int]:
         """(distinct contacts that slipped, stick-to-slip transitions) since the last reset."""
         c = self.contacts
-        distinct = int(np.count_nonzero(c.flags & SLIPPED)) + self.lost_slipped
+        distinct = int(np.count_nonzero(c.flags & SLIPPED)) + len(self.lost_slipped_keys)
         onsets = int(c.onsets.sum()) + self.lost_onsets
         return distinct, onsets
 
@@ -164,8 +165,8 @@ class State:
                    c_onsets=c.onsets, c_row_start=c.row_start,
                    box_lo=self.box.lo, box_hi=self.box.hi,
                    box_periodic=np.array(self.box.periodic),
-                   counters=np.array([self.step, self.lost_slipped, self.lost_onsets],
-                                     dtype=np.int64),
+                   lost_slipped_keys=self.lost_slipped_keys,
+                   counters=np.array([self.step, self.lost_onsets], dtype=np.int64),
                    time=np.array([self.time]))
         return out
 
@@ -180,7 +181,8 @@ class State:
                                     np.array(a["c_shift"]), np.array(a["c_shear"]),
                                     np.array(a["c_flags"]), np.array(a["c_onsets"]),
                                     np.array(a["c_row_start"]))
-        s.step, s.lost_slipped, s.lost_onsets = (int(c) for c in a["counters"])
+        s.step, s.lost_onsets = (int(c) for c in a["counters"])
+        s.lost_slipped_keys = np.array(a["lost_slipped_keys"])
         s.time = float(a["time"][0])
         return s
 
