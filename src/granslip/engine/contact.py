@@ -266,21 +266,43 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
 def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v, omega,
                           radius, mass, wall, law, kn, kt, gamman, gammat, xmu, limit_damping,
                           dt, mode, rec, out):
+    # Each chunk of pairs writes into its own buffer. Pairs are sorted by i and j follows i
+    # within a few cell rows, so a chunk touches only a window [lo, hi) of particles: only
+    # that window is cleared and summed.
     npair = pi.shape[0]
     n = out.shape[0]
+    win = np.zeros((nchunk, 2), np.int64)
     for t in nb.prange(nchunk):
-        bt = buf[t]
-        bt[:, :] = 0.0
         p0 = (t * npair) // nchunk
         p1 = ((t + 1) * npair) // nchunk
+        lo = n
+        hi = 0
+        if p1 > p0:
+            lo = pi[p0]
+            for p in range(p0, p1):
+                if pj[p] + 1 > hi:
+                    hi = pj[p] + 1
+        win[t, 0] = lo
+        win[t, 1] = hi
+        bt = buf[t]
+        for i in range(lo, hi):
+            bt[i, 0] = 0.0
+            bt[i, 1] = 0.0
+            bt[i, 2] = 0.0
         pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius, mass,
                    wall, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, bt)
     for i in nb.prange(n):
-        for c in range(3):
-            s = 0.0
-            for t in range(nchunk):
-                s += buf[t, i, c]
-            out[i, c] = s
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for t in range(nchunk):
+            if win[t, 0] <= i < win[t, 1]:
+                s0 += buf[t, i, 0]
+                s1 += buf[t, i, 1]
+                s2 += buf[t, i, 2]
+        out[i, 0] = s0
+        out[i, 1] = s1
+        out[i, 2] = s2
 
 
 @nb.njit(cache=True)

@@ -1,0 +1,99 @@
+"""Engine speed: granslip vs LAMMPS on the same dense packings, in the same run.
+
+    python benchmarks/engine.py [--sizes 1000 4000 16000 64000] [--steps 2000]
+
+For each N: a packing at phi = 0.85 (Z about 4), small random velocities, viscous damping;
+the same data file runs in granslip (1 and 2 threads) and LAMMPS (1 and 2 MPI ranks).
+Prints particle-steps per second and the ratio to LAMMPS on one rank, and the bytes per
+particle of granslip's state (contact history included).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from granslip.engine import ContactLaw, Simulation
+from granslip.io import lammps
+from granslip.protocol.packing import periodic_packing
+from granslip.testing import lammps_ref
+
+PAIRS = {
+    "hertz": "gran/hertz/history 2e4 NULL 50 NULL 0.5 1",
+    "hooke": "gran/hooke/history 2e3 NULL 5 NULL 0.5 1",
+}
+DT, VISCOUS, SKIN = 1e-3, 0.1, 0.3
+
+
+def state_bytes(st) -> int:
+    total = sum(getattr(st, a).nbytes for a in st.ARRAYS)
+    c = st.contacts
+    total += sum(a.nbytes for a in (c.i, c.j, c.shift, c.shear, c.flags, c.onsets,
+                                    c.row_start))
+    return total
+
+
+def granslip_rate(datafile, pair, steps, threads):
+    st = lammps.read_data(datafile, disc=True)
+    sim = Simulation(st, ContactLaw.from_lammps(pair), DT, skin=SKIN, viscous=VISCOUS,
+                     threads=threads)
+    sim.run(50)  # compile (cached after the first call) and settle
+    t0 = time.perf_counter()
+    sim.run(steps)
+    wall = time.perf_counter() - t0
+    return st.n * steps / wall, state_bytes(st) / st.n
+
+
+def lammps_rate(workdir, datafile, pair, steps, ranks):
+    out = lammps_ref.run(workdir, lammps_ref.script(str(datafile), pair, DT, steps,
+                                                    viscous=VISCOUS, disc=True, skin=SKIN),
+                         ranks=ranks)
+    m = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms",
+                  out)
+    wall, n = float(m.group(1)), int(m.group(4))
+    return n * steps / wall
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 4000, 16000, 64000])
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--models", nargs="+", default=["hertz", "hooke"])
+    args = ap.parse_args()
+    have_lammps = lammps_ref.available()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in args.sizes:
+            st = periodic_packing(n, 0.85, seed=1)
+            rng = np.random.default_rng(2)
+            st.v[:] = rng.normal(0, 0.01, st.v.shape)
+            data = Path(tmp) / f"data{n}.lmp"
+            lammps.write_data(data, st)
+            steps = max(200, args.steps * 4000 // max(n, 4000))
+            for model in args.models:
+                pair = PAIRS[model]
+                g1, bpp = granslip_rate(data, pair, steps, 1)
+                g2, _ = granslip_rate(data, pair, steps, 2)
+                l1 = lammps_rate(tmp, data, pair, steps, 1) if have_lammps else float("nan")
+                l2 = lammps_rate(tmp, data, pair, steps, 2) if have_lammps else float("nan")
+                rows.append((n, model, steps, g1, g2, l1, l2, bpp))
+                print_row(rows[-1], header=len(rows) == 1, flush=True)
+
+
+def print_row(r, header=False, flush=False):
+    if header:
+        print(f"{'N':>6} {'law':>5} {'steps':>6} {'gs 1thr':>9} {'gs 2thr':>9} "
+              f"{'lmp 1rk':>9} {'lmp 2rk':>9} {'1thr/1rk':>8} {'2thr/1rk':>8} "
+              f"{'2thr/2rk':>8} {'B/part':>7}")
+    n, model, steps, g1, g2, l1, l2, bpp = r
+    print(f"{n:>6} {model:>5} {steps:>6} {g1:9.3g} {g2:9.3g} {l1:9.3g} {l2:9.3g} "
+          f"{g1 / l1:8.2f} {g2 / l1:8.2f} {g2 / l2:8.2f} {bpp:7.0f}", flush=flush)
+
+
+if __name__ == "__main__":
+    main()
