@@ -50,6 +50,54 @@ def _cmd_md(args) -> int:
     return 0
 
 
+def _cmd_config(args) -> int:
+    from granslip import config
+
+    sys.stdout.write(config.preset_text(args.preset))
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from granslip import config
+    from granslip.protocol import experiment
+
+    if args.resume:
+        if args.config or args.preset:
+            raise SystemExit("granslip run --resume RUN_DIR takes no config: the run "
+                             "directory holds it")
+        out = args.resume
+        cfg = None
+    else:
+        if bool(args.config) == bool(args.preset):
+            raise SystemExit("granslip run: give a CONFIG.toml or --preset NAME (and --out)")
+        if not args.out:
+            raise SystemExit("granslip run: --out RUN_DIR is required")
+        cfg = config.load(args.config) if args.config else config.preset(args.preset)
+        out = args.out
+    try:
+        table = experiment.run(cfg, out, resume=bool(args.resume))
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: everything up to the last checkpoint is kept; continue with "
+              f"'granslip run --resume {out}'", file=sys.stderr)
+        return 130
+    cfg = config.load(f"{out}/config.toml")
+    if cfg.output.report and not args.no_report:
+        from granslip.analysis import report
+
+        path = report.write_report([out])
+        print(f"report: {path}")
+    print(f"table: {table}")
+    return 0
+
+
+def _cmd_report(args) -> int:
+    from granslip.analysis import report
+
+    path = report.write_report(args.run_dirs, out=args.out)
+    print(f"report: {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from granslip import __version__
 
@@ -73,6 +121,24 @@ def build_parser() -> argparse.ArgumentParser:
     md.add_argument("--dump-contacts", help="per-contact dump local file")
     md.add_argument("--threads", type=int, default=1)
     md.set_defaults(func=_cmd_md)
+
+    cf = sub.add_parser("config", help="print a full, commented config to start from")
+    cf.add_argument("--preset", default="quick", help="quick, paper-hertz or paper-hooke")
+    cf.set_defaults(func=_cmd_config)
+
+    run = sub.add_parser("run", help="compression-decompression cycles from a config")
+    run.add_argument("config", nargs="?", help="CONFIG.toml")
+    run.add_argument("--preset", help="run a preset directly (quick, paper-hertz, "
+                     "paper-hooke)")
+    run.add_argument("--out", help="run directory to create")
+    run.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
+    run.add_argument("--no-report", action="store_true", help="skip the report at the end")
+    run.set_defaults(func=_cmd_run)
+
+    rp = sub.add_parser("report", help="figures, fits and report.html from run directories")
+    rp.add_argument("run_dirs", nargs="+")
+    rp.add_argument("--out", help="report folder (default RUN_DIR/report)")
+    rp.set_defaults(func=_cmd_report)
     return p
 
 
@@ -80,7 +146,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError, FileExistsError, RuntimeError) as exc:
         print(f"granslip: error: {exc}", file=sys.stderr)
         return 2
 

@@ -1,0 +1,238 @@
+"""The run configuration: a TOML file, validated on load.
+
+Every choice that changes the science (strain step, damping, relaxation tolerances, the slip
+definition) is a field here, and every run directory stores the resolved config it ran with.
+Unknown keys, wrong types and non-physical values are rejected with the field's name and a fix.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Literal
+
+import tomli_w
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from granslip.engine.contact import ContactLaw
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class System(Strict):
+    n: int = Field(500, ge=16, description="number of free disks (half of diameter 1, "
+                   "half 1.4, unit mass)")
+    box: tuple[float, float] = Field((57.0, 102.0), description="box (width, height) for "
+                                     "N = 4000; both scale with sqrt(N / 4000)")
+    side_walls: Literal["particles", "periodic"] = Field(
+        "particles", description="the sides perpendicular to the compression: walls of "
+        "particles (the paper) or periodic")
+    wall_diameter: float = Field(1.0, gt=0, description="diameter of wall particles")
+    wall_spacing: float = Field(0.5, gt=0, description="centre spacing of wall particles, "
+                                "in wall diameters (< 1: overlapping, a bumpy, frictional "
+                                "surface)")
+    inertia: Literal["disk", "sphere"] = Field("disk", description="I = m r^2/2 (disk) or "
+                                               "2/5 m r^2 (sphere, LAMMPS' default)")
+    phi_init: float = Field(0.75, gt=0.1, lt=0.84, description="the box height is extended "
+                            "if needed so the random initial placement is at most this dense")
+    placement_overlap: float = Field(0.02, gt=0, le=0.2, description="largest overlap (in "
+                                     "diameters) allowed by the random initial placement")
+
+
+class Contact(Strict):
+    model: Literal["hertz", "hooke"] = "hertz"
+    kn: float = Field(1.0e4, gt=0, description="normal stiffness (LAMMPS kn); P0 = kn")
+    kt: float | None = Field(None, gt=0, description="tangential stiffness; default 2/7 kn")
+    gamman: float = Field(50.0, ge=0, description="normal damping (LAMMPS gamman)")
+    gammat: float | None = Field(None, ge=0, description="tangential damping; default "
+                                 "gamman/2")
+    xmu: float = Field(0.1, ge=0, description="friction coefficient mu")
+    dampflag: Literal[0, 1] = 1
+    limit_damping: bool = False
+
+    def law(self) -> ContactLaw:
+        return ContactLaw(model=self.model, kn=self.kn, kt=self.kt, gamman=self.gamman,
+                          gammat=self.gammat, xmu=self.xmu, dampflag=self.dampflag,
+                          limit_damping=self.limit_damping)
+
+
+class Integration(Strict):
+    dt: float | None = Field(None, gt=0, description="timestep; default the contact time "
+                             "at max_overlap divided by 50")
+    max_overlap: float = Field(0.05, gt=0, le=0.5, description="largest overlap (in "
+                               "diameters) the timestep must resolve; larger overlaps stop "
+                               "the run")
+    skin: float = Field(0.3, gt=0, le=2.0, description="Verlet skin")
+    threads: int = Field(1, ge=1, le=256, description="threads of the force loop")
+
+
+class Relax(Strict):
+    method: Literal["damped"] = Field("damped", description="relaxation to static "
+                                      "equilibrium: damped dynamics with global viscous "
+                                      "damping (the paper's method)")
+    viscous: float = Field(0.5, gt=0, description="global viscous damping gamma_v")
+    check_every: int = Field(250, ge=1, description="timesteps between convergence checks")
+    max_steps: int = Field(200_000, ge=1, description="timestep budget of one relaxation")
+    ke_tol: float = Field(1e-9, gt=0, description="translational kinetic energy per free "
+                          "particle, in units of <F_c> a (mean contact force times diameter)")
+    force_tol: float = Field(1e-3, gt=0, description="largest net force on a free particle "
+                             "over the mean contact force")
+    torque_tol: float = Field(1e-3, gt=0, description="largest net torque over <F_c> <R>")
+
+
+class Protocol(Strict):
+    strain_mode: Literal["affine", "wall"] = Field(
+        "affine", description="affine: free particles follow the strain step affinely "
+        "before relaxing; wall: only the moving wall is displaced")
+    moving_walls: Literal["top", "both"] = Field("top", description="which compression "
+                                                  "walls move")
+    compress_strain_step: float = Field(5e-4, gt=0, lt=0.1, description="strain of one "
+                                        "compression step")
+    decompress_strain_step: float = Field(1e-4, gt=0, lt=0.1, description="strain of one "
+                                          "decompression step")
+    refine_below: float = Field(0.1, ge=0, le=1, description="below P = refine_below * "
+                                "Pmax the decompression step is multiplied by refine_factor")
+    refine_factor: float = Field(0.25, gt=0, le=1)
+    p_max: float | None = Field(2.18, gt=0, description="turn around at this pressure")
+    strain_max: float | None = Field(None, gt=0, lt=0.9, description="or at this "
+                                     "compressive strain (if p_max is not set)")
+    p_floor: float = Field(1e-3, gt=0, lt=1, description="unjamming: P below p_floor * Pmax")
+    z_floor: float = Field(2.0, ge=0, description="unjamming: non-rattler Z below this")
+    cycles: int = Field(3, ge=1, description="compression-decompression cycles per packing")
+    discard_cycles: int = Field(2, ge=0, description="first cycles discarded as "
+                                "conditioning")
+    max_steps_per_leg: int = Field(5000, ge=1, description="quasistatic steps per leg")
+
+    @model_validator(mode="after")
+    def _turnaround(self):
+        if self.p_max is None and self.strain_max is None:
+            raise ValueError("protocol: set p_max (a pressure) or strain_max (a strain) to "
+                             "turn the compression around")
+        if self.discard_cycles >= self.cycles:
+            raise ValueError(f"protocol.discard_cycles ({self.discard_cycles}) must be less "
+                             f"than protocol.cycles ({self.cycles}), or nothing is measured")
+        return self
+
+
+class Slips(Strict):
+    count: Literal["contacts", "onsets"] = Field(
+        "contacts", description="what the analysis counts as the slips of a step: "
+        "'contacts' = distinct contacts that reached the Coulomb limit during the step's "
+        "relaxation; 'onsets' = stick-to-slip transitions (a contact that stays at the limit "
+        "while it slides counts once; one that flickers counts each time)")
+    mobilized_eps: float = Field(1e-3, ge=0, lt=1, description="mobilized contact: |F_t| >= "
+                                 "mu F_n (1 - eps)")
+    rattler_contacts: int = Field(2, ge=1, description="free particles with fewer contacts "
+                                  "are rattlers (removed recursively)")
+
+
+class Output(Strict):
+    snapshot_every: int = Field(10, ge=0, description="contact-resolved snapshot every k "
+                                "quasistatic steps (0: only at turnaround and leg ends)")
+    checkpoint_seconds: float = Field(30.0, ge=0, description="at most this long between "
+                                      "checkpoints")
+    report: bool = Field(True, description="write the report at the end of the run")
+
+
+class Config(Strict):
+    seeds: list[int] = Field([1], min_length=1, description="one independent packing per "
+                             "seed")
+    system: System = System()
+    contact: Contact = Contact()
+    integration: Integration = Integration()
+    relax: Relax = Relax()
+    protocol: Protocol = Protocol()
+    slips: Slips = Slips()
+    output: Output = Output()
+
+    @model_validator(mode="after")
+    def _timestep(self):
+        law = self.contact.law()
+        bound = stable_timestep(law, self.integration.max_overlap)
+        if self.integration.dt is not None and self.integration.dt > bound:
+            raise ValueError(
+                f"integration.dt = {self.integration.dt:g} exceeds the stability bound "
+                f"{bound:.3g} set by contact.kn = {law.kn:g} at an overlap of "
+                f"integration.max_overlap = {self.integration.max_overlap:g}; use dt <= "
+                f"{bound:.3g} (or leave dt unset for {default_timestep(law, self.integration.max_overlap):.3g})")
+        return self
+
+    @property
+    def dt(self) -> float:
+        return self.integration.dt or default_timestep(self.contact.law(),
+                                                       self.integration.max_overlap)
+
+
+def contact_time(law: ContactLaw, overlap: float, mass: float = 1.0) -> float:
+    """Duration pi / omega of a contact of two small disks (m_eff = mass/2, R_eff = 1/4) at
+    the stiffness dF/d(overlap) of the law at ``overlap``."""
+    meff = 0.5 * mass
+    if law.model == "hooke":
+        k = law.kn
+    else:
+        k = 1.5 * law.kn * math.sqrt(0.25 * overlap)
+    return math.pi * math.sqrt(meff / k)
+
+
+def stable_timestep(law: ContactLaw, overlap: float) -> float:
+    """Hard bound: dt * omega <= 0.5, for the stiffest normal mode of a two-disk contact at
+    ``overlap`` (velocity Verlet is unstable above dt * omega = 2; the margin covers several
+    contacts per disk and the damping)."""
+    return 0.5 * contact_time(law, overlap) / math.pi
+
+
+def default_timestep(law: ContactLaw, overlap: float) -> float:
+    return contact_time(law, overlap) / 50.0
+
+
+class ConfigError(ValueError):
+    pass
+
+
+def _format_errors(err: ValidationError, source: str) -> str:
+    lines = [f"{source}: invalid configuration"]
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
+        msg = e["msg"]
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key; remove it or check its spelling (granslip config --preset " \
+                  "quick prints every key)"
+        lines.append(f"  {loc}: {msg}")
+    return "\n".join(lines)
+
+
+def load(path) -> Config:
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    return from_dict(data, str(path))
+
+
+def from_dict(data: dict, source: str = "config") -> Config:
+    try:
+        return Config.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_format_errors(exc, source)) from None
+
+
+def dump(cfg: Config) -> str:
+    return tomli_w.dumps(cfg.model_dump(mode="json", exclude_none=True))
+
+
+PRESETS = ("quick", "paper-hertz", "paper-hooke")
+
+
+def preset_text(name: str) -> str:
+    if name not in PRESETS:
+        raise ConfigError(f"preset '{name}': choose one of {', '.join(PRESETS)}")
+    return resources.files("granslip").joinpath(f"presets/{name}.toml").read_text()
+
+
+def preset(name: str) -> Config:
+    return from_dict(tomllib.loads(preset_text(name)), f"preset {name}")

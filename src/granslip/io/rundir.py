@@ -1,0 +1,153 @@
+"""The run directory: config, provenance, per-step tables, snapshots, checkpoints, log.
+
+Layout::
+
+    RUN_DIR/
+      config.toml          the resolved configuration (every default filled in)
+      meta.json            granslip version, seeds, timestep, P0, host, start time
+      log.txt              progress and events (non-converged relaxations, unjamming, resumes)
+      steps.csv            all seeds' per-step tables, joined when every seed is done
+      seeds/seed_<s>/
+        steps.csv          this seed's per-step table, one row per quasistatic step
+        checkpoint.npz     exact state + protocol cursor (atomically replaced)
+        snapshots/         contact-resolved snapshots (LAMMPS dump custom + dump local)
+        done               written when the seed has finished
+      report/              figures, results.json, report.html
+
+Every file is written through a temporary file and an atomic rename, or appended one whole,
+fsync'ed row at a time; a checkpoint records how many rows it covers, and a resume cuts the
+table back to that count, so a crash at any moment loses at most the work since the last
+checkpoint and never corrupts what is on disk.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import platform
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from granslip import __version__
+from granslip.io.lammps import atomic_write_text
+
+
+class CheckpointError(RuntimeError):
+    pass
+
+
+class RunDir:
+    def __init__(self, path):
+        self.path = Path(path)
+
+    def seed_dir(self, seed: int) -> Path:
+        return self.path / "seeds" / f"seed_{seed}"
+
+    @property
+    def config_path(self) -> Path:
+        return self.path / "config.toml"
+
+    def create(self, config_text: str, meta: dict) -> None:
+        self.path.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.config_path, config_text)
+        meta = dict(meta)
+        meta.update(granslip_version=__version__, python=platform.python_version(),
+                    host=platform.node(), started=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
+        atomic_write_text(self.path / "meta.json", json.dumps(meta, indent=2) + "\n")
+
+    def meta(self) -> dict:
+        return json.loads((self.path / "meta.json").read_text())
+
+    def log(self, message: str) -> None:
+        with open(self.path / "log.txt", "a") as fh:
+            fh.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {message}\n")
+
+
+class Table:
+    """A CSV table appended one durable row at a time."""
+
+    def __init__(self, path, columns):
+        self.path = Path(path)
+        self.columns = list(columns)
+
+    def rows(self) -> int:
+        if not self.path.exists():
+            return 0
+        with open(self.path) as fh:
+            return max(sum(1 for _ in fh) - 1, 0)
+
+    def truncate(self, nrows: int) -> None:
+        """Keep the header and the first ``nrows`` rows (rows after a checkpoint are redone)."""
+        if not self.path.exists():
+            return
+        with open(self.path) as fh:
+            lines = fh.readlines()
+        atomic_write_text(self.path, "".join(lines[: nrows + 1]))
+
+    def append(self, row: dict) -> None:
+        new = not self.path.exists()
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n")
+        if new:
+            w.writeheader()
+        w.writerow({k: _fmt(row[k]) for k in self.columns})
+        with open(self.path, "a") as fh:
+            fh.write(buf.getvalue())
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def _fmt(v):
+    if isinstance(v, float | np.floating):
+        return repr(float(v))
+    if isinstance(v, np.integer):
+        return int(v)
+    return v
+
+
+def read_table(path) -> dict[str, np.ndarray]:
+    """Read a per-step CSV into numpy columns (numbers where they parse)."""
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        return {}
+    out = {}
+    for k in rows[0]:
+        vals = [r[k] for r in rows]
+        try:
+            out[k] = np.array([float(v) for v in vals])
+        except ValueError:
+            out[k] = np.array(vals)
+    return out
+
+
+def save_checkpoint(path, arrays: dict, cursor: dict) -> None:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    payload = dict(arrays)
+    payload["cursor_json"] = np.frombuffer(json.dumps(cursor).encode(), dtype=np.uint8)
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **payload)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path) -> tuple[dict, dict]:
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: np.array(z[k]) for k in z.files}
+        cursor = json.loads(arrays.pop("cursor_json").tobytes().decode())
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError,
+            EOFError) as exc:
+        raise CheckpointError(
+            f"checkpoint {path} is unreadable ({type(exc).__name__}: {exc}). Delete it to "
+            "redo this seed from the start (its table is then rebuilt); nothing else in the "
+            "run directory is affected.") from None
+    return arrays, cursor

@@ -1,0 +1,161 @@
+"""Quasistatic compression-decompression cycles with relaxation after every strain step.
+
+One *quasistatic step*: reset the slip marks, strain the packing by a small step (the moving
+wall(s), and with ``strain_mode = "affine"`` the free particles too), relax to static
+equilibrium with damped dynamics, then measure. The slips of the step are the contacts the
+force kernel truncated at any timestep of that relaxation: counted exactly, not sampled.
+
+A *leg* is one compression (P from ~0 up to Pmax) or one decompression (Pmax down to
+unjamming). Cycles alternate them; the first ``discard_cycles`` are conditioning.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from granslip.engine import measure
+from granslip.engine.simulation import Simulation
+from granslip.protocol.packing import TOP, Walls
+
+COLUMNS = [
+    "seed", "cycle", "measured", "direction", "step", "strain", "height", "phi", "pressure",
+    "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "rattlers", "contacts", "mobilized",
+    "slips_contacts", "slips_onsets", "relax_steps", "converged", "unjammed", "ke",
+    "force_residual", "torque_residual", "top_wall_force", "snapshot", "wall_time",
+]
+
+
+@dataclass
+class RelaxResult:
+    steps: int
+    converged: bool
+    unjammed: bool
+    ke: float
+    force_residual: float
+    torque_residual: float
+
+
+def apply_strain(state, walls: Walls, strain: float, mode: str, moving: str) -> None:
+    """Change the wall separation by the factor (1 - strain): compressive strain > 0.
+
+    ``moving = "top"`` keeps the bottom wall fixed, ``"both"`` keeps the centre fixed. In
+    ``affine`` mode the free particles' heights are mapped affinely into the new gap, which
+    spreads the step over all contacts instead of loading only the first layer.
+    """
+    h = walls.height
+    dh = -strain * h
+    if moving == "top":
+        d_bottom, d_top = 0.0, dh
+    else:
+        d_bottom, d_top = -0.5 * dh, 0.5 * dh
+    y0 = walls.y_bottom
+    free = state.wall < 0
+    if mode == "affine":
+        y = state.x[free, 1]
+        state.x[free, 1] = (y0 + d_bottom) + (y - y0) * ((h + dh) / h)
+    state.x[state.wall == TOP, 1] += d_top
+    state.x[state.wall == 0, 1] += d_bottom
+    walls.y_bottom += d_bottom
+    walls.y_top += d_top
+
+
+def measure_packing(sim: Simulation, walls: Walls, cfg) -> dict:
+    """Static measurements of the current state (see `granslip.engine.measure`)."""
+    st = sim.state
+    con = measure.contacts(sim)
+    sigma = measure.stress_tensor(con, walls.area)
+    p = measure.pressure(sigma)
+    coord = measure.coordination(st, con, cfg.slips.rattler_contacts)
+    distinct, onsets = st.slip_counts()
+    _, contact_ft = sim.contact_forces()
+    return {
+        "phi": measure.packing_fraction(st, walls.area), "pressure": p,
+        "p_over_p0": p / sim.law.p0, "sxx": sigma[0, 0], "syy": sigma[1, 1],
+        "sxy": 0.5 * (sigma[0, 1] + sigma[1, 0]), "z": coord["z"], "z_all": coord["z_all"],
+        "rattlers": coord["rattlers"], "contacts": len(con),
+        "mobilized": int(np.count_nonzero(con.mobilized(cfg.slips.mobilized_eps)
+                                          & ~con.wall_contact)),
+        "slips_contacts": distinct, "slips_onsets": onsets,
+        "top_wall_force": float(-contact_ft[st.wall == TOP, 1].sum()),
+    }
+
+
+def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None) -> RelaxResult:
+    """Damped dynamics until static equilibrium (or the budget, or unjamming).
+
+    Converged when, at a check, the translational kinetic energy per free particle is below
+    ``ke_tol <F_c> a`` and the largest net force and torque ratios are below their
+    tolerances. Rattlers keep spinning without contacts, so the rotational energy is not part
+    of the criterion. With ``p_unjam`` set (decompression), a check that finds P below it or
+    the non-rattler Z below ``z_floor`` ends the relaxation as unjammed.
+    """
+    rc = cfg.relax
+    st = sim.state
+    steps = 0
+    nfree = int((st.wall < 0).sum())
+    ke = fres = tres = math.inf
+    while steps < rc.max_steps:
+        n = min(rc.check_every, rc.max_steps - steps)
+        sim.run(n)
+        steps += n
+        con = measure.contacts(sim)
+        _, contact_ft = sim.contact_forces()
+        ke_t, _ = measure.kinetic_energy(st)
+        if len(con):
+            fmean = float(np.mean(np.linalg.norm(con.force, axis=1)))
+        else:
+            fmean = 0.0
+        unit = fmean if fmean > 0 else sim.law.p0 * 1e-6  # a loose packing has no contacts
+        ke = ke_t / nfree / unit
+        fres, tres = measure.residuals(st, contact_ft, con)
+        if len(con) == 0:
+            fres = tres = 0.0
+        if ke < rc.ke_tol and fres < rc.force_tol and tres < rc.torque_tol:
+            return RelaxResult(steps, True, False, ke, fres, tres)
+        if p_unjam is not None:
+            p = measure.pressure(measure.stress_tensor(con, walls.area))
+            z = measure.coordination(st, con, cfg.slips.rattler_contacts)["z"]
+            if p < p_unjam or z < cfg.protocol.z_floor:
+                return RelaxResult(steps, False, True, ke, fres, tres)
+    return RelaxResult(steps, False, False, ke, fres, tres)
+
+
+def check_overlaps(sim: Simulation, max_overlap: float) -> None:
+    st = sim.state
+    c = st.contacts
+    d = st.x[c.i] - (st.x[c.j] + c.shift)
+    ov = st.radius[c.i] + st.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
+    worst = float(ov.max(initial=0.0))
+    if worst > max_overlap:
+        raise RuntimeError(
+            f"an overlap of {worst:.3g} diameters exceeds integration.max_overlap = "
+            f"{max_overlap:g}: the pressure is too high for this stiffness (lower "
+            "protocol.p_max or raise contact.kn), or the strain step is too large")
+
+
+class Leg:
+    """Bookkeeping of one leg; `row()` turns a step's measurements into a table row."""
+
+    def __init__(self, seed, cycle, measured, direction, h0):
+        self.seed, self.cycle, self.measured, self.direction = seed, cycle, measured, direction
+        self.h0 = h0
+
+    def row(self, step, walls, meas, res: RelaxResult, snapshot, wall_time) -> dict:
+        row = {"seed": self.seed, "cycle": self.cycle, "measured": int(self.measured),
+               "direction": self.direction, "step": step,
+               "strain": 1.0 - walls.height / self.h0, "height": walls.height}
+        row.update(meas)
+        row.update({"relax_steps": res.steps, "converged": int(res.converged),
+                    "unjammed": int(res.unjammed), "ke": res.ke,
+                    "force_residual": res.force_residual,
+                    "torque_residual": res.torque_residual, "snapshot": snapshot,
+                    "wall_time": wall_time})
+        return row
+
+
+def elapsed(t0: float) -> float:
+    return time.perf_counter() - t0

@@ -1,0 +1,141 @@
+"""The compression-decompression protocol end to end on a tiny packing: physics of the legs,
+determinism, and exact resumption after a kill or Ctrl-C."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from granslip import config
+from granslip.io import lammps
+from granslip.io.rundir import load_checkpoint, read_table
+from granslip.protocol import experiment
+
+TINY = {
+    "seeds": [3],
+    "system": {"n": 120},
+    "protocol": {"p_max": 1.0, "compress_strain_step": 1e-3, "decompress_strain_step": 4e-4,
+                 "cycles": 2, "discard_cycles": 1},
+    "relax": {"max_steps": 60000, "check_every": 200},
+    "output": {"snapshot_every": 5, "checkpoint_seconds": 0.0, "report": False},
+}
+
+
+def tiny(**over):
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in TINY.items()}
+    for k, v in over.items():
+        data.setdefault(k, {}).update(v)
+    return config.from_dict(data)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "run"
+    experiment.run(tiny(), out, stream=open(os.devnull, "w"))
+    return out
+
+
+def strip_time(path):
+    """The table without its wall-clock column."""
+    lines = Path(path).read_text().splitlines()
+    head = lines[0].split(",")
+    k = head.index("wall_time")
+    return [",".join(c for n, c in enumerate(line.split(",")) if n != k) for line in lines]
+
+
+def test_legs_follow_the_protocol(reference):
+    t = read_table(reference / "steps.csv")
+    comp = t["direction"] == "compress"
+    dec = t["direction"] == "decompress"
+    for cycle in (0, 1):
+        c = comp & (t["cycle"] == cycle)
+        d = dec & (t["cycle"] == cycle)
+        # compression ends at the first step at or above p_max, not before
+        assert t["pressure"][c][-1] >= 1.0 and np.all(t["pressure"][c][:-1] < 1.0)
+        # decompression starts below the turnaround and ends unjammed near P = 0
+        p = t["pressure"][d]
+        assert p[0] < t["pressure"][c][-1]
+        assert p[-1] < 1e-3 * t["pressure"][c][-1] or t["z"][d][-1] < 2.0
+        # the packing fraction falls as the walls open
+        assert np.all(np.diff(t["phi"][d]) < 0)
+        # slips happen on decompression, and onsets are at least the distinct contacts
+        assert t["slips_contacts"][d].sum() > 0
+        assert np.all(t["slips_onsets"][d] >= t["slips_contacts"][d])
+    assert set(t["measured"][t["cycle"] == 0]) == {0} and set(t["measured"][t["cycle"] == 1]) == {1}
+    # every converged step really is static
+    ok = t["converged"] == 1
+    assert np.all(t["force_residual"][ok] < 1e-3) and np.all(t["ke"][ok] < 1e-9)
+
+
+def test_run_directory_is_complete(reference):
+    assert (reference / "config.toml").exists() and (reference / "log.txt").exists()
+    meta = (reference / "meta.json").read_text()
+    assert '"granslip_version"' in meta and '"seeds": [\n    3\n  ]' in meta
+    cfg = config.load(reference / "config.toml")
+    assert cfg == tiny()
+    snaps = sorted((reference / "seeds" / "seed_3" / "snapshots").glob("*.contacts.dump"))
+    assert len(snaps) >= 4
+    frame = lammps.read_dump(snaps[0])[0]
+    assert {"id1", "id2", "fn", "ftx", "fty", "mufn", "truncated"} <= set(frame)
+    particles = lammps.read_dump(str(snaps[0]).replace(".contacts.", ".particles."))[0]
+    assert set(frame["id1"]) <= set(particles["id"])
+
+
+def test_same_seed_same_table(reference, tmp_path):
+    experiment.run(tiny(), tmp_path / "again", stream=open(os.devnull, "w"))
+    assert strip_time(tmp_path / "again" / "steps.csv") == strip_time(reference / "steps.csv")
+
+
+def test_existing_run_is_not_overwritten(reference):
+    with pytest.raises(FileExistsError, match="--resume"):
+        experiment.run(tiny(), reference)
+
+
+def _interrupted_run(tmp_path, sig, rows_before_signal):
+    cfgfile = tmp_path / "tiny.toml"
+    cfg = tiny(output={"checkpoint_seconds": 0.3})
+    cfgfile.write_text(config.dump(cfg))
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "granslip.cli", "run", str(cfgfile), "--out",
+                             str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    table = out / "seeds" / "seed_3" / "steps.csv"
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        if table.exists() and len(table.read_text().splitlines()) > rows_before_signal:
+            break
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    proc.wait(timeout=60)
+    assert proc.returncode != 0  # it really was interrupted
+    assert not (out / "seeds" / "seed_3" / "done").exists()
+    return out
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+def test_resume_after_interrupt_gives_same_numbers(reference, tmp_path, sig):
+    out = _interrupted_run(tmp_path, sig, rows_before_signal=25)
+    _, cursor = load_checkpoint(out / "seeds" / "seed_3" / "checkpoint.npz")
+    assert cursor["rows"] > 0
+    res = subprocess.run([sys.executable, "-m", "granslip.cli", "run", "--resume", str(out)],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert strip_time(out / "steps.csv") == strip_time(reference / "steps.csv")
+    assert "resumed" in (out / "log.txt").read_text()
+
+
+def test_corrupt_checkpoint_is_named(tmp_path):
+    out = _interrupted_run(tmp_path, signal.SIGKILL, rows_before_signal=25)
+    ck = out / "seeds" / "seed_3" / "checkpoint.npz"
+    ck.write_bytes(ck.read_bytes()[:100])
+    table_before = (out / "seeds" / "seed_3" / "steps.csv").read_text()
+    res = subprocess.run([sys.executable, "-m", "granslip.cli", "run", "--resume", str(out)],
+                         capture_output=True, text=True)
+    assert res.returncode == 2
+    assert "checkpoint" in res.stderr and "unreadable" in res.stderr and "Delete it" in res.stderr
+    # nothing already written was lost
+    assert (out / "seeds" / "seed_3" / "steps.csv").read_text() == table_before
