@@ -1,6 +1,9 @@
+import os
+
 import numpy as np
 import pytest
 
+from granslip import config
 from granslip.engine import Box, ContactLaw, Simulation, State
 from granslip.testing import lammps_ref
 
@@ -27,3 +30,46 @@ def make_sim():
     def make(state, pair, dt, **kw):
         return Simulation(state, ContactLaw.from_lammps(pair), dt, **kw)
     return make
+
+
+TINY = {
+    "seeds": [3],
+    "system": {"n": 120},
+    "protocol": {"p_max": 1.0, "compress_strain_step": 1e-3, "decompress_strain_step": 4e-4,
+                 "cycles": 2, "discard_cycles": 1},
+    "relax": {"max_steps": 60000, "check_every": 200},
+    "output": {"snapshot_every": 5, "checkpoint_seconds": 0.0, "report": False},
+}
+
+
+def tiny(**over):
+    """A 120-disk config whose two cycles run in seconds."""
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in TINY.items()}
+    for k, v in over.items():
+        if isinstance(v, dict):
+            data.setdefault(k, {}).update(v)
+        else:
+            data[k] = v
+    return config.from_dict(data)
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory):
+    """A real run of the tiny config (shared by the protocol and analysis tests)."""
+    from granslip.protocol import experiment
+
+    out = tmp_path_factory.mktemp("tiny") / "run"
+    with open(os.devnull, "w") as devnull:
+        experiment.run(tiny(), out, stream=devnull)
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_ensemble(tmp_path_factory):
+    """Three seeds of the tiny config: an ensemble of legs for the analysis."""
+    from granslip.protocol import experiment
+
+    out = tmp_path_factory.mktemp("tiny3") / "run"
+    with open(os.devnull, "w") as devnull:
+        experiment.run(tiny(seeds=[3, 4, 5]), out, stream=devnull)
+    return out

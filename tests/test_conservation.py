@@ -5,7 +5,6 @@ import pytest
 
 from granslip.engine import Box, ContactLaw, Simulation, State, measure
 
-
 LAW = ContactLaw("hooke", kn=1.0e3, kt=300.0, gamman=0.0, xmu=100.0)
 
 

@@ -10,34 +10,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import tiny
 
 from granslip import config
 from granslip.io import lammps
 from granslip.io.rundir import load_checkpoint, read_table
 from granslip.protocol import experiment
 
-TINY = {
-    "seeds": [3],
-    "system": {"n": 120},
-    "protocol": {"p_max": 1.0, "compress_strain_step": 1e-3, "decompress_strain_step": 4e-4,
-                 "cycles": 2, "discard_cycles": 1},
-    "relax": {"max_steps": 60000, "check_every": 200},
-    "output": {"snapshot_every": 5, "checkpoint_seconds": 0.0, "report": False},
-}
-
-
-def tiny(**over):
-    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in TINY.items()}
-    for k, v in over.items():
-        data.setdefault(k, {}).update(v)
-    return config.from_dict(data)
-
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory):
-    out = tmp_path_factory.mktemp("ref") / "run"
-    experiment.run(tiny(), out, stream=open(os.devnull, "w"))
-    return out
+def reference(tiny_run):
+    return tiny_run
 
 
 def strip_time(path):

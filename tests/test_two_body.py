@@ -4,11 +4,11 @@ import math
 
 import numpy as np
 import pytest
+from conftest import two_disks
 from scipy.integrate import solve_ivp
 from scipy.special import gamma as Gamma
 
 from granslip.engine import ContactLaw, Simulation
-from conftest import two_disks
 
 
 def collide(law: ContactLaw, dt: float, v_rel=1.0, m1=1.0, m2=1.0):

@@ -96,7 +96,9 @@ class Protocol(Strict):
                                           "decompression step")
     refine_below: float = Field(0.1, ge=0, le=1, description="below P = refine_below * "
                                 "Pmax the decompression step is multiplied by refine_factor")
-    refine_factor: float = Field(0.25, gt=0, le=1)
+    refine_factor: float = Field(
+        1.0, gt=0, le=1, description="1 keeps the step uniform; a smaller step makes more "
+        "steps, and each step has its own slips, so N_s depends on it")
     p_max: float | None = Field(2.18, gt=0, description="turn around at this pressure")
     strain_max: float | None = Field(None, gt=0, lt=0.9, description="or at this "
                                      "compressive strain (if p_max is not set)")
@@ -153,12 +155,13 @@ class Config(Strict):
     def _timestep(self):
         law = self.contact.law()
         bound = stable_timestep(law, self.integration.max_overlap)
+        default = default_timestep(law, self.integration.max_overlap)
         if self.integration.dt is not None and self.integration.dt > bound:
             raise ValueError(
                 f"integration.dt = {self.integration.dt:g} exceeds the stability bound "
                 f"{bound:.3g} set by contact.kn = {law.kn:g} at an overlap of "
                 f"integration.max_overlap = {self.integration.max_overlap:g}; use dt <= "
-                f"{bound:.3g} (or leave dt unset for {default_timestep(law, self.integration.max_overlap):.3g})")
+                f"{bound:.3g} (or leave dt unset for {default:.3g})")
         return self
 
     @property

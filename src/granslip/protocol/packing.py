@@ -142,7 +142,8 @@ def walled_packing(n: int, box=(57.0, 102.0), seed: int = 1, side_walls: str = "
     The box is ``box`` for N = 4000 (the paper's 57 x 102) with both sides scaled by
     sqrt(N / 4000). If that box would be denser than ``phi_init`` inside the walls (random
     disks cannot be separated there), its height is extended until the packing fraction is
-    ``phi_init``; the first compression steps bring it back. Wall particles have diameter ``wall_diameter`` and centre spacing
+    ``phi_init``; the first compression steps bring it back. Wall particles have diameter
+    ``wall_diameter`` and centre spacing
     ``wall_spacing * wall_diameter``; at the default 0.5 neighbouring wall disks overlap, so
     the wall surface is bumpy on the scale of a grain (bumps of about 0.07 a): rough enough
     that tangential forces, and friction, act at the walls, yet without pockets in which a

@@ -1,0 +1,96 @@
+r"""The fit :math:`\mathcal N_s/C = A\,[1 - (P/P_{\max})^x]` and the theory beside it.
+
+Theory (the paper): :math:`x = \zeta(d - d_s) = \nu (d - d_s)/\psi` with :math:`\nu = 1`,
+:math:`d = 2`, :math:`d_s = 1`, :math:`\psi = \alpha - 1` (:math:`\alpha` = 3/2 Hertz, 1 Hooke
+in the exponent of the normal force, :math:`F_n \propto \Delta^{\alpha}`; the paper writes
+:math:`\psi = \alpha - 1` for the exponent of the pair *potential*, :math:`\alpha` = 5/2 and 2),
+so x = 2/3 (Hertz) and 1 (Hooke), and :math:`A \approx N (P_{\max}/P_0)^x`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import curve_fit
+
+
+def model(p, a, x, p_max):
+    return a * (1.0 - (p / p_max) ** x)
+
+
+def theory_exponent(alpha_force: float, nu: float = 1.0, d: int = 2, d_s: float = 1.0):
+    psi = alpha_force  # psi = (potential exponent) - 1 = force exponent
+    return nu * (d - d_s) / psi
+
+
+def theory_amplitude(n: int, p_max: float, p0: float, x: float) -> float:
+    return n * (p_max / p0) ** x
+
+
+class PowerLawFit:
+    """Least-squares fit over a window of P/Pmax, with two kinds of interval.
+
+    ``ci``: from the fit covariance (weighted by the spread between legs where there is
+    one), +-1.96 sigma. The points of a cumulative curve are strongly correlated, which this
+    interval ignores, so it is too narrow (tested on synthetic data); ``boot_ci``: 2.5 and
+    97.5 percentiles over ``bootstrap`` resamplings
+    of the legs with replacement.
+    """
+
+    def __init__(self, window: tuple[float, float] = (0.0, 1.0), bootstrap: int = 200,
+                 seed: int = 0):
+        self.window = window
+        self.bootstrap = bootstrap
+        self.seed = seed
+
+    def _fit(self, p, y, sigma=None):
+        p_max = self.p_max
+
+        def f(pp, a, x):
+            return model(pp, a, x, p_max)
+
+        a0 = max(float(np.max(y)), 1e-12)
+        popt, pcov = curve_fit(f, p, y, p0=[a0, 0.7], sigma=sigma, absolute_sigma=False,
+                               bounds=([0.0, 1e-3], [np.inf, 20.0]), maxfev=20000)
+        return popt, pcov
+
+    def compute(self, p: np.ndarray, y: np.ndarray, p_max: float, spread=None,
+                per_leg: np.ndarray | None = None) -> PowerLawFit:
+        """Fit y(p); ``per_leg`` (legs x len(p)) enables the bootstrap over legs."""
+        self.p_max = float(p_max)
+        lo, hi = self.window
+        sel = (p >= lo * p_max) & (p <= hi * p_max) & (p < p_max)
+        self.p, self.y = p[sel], y[sel]
+        sigma = None
+        if spread is not None and np.all(spread[sel] > 0):
+            sigma = spread[sel]
+        popt, pcov = self._fit(self.p, self.y, sigma)
+        self.a, self.x = float(popt[0]), float(popt[1])
+        err = np.sqrt(np.diag(pcov))
+        self.a_err, self.x_err = float(err[0]), float(err[1])
+        self.a_ci = (self.a - 1.96 * self.a_err, self.a + 1.96 * self.a_err)
+        self.x_ci = (self.x - 1.96 * self.x_err, self.x + 1.96 * self.x_err)
+        self.a_boot_ci = self.x_boot_ci = (float("nan"), float("nan"))
+        if per_leg is not None and len(per_leg) > 1 and self.bootstrap > 0:
+            rng = np.random.default_rng(self.seed)
+            samples = []
+            for _ in range(self.bootstrap):
+                pick = rng.integers(0, len(per_leg), len(per_leg))
+                try:
+                    popt_b, _ = self._fit(self.p, per_leg[pick].mean(axis=0)[sel])
+                except RuntimeError:
+                    continue
+                samples.append(popt_b)
+            if samples:
+                s = np.array(samples)
+                self.a_boot_ci = tuple(float(v) for v in np.percentile(s[:, 0], [2.5, 97.5]))
+                self.x_boot_ci = tuple(float(v) for v in np.percentile(s[:, 1], [2.5, 97.5]))
+        return self
+
+    def predict(self, p):
+        return model(np.asarray(p), self.a, self.x, self.p_max)
+
+    def as_dict(self) -> dict:
+        return {"A": self.a, "x": self.x, "A_ci95_cov": list(self.a_ci),
+                "x_ci95_cov": list(self.x_ci), "A_ci95_bootstrap": list(self.a_boot_ci),
+                "x_ci95_bootstrap": list(self.x_boot_ci),
+                "window_p_over_pmax": list(self.window), "points": int(len(self.p))}

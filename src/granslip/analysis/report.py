@@ -1,0 +1,265 @@
+"""From run directories to figures, ``results.json`` and one self-contained ``report.html``.
+
+Python API::
+
+    from granslip.analysis.report import Analysis
+    a = Analysis(["runs/quick"]).compute()
+    a.fit.x, a.fit.a, a.results          # then read what you need
+    a.write("runs/quick/report")
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from granslip import __version__
+from granslip import config as config_mod
+from granslip.analysis import figures
+from granslip.analysis.fit import PowerLawFit, theory_amplitude, theory_exponent
+from granslip.analysis.slips import SlipCurve, decompression_legs
+from granslip.io import lammps
+from granslip.io.lammps import atomic_write_text
+from granslip.io.rundir import read_table
+
+PAPER = {
+    "hertz": {"x": 0.64, "A": 9200.0, "N": 4000, "p_max": 2.18, "x_theory": 0.66,
+              "A_theory": 6713.0},
+    "hooke": {"x": 0.97, "A": 15700.0, "N": 4000, "p_max": 5.7, "x_theory": 1.0,
+              "A_theory": 22762.0},
+}
+
+
+class Analysis:
+    """Slip statistics, fit and figures of one or more runs of the same system."""
+
+    def __init__(self, run_dirs, window=(0.0, 1.0), bootstrap: int = 200,
+                 count: str | None = None):
+        self.run_dirs = [Path(d) for d in run_dirs]
+        self.window = window
+        self.bootstrap = bootstrap
+        self.count = count
+
+    def compute(self) -> Analysis:
+        self.configs = [config_mod.load(d / "config.toml") for d in self.run_dirs]
+        cfg = self.cfg = self.configs[0]
+        for d, other in zip(self.run_dirs, self.configs):
+            if (other.system.n, other.contact.model) != (cfg.system.n, cfg.contact.model):
+                raise ValueError(f"{d}: a different system (N or contact law) than "
+                                 f"{self.run_dirs[0]}; report them separately")
+        self.count = self.count or cfg.slips.count
+        self.tables = [read_table(d / "steps.csv") for d in self.run_dirs]
+        legs = []
+        for d, t in zip(self.run_dirs, self.tables):
+            legs += decompression_legs(t, self.count, run=str(d))
+        self.legs = legs
+        self.curve = SlipCurve().compute(legs)
+        c = self.curve
+        self.fit = PowerLawFit(self.window, self.bootstrap).compute(
+            c.pressure, c.ns, c.p_max, spread=c.ns_spread, per_leg=c.per_leg)
+        law = cfg.contact.law()
+        self.x_theory = theory_exponent(law.alpha)
+        self.fit_theory_x = _fit_fixed_x(c, self.x_theory)
+        self.density = c.density()
+        n = cfg.system.n
+        self.results = {
+            "granslip_version": __version__,
+            "runs": [str(d) for d in self.run_dirs],
+            "N": n, "contact_model": cfg.contact.model, "mu": cfg.contact.xmu,
+            "kn": cfg.contact.kn, "P0": law.p0, "seeds": [list(c_.seeds) for c_ in
+                                                          self.configs],
+            "legs": c.n_legs, "P_max": c.p_max, "P_max_over_P0": c.p_max / law.p0,
+            "C": c.c,
+            "definitions": {
+                "slip_count": self.count,
+                "slip_count_meaning": config_mod.Slips.model_fields["count"].description,
+                "C": "mean number of decompression steps per leg",
+                "N_s": "cumulative slips from P_max down to P, averaged over legs",
+                "fit": "N_s/C = A [1 - (P/P_max)^x], least squares on the leg-mean curve "
+                       "weighted by the leg-to-leg spread",
+                "P0": "pressure scale kn a^(alpha-1) with a = 1, i.e. P0 = kn",
+                "decompress_strain_step": cfg.protocol.decompress_strain_step,
+                "relaxation": cfg.relax.model_dump(),
+            },
+            "fit": {**self.fit.as_dict(), "A_over_C": self.fit.a / c.c},
+            "fit_at_theory_x": {"x": self.x_theory, "A": self.fit_theory_x.a,
+                                "A_over_C": self.fit_theory_x.a / c.c},
+            "theory": {
+                "x": self.x_theory, "nu": 1.0, "d": 2, "d_s": 1.0, "psi": law.alpha,
+                "A_with_P0_kn": theory_amplitude(n, c.p_max, law.p0, self.x_theory),
+                "A_with_P0_1": theory_amplitude(n, c.p_max, 1.0, self.x_theory),
+            },
+            "paper": PAPER[cfg.contact.model],
+        }
+        return self
+
+    # -- figures ----------------------------------------------------------------------------
+    def figures(self) -> dict[str, plt.Figure]:
+        table = _join(self.tables)
+        figs = {
+            "hysteresis": figures.hysteresis(table),
+            "cumulative_slips": figures.cumulative(self.curve, self.fit, self.fit_theory_x,
+                                                   f"{self.curve.c:.1f} steps per leg"),
+            "slip_density": figures.density(*self.density, self.fit.x, self.x_theory),
+            "isostaticity": figures.isostaticity(self.legs, self.cfg.system.n),
+        }
+        snaps = self.snapshots()
+        if snaps:
+            samples = []
+            for p, part, con in snaps:
+                free = con["truncated"] >= 0  # all contacts
+                wall_ids = set(part["id"][part["type"] >= 3].astype(int))
+                keep = free & ~np.isin(con["id1"].astype(int), list(wall_ids)) & ~np.isin(
+                    con["id2"].astype(int), list(wall_ids))
+                ft = np.hypot(con["ftx"][keep], con["fty"][keep])
+                fn = np.abs(con["fn"][keep])
+                samples.append((p, (ft - self.cfg.contact.xmu * fn) / max(fn.mean(), 1e-300)))
+            figs["coulomb_pdf"] = figures.coulomb_pdf(samples)
+            p, part, con = snaps[len(snaps) // 2]
+            figs["force_chains"] = figures.force_chains(
+                part, con, f"P = {p:.3g} (decompression); red: slipped in this step")
+        return figs
+
+    def snapshots(self, targets=(0.9, 0.3, 0.05)) -> list[tuple[float, dict, dict]]:
+        """Contact snapshots of the first measured decompression leg nearest to the target
+        pressures (fractions of Pmax)."""
+        if not self.legs:
+            return []
+        leg = self.legs[0]
+        run = Path(leg["run"])
+        t = self.tables[self.run_dirs.index(run)]
+        m = ((t["seed"] == leg["seed"]) & (t["cycle"] == leg["cycle"])
+             & (t["direction"] == "decompress") & (t["snapshot"] != ""))
+        if not m.any():
+            return []
+        ps, names = t["pressure"][m], t["snapshot"][m]
+        chosen = []
+        for f in targets:
+            k = int(np.argmin(np.abs(ps - f * leg["p_max"])))
+            if names[k] not in [c[0] for c in chosen]:
+                chosen.append((names[k], ps[k]))
+        out = []
+        sdir = run / "seeds" / f"seed_{leg['seed']}" / "snapshots"
+        for name, p in chosen:
+            part = lammps.read_dump(sdir / f"{name}.particles.dump")[0]
+            con = lammps.read_dump(sdir / f"{name}.contacts.dump")[0]
+            out.append((float(p), part, con))
+        return out
+
+    # -- output -----------------------------------------------------------------------------
+    def write(self, out) -> Path:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        figs = self.figures()
+        png = {}
+        for name, fig in figs.items():
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=130)
+            (out / f"{name}.png").write_bytes(buf.getvalue())
+            fig.savefig(out / f"{name}.pdf")
+            png[name] = base64.b64encode(buf.getvalue()).decode()
+            plt.close(fig)
+        atomic_write_text(out / "results.json", json.dumps(self.results, indent=2,
+                                                           default=float) + "\n")
+        atomic_write_text(out / "report.html", self._html(png))
+        return out / "report.html"
+
+    def _html(self, png: dict[str, str]) -> str:
+        r = self.results
+        f = r["fit"]
+        th = r["theory"]
+        paper = r["paper"]
+
+        def ci(v):
+            return f"[{v[0]:.4g}, {v[1]:.4g}]"
+
+        rows = [
+            ("exponent x", f"{f['x']:.3f}", ci(f["x_ci95_cov"]), ci(f["x_ci95_bootstrap"]),
+             f"{th['x']:.3f}", f"{paper['x']}"),
+            ("amplitude A (N_s/C)", f"{f['A_over_C']:.4g}", ci(np.array(f["A_ci95_cov"]) /
+                                                              r["C"]),
+             ci(np.array(f["A_ci95_bootstrap"]) / r["C"]),
+             f"{th['A_with_P0_kn']:.4g} (P0 = kn); {th['A_with_P0_1']:.4g} (P0 = 1)",
+             f"{paper['A']:g} (N = {paper['N']}, Pmax = {paper['p_max']})"),
+        ]
+        table = "".join(f"<tr>{''.join(f'<td>{html.escape(str(c))}</td>' for c in row)}</tr>"
+                        for row in rows)
+        captions = {
+            "hysteresis": "Hysteresis loop P(φ): compression blue, decompression red.",
+            "cumulative_slips": "Cumulative slips N_s/C with the leg-to-leg spread, the fit "
+                                "and the theory exponent; right: N_s per leg and mean.",
+            "slip_density": "Slip density n(P) = −dN_s/dP (log–log) with P^(x−1), and its "
+                            "local slope: a drifting slope is an exponent that changes "
+                            "with P.",
+            "coulomb_pdf": "pdf of F_t − μF_n (over ⟨F_n⟩) at several pressures of one "
+                           "decompression leg.",
+            "force_chains": "Force chains: line width ∝ F_n; red contacts slipped during "
+                            "the step's relaxation.",
+            "isostaticity": "Mobilized fraction and Z against P, and Z against n_m with the "
+                            "generalized isostaticity line Z = d + 1 + 2n_m/d.",
+        }
+        imgs = "".join(
+            f"<figure><img src='data:image/png;base64,{b64}' alt='{name}'>"
+            f"<figcaption>{html.escape(captions.get(name, name))}</figcaption></figure>"
+            for name, b64 in png.items())
+        cfg_text = html.escape(config_mod.dump(self.cfg))
+        return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>granslip report</title>
+<style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto;color:#222}}
+table{{border-collapse:collapse}}td,th{{border:1px solid #bbb;padding:4px 8px}}
+img{{max-width:100%}}figure{{margin:1.5em 0}}pre{{background:#f4f4f4;padding:1em;
+overflow:auto;font-size:80%}}</style></head><body>
+<h1>Frictional slips on decompression</h1>
+<p>N = {r['N']} disks, {r['contact_model']} contacts, μ = {r['mu']}, kn = {r['kn']:g}
+(P0 = {r['P0']:g}); {r['legs']} measured decompression legs; mean P<sub>max</sub> =
+{r['P_max']:.4g} (P<sub>max</sub>/P0 = {r['P_max_over_P0']:.3g}); C = {r['C']:.1f}
+steps per leg; slips counted as <b>{html.escape(r['definitions']['slip_count'])}</b>
+({html.escape(r['definitions']['slip_count_meaning'])}). granslip {r['granslip_version']}.</p>
+<h2>Fit against theory</h2>
+<p>N_s/C = A [1 − (P/P<sub>max</sub>)<sup>x</sup>], fitted for P/P<sub>max</sub> in
+{r['fit']['window_p_over_pmax']}; intervals are 95%.</p>
+<table><tr><th></th><th>granslip</th>
+<th>CI (covariance; ignores the correlation of cumulative points, too narrow)</th>
+<th>CI (bootstrap over legs)</th>
+<th>theory</th><th>paper</th></tr>{table}</table>
+<p>With x fixed at the theory value {r['fit_at_theory_x']['x']:.3f}, the fitted amplitude is
+A/C = {r['fit_at_theory_x']['A_over_C']:.4g}.</p>
+{imgs}
+<h2>Configuration</h2><pre>{cfg_text}</pre>
+<p>Runs: {html.escape(', '.join(r['runs']))}</p>
+</body></html>
+"""
+
+
+def _fit_fixed_x(curve: SlipCurve, x: float) -> PowerLawFit:
+    """One-parameter least squares for A at the theory exponent."""
+    basis = 1.0 - (curve.pressure / curve.p_max) ** x
+    a = float(np.dot(basis, curve.ns) / np.dot(basis, basis))
+    fit = PowerLawFit()
+    fit.p_max, fit.a, fit.x = curve.p_max, a, x
+    return fit
+
+
+def _join(tables: list[dict]) -> dict:
+    keys = tables[0].keys()
+    joined = {k: np.concatenate([t[k] for t in tables]) for k in keys}
+    # seeds from different runs stay apart
+    offset = 0
+    seeds = []
+    for t in tables:
+        seeds.append(t["seed"] + offset)
+        offset += int(t["seed"].max()) + 1
+    joined["seed"] = np.concatenate(seeds)
+    return joined
+
+
+def write_report(run_dirs, out=None) -> Path:
+    run_dirs = [Path(d) for d in run_dirs]
+    out = Path(out) if out else run_dirs[0] / "report"
+    return Analysis(run_dirs).compute().write(out)

@@ -1,0 +1,130 @@
+"""Analysis: the fit recovers known parameters; figures carry the right content."""
+
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from matplotlib.collections import LineCollection, PatchCollection
+
+from granslip.analysis import figures
+from granslip.analysis.fit import PowerLawFit, theory_exponent
+from granslip.analysis.report import Analysis
+from granslip.analysis.slips import SlipCurve, decompression_legs
+from granslip.io.rundir import read_table
+
+
+def synthetic_legs(a, x, p_max=2.0, legs=10, steps=60, seed=0):
+    """Legs whose expected cumulative slips are A [1 - (P/Pmax)^x]; each step's count is
+    Poisson distributed, and Pmax varies by 2% between legs."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(legs):
+        pmx = p_max * (1 + 0.02 * rng.normal())
+        p = np.linspace(pmx, 0.0, steps + 1)[1:]
+        expected = np.diff(np.concatenate([[0.0], a * (1 - (p / pmx) ** x)]))
+        slips = rng.poisson(expected).astype(float)
+        out.append({"run": "", "seed": k, "cycle": 2, "p_max": pmx, "pressure": p,
+                    "slips": slips, "cumulative": np.cumsum(slips), "steps": steps})
+    return out
+
+
+@pytest.mark.parametrize("a, x", [(9200.0, 0.64), (15700.0, 0.97), (3000.0, 0.4)])
+def test_fit_recovers_known_parameters(a, x):
+    curve = SlipCurve().compute(synthetic_legs(a, x))
+    fit = PowerLawFit(bootstrap=100).compute(curve.pressure, curve.ns, curve.p_max,
+                                             spread=curve.ns_spread, per_leg=curve.per_leg)
+    assert fit.x == pytest.approx(x, abs=0.03)
+    assert fit.a == pytest.approx(a, rel=0.03)
+    # the bootstrap over legs is the honest interval: it covers the truth
+    assert fit.x_boot_ci[0] < x < fit.x_boot_ci[1]
+    assert fit.a_boot_ci[0] < a < fit.a_boot_ci[1]
+    # the covariance interval treats the (correlated) points of a cumulative curve as
+    # independent and is narrower; the report says so
+    assert fit.x_ci[1] - fit.x_ci[0] < fit.x_boot_ci[1] - fit.x_boot_ci[0]
+
+
+def test_fit_distinguishes_exponents():
+    """Data made with x = 1 must not be fitted as the Hertz exponent."""
+    curve = SlipCurve().compute(synthetic_legs(5000.0, 1.0))
+    fit = PowerLawFit(bootstrap=0).compute(curve.pressure, curve.ns, curve.p_max)
+    assert not (fit.x_ci[0] < 2 / 3 < fit.x_ci[1])
+
+
+def test_theory_exponents():
+    assert theory_exponent(1.5) == pytest.approx(2 / 3)
+    assert theory_exponent(1.0) == pytest.approx(1.0)
+
+
+def test_cumulative_counts_follow_the_table(tiny_run):
+    t = read_table(tiny_run / "steps.csv")
+    legs = decompression_legs(t, "contacts")
+    assert len(legs) == 1 and legs[0]["cycle"] == 1  # cycle 0 is conditioning
+    dec = (t["direction"] == "decompress") & (t["cycle"] == 1)
+    assert legs[0]["cumulative"][-1] == t["slips_contacts"][dec].sum()
+    onsets = decompression_legs(t, "onsets")[0]
+    assert onsets["cumulative"][-1] == t["slips_onsets"][dec].sum()
+
+
+@pytest.fixture(scope="module")
+def analysis(tiny_ensemble):
+    return Analysis([tiny_ensemble], bootstrap=50).compute()
+
+
+def test_figures_have_their_content(analysis):
+    figs = analysis.figures()
+    assert set(figs) == {"hysteresis", "cumulative_slips", "slip_density", "isostaticity",
+                         "coulomb_pdf", "force_chains"}
+    # hysteresis: one curve per leg (3 seeds x 2 cycles x 2 directions), two colours
+    ax = figs["hysteresis"].axes[0]
+    assert len(ax.lines) == 12
+    assert {ln.get_color() for ln in ax.lines} == {figures.COMPRESS, figures.DECOMPRESS}
+    assert "phi" in ax.get_xlabel() and ax.get_ylabel().startswith("pressure")
+    # cumulative: data with error bars, the fit and the theory; per-leg panel
+    ax, ax2 = figs["cumulative_slips"].axes
+    assert len(ax.containers) == 1 and len(ax.get_legend().get_texts()) == 3
+    assert len(ax2.lines) == analysis.curve.n_legs + 1 == 4
+    # density on log-log axes, and its local slope
+    ax, ax2 = figs["slip_density"].axes
+    assert ax.get_xscale() == ax.get_yscale() == "log"
+    assert len(ax2.lines) >= 1
+    # pdf at two or more pressures
+    assert len(figs["coulomb_pdf"].axes[0].lines) >= 2
+    # force chains: every particle of the snapshot drawn, contacts split by slip state
+    ax = figs["force_chains"].axes[0]
+    disks = [c for c in ax.collections if isinstance(c, PatchCollection)]
+    lines = [c for c in ax.collections if isinstance(c, LineCollection)]
+    _, part, con = analysis.snapshots()[len(analysis.snapshots()) // 2]
+    assert len(disks) == 1 and len(disks[0].get_paths()) == len(part["id"])
+    assert len(lines) == 2
+    assert sum(len(c.get_segments()) for c in lines) == len(con["id1"])
+    assert len(figs["isostaticity"].axes) == 3
+
+
+def test_report_is_self_contained(analysis, tmp_path):
+    path = analysis.write(tmp_path / "report")
+    text = path.read_text()
+    assert "data:image/png;base64," in text and "src='http" not in text
+    assert text.count("<img") == 6
+    res = json.loads((tmp_path / "report" / "results.json").read_text())
+    assert res["legs"] == 3 and res["N"] == 120
+    assert res["theory"]["x"] == pytest.approx(2 / 3)
+    assert res["fit"]["x_ci95_cov"][0] <= res["fit"]["x"] <= res["fit"]["x_ci95_cov"][1]
+    for name in ("hysteresis", "force_chains"):
+        assert (tmp_path / "report" / f"{name}.pdf").stat().st_size > 1000
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="headless Chromium not installed")
+def test_report_renders_in_chromium(analysis, tmp_path):
+    path = analysis.write(tmp_path / "report")
+    shot = tmp_path / "shot.png"
+    subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu",
+                    "--disable-background-networking", "--disable-component-update",
+                    "--no-first-run", f"--user-data-dir={tmp_path / 'chrome'}",
+                    f"--screenshot={shot}", "--window-size=1000,3000", path.as_uri()],
+                   check=True, capture_output=True, timeout=120)
+    from matplotlib.image import imread
+    img = imread(shot)
+    assert img.shape[0] >= 2000
+    assert img[..., :3].std() > 0.05  # not a blank page
