@@ -150,7 +150,7 @@ class ContactLaw:
         return s + (" limit_damping" if self.limit_damping else "")
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius, mass, wall,
                law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out):
     """Evaluate pairs p0..p1-1, adding forces and torques into ``out`` (N, 3).
@@ -212,7 +212,7 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
         if mode == MODE_STEP:
             s1 += vtr1 * dt
             s2 += vtr2 * dt
-        shrmag = math.sqrt(s1 * s1 + s2 * s2)
+        shrmag2 = s1 * s1 + s2 * s2  # LAMMPS' shrmag is only tested against zero
         if mode == MODE_STEP:
             rsht = (s1 * delx + s2 * dely) * rsqinv
             s1 -= rsht * delx
@@ -223,11 +223,12 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
         else:
             fs1 = -(kt * s1 + meff * gammat * vtr1)
             fs2 = -(kt * s2 + meff * gammat * vtr2)
-        fs = math.sqrt(fs1 * fs1 + fs2 * fs2)
+        fs2sq = fs1 * fs1 + fs2 * fs2
         fn = xmu * abs(ccel * r)
-        truncated = fs > fn
+        truncated = fs2sq > fn * fn  # |F_t| > mu |F_n|; the root only when truncating
         if truncated:
-            if shrmag != 0.0 and kt > 0.0:  # kt = 0 only with xmu = 0 (validated)
+            fs = math.sqrt(fs2sq)
+            if shrmag2 != 0.0 and kt > 0.0:  # kt = 0 only with xmu = 0 (validated)
                 dv1 = meff * gammat * vtr1 / kt
                 dv2 = meff * gammat * vtr2 / kt
                 s1 = (fn / fs) * (s1 + dv1) - dv1
