@@ -3,7 +3,8 @@
     python benchmarks/engine.py [--sizes 1000 4000 16000 64000] [--steps 2000]
 
 For each N: a packing at phi = 0.85 (Z about 4), small random velocities, viscous damping;
-the same data file runs in granslip (1 and 2 threads) and LAMMPS (1 and 2 MPI ranks).
+the same data file runs in granslip (1 and 2 threads) and LAMMPS (1 and 2 MPI ranks), best
+of three runs each.
 Prints particle-steps per second and the ratio to LAMMPS on one rank, and the bytes per
 particle of granslip's state (contact history included).
 """
@@ -11,6 +12,7 @@ particle of granslip's state (contact history included).
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import tempfile
 import time
@@ -28,6 +30,7 @@ PAIRS = {
     "hooke": "gran/hooke/history 2e3 NULL 5 NULL 0.5 1",
 }
 DT, VISCOUS, SKIN = 1e-3, 0.1, 0.3
+REPEATS = 3  # best of three, for granslip and LAMMPS alike
 
 
 def state_bytes(st) -> int:
@@ -43,10 +46,12 @@ def granslip_rate(datafile, pair, steps, threads):
     sim = Simulation(st, ContactLaw.from_lammps(pair), DT, skin=SKIN, viscous=VISCOUS,
                      threads=threads)
     sim.run(50)  # compile (cached after the first call) and settle
-    t0 = time.perf_counter()
-    sim.run(steps)
-    wall = time.perf_counter() - t0
-    return st.n * steps / wall, state_bytes(st) / st.n
+    best = float("inf")
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        sim.run(steps)
+        best = min(best, time.perf_counter() - t0)
+    return st.n * steps / best, state_bytes(st) / st.n
 
 
 def lammps_rate(workdir, datafile, pair, steps, ranks):
@@ -59,10 +64,14 @@ def lammps_rate(workdir, datafile, pair, steps, ranks):
     return n * steps / wall
 
 
+def best_lammps_rate(workdir, datafile, pair, steps, ranks):
+    return max(lammps_rate(workdir, datafile, pair, steps, ranks) for _ in range(REPEATS))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 4000, 16000, 64000])
-    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--steps", type=int, default=2000, help="timesteps at N = 4000")
     ap.add_argument("--models", nargs="+", default=["hertz", "hooke"])
     args = ap.parse_args()
     have_lammps = lammps_ref.available()
@@ -74,13 +83,13 @@ def main() -> None:
             st.v[:] = rng.normal(0, 0.01, st.v.shape)
             data = Path(tmp) / f"data{n}.lmp"
             lammps.write_data(data, st)
-            steps = max(200, args.steps * 4000 // max(n, 4000))
+            steps = max(500, args.steps * 4000 // n)  # about the same work per size
             for model in args.models:
                 pair = PAIRS[model]
                 g1, bpp = granslip_rate(data, pair, steps, 1)
                 g2, _ = granslip_rate(data, pair, steps, 2)
-                l1 = lammps_rate(tmp, data, pair, steps, 1) if have_lammps else float("nan")
-                l2 = lammps_rate(tmp, data, pair, steps, 2) if have_lammps else float("nan")
+                l1 = best_lammps_rate(tmp, data, pair, steps, 1) if have_lammps else math.nan
+                l2 = best_lammps_rate(tmp, data, pair, steps, 2) if have_lammps else math.nan
                 rows.append((n, model, steps, g1, g2, l1, l2, bpp))
                 print_row(rows[-1], header=len(rows) == 1, flush=True)
 

@@ -71,10 +71,23 @@ class Integration(Strict):
 
 
 class Relax(Strict):
-    method: Literal["damped"] = Field("damped", description="relaxation to static "
-                                      "equilibrium: damped dynamics with global viscous "
-                                      "damping (the paper's method)")
-    viscous: float = Field(0.5, gt=0, description="global viscous damping gamma_v")
+    method: Literal["damped", "fire"] = Field(
+        "damped", description="relaxation to static equilibrium: 'damped' = dynamics with "
+        "global viscous damping (the paper's method); 'fire' = FIRE with rotations, see "
+        "granslip.engine.fire")
+    viscous: float = Field(0.5, gt=0, description="global viscous damping gamma_v (damped)")
+    adaptive_dt: bool = Field(False, description="damped: set the timestep of each "
+                              "relaxation from the current largest overlap (dt_fraction of "
+                              "its contact time), never below integration.dt")
+    dt_fraction: float = Field(0.1, gt=0, le=0.3, description="largest timestep as a "
+                               "fraction of the contact time at the current largest overlap "
+                               "(fire, and damped with adaptive_dt)")
+    fire_n_delay: int = Field(5, ge=0, description="FIRE: steps of positive power before "
+                              "the timestep grows")
+    fire_f_inc: float = Field(1.1, gt=1, le=2)
+    fire_f_dec: float = Field(0.5, gt=0, lt=1)
+    fire_alpha0: float = Field(0.1, gt=0, lt=1)
+    fire_f_alpha: float = Field(0.99, gt=0, lt=1)
     check_every: int = Field(250, ge=1, description="timesteps between convergence checks")
     max_steps: int = Field(200_000, ge=1, description="timestep budget of one relaxation")
     ke_tol: float = Field(1e-9, gt=0, description="translational kinetic energy per free "

@@ -25,6 +25,7 @@ from granslip.protocol.packing import Walls, walled_packing
 from granslip.protocol.quasistatic import (
     COLUMNS,
     Leg,
+    Relaxer,
     apply_strain,
     check_overlaps,
     measure_packing,
@@ -122,6 +123,7 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
         rd.log(f"seed {seed}: prepared {cfg.system.n} disks, {int((state.wall >= 0).sum())} "
                f"wall particles, phi = {measure.packing_fraction(state, walls.area):.4f}")
     sim.force_evaluations = cur["force_evaluations"]
+    relaxer = Relaxer(sim, cfg)
     last_ckpt = time.perf_counter()
 
     def checkpoint():
@@ -144,13 +146,13 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
                 apply_strain(state, walls, pc.compress_strain_step, pc.strain_mode,
                              pc.moving_walls)
                 # below jamming there is no static state to wait for: move on
-                res = relax(sim, walls, cfg, pc.p_floor * (pc.p_max or 0.0) or None)
+                res = relax(sim, walls, cfg, pc.p_floor * (pc.p_max or 0.0) or None, relaxer)
             else:
                 step = pc.decompress_strain_step
                 if cur["p_last"] < pc.refine_below * cur["p_turn"]:
                     step *= pc.refine_factor
                 apply_strain(state, walls, -step, pc.strain_mode, pc.moving_walls)
-                res = relax(sim, walls, cfg, pc.p_floor * cur["p_turn"])
+                res = relax(sim, walls, cfg, pc.p_floor * cur["p_turn"], relaxer)
             check_overlaps(sim, cfg.integration.max_overlap)
             meas = measure_packing(sim, walls, cfg)
             p = meas["pressure"]

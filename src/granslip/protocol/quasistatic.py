@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granslip.engine import measure
+from granslip.engine.fire import Fire
 from granslip.engine.simulation import Simulation
 from granslip.protocol.packing import TOP, Walls
 
@@ -84,7 +85,39 @@ def measure_packing(sim: Simulation, walls: Walls, cfg) -> dict:
     }
 
 
-def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None) -> RelaxResult:
+class Relaxer:
+    """The dynamics that relax a strain step: damped MD or FIRE (``relax.method``)."""
+
+    def __init__(self, sim: Simulation, cfg):
+        self.sim = sim
+        self.cfg = cfg
+        self.base_dt = sim.dt
+        rc = cfg.relax
+        self.fire = None
+        if rc.method == "fire":
+            self.fire = Fire(sim, rc.dt_fraction, rc.fire_n_delay, rc.fire_f_inc,
+                             rc.fire_f_dec, rc.fire_alpha0, rc.fire_f_alpha)
+
+    def start(self) -> None:
+        if self.fire is not None:
+            self.fire.restart()
+        elif self.cfg.relax.adaptive_dt:
+            self.adapt_timestep()
+
+    def adapt_timestep(self) -> None:
+        """Damped dynamics with the timestep of the current stiffest contact."""
+        probe = Fire(self.sim, self.cfg.relax.dt_fraction)
+        self.sim.dt = max(self.base_dt, probe.dt_max())
+
+    def run(self, nsteps: int) -> None:
+        if self.fire is not None:
+            self.fire.run(nsteps)
+        else:
+            self.sim.run(nsteps)
+
+
+def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
+          relaxer: Relaxer | None = None) -> RelaxResult:
     """Damped dynamics until static equilibrium (or the budget, or unjamming).
 
     Converged when, at a check, the translational kinetic energy per free particle is below
@@ -95,12 +128,14 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None) -> RelaxRes
     """
     rc = cfg.relax
     st = sim.state
+    relaxer = relaxer or Relaxer(sim, cfg)
+    relaxer.start()
     steps = 0
     nfree = int((st.wall < 0).sum())
     ke = fres = tres = math.inf
     while steps < rc.max_steps:
         n = min(rc.check_every, rc.max_steps - steps)
-        sim.run(n)
+        relaxer.run(n)
         steps += n
         con = measure.contacts(sim)
         _, contact_ft = sim.contact_forces()

@@ -1,0 +1,155 @@
+r"""FIRE for frictional disks: fast relaxation that keeps the contact physics.
+
+FIRE (Bitzek et al., PRL 97, 170201, 2006) is damped dynamics whose velocities are steered
+along the force while the power :math:`\mathcal P = \sum_i (\mathbf F_i\cdot\mathbf v_i +
+\tau_i\omega_i) > 0`, with a timestep that grows while it stays positive, and a full stop
+(v = omega = 0, dt shrinks) when it turns negative. For frictional disks:
+
+* rotation is a degree of freedom of its own: spins are integrated and steered like
+  velocities, with :math:`\omega \bar R` and :math:`\tau/\bar R` (mean radius
+  :math:`\bar R`) as the velocity and force components, so both carry the same units;
+* the contact forces are the engine's, unchanged: the shear history is incremented by
+  :math:`\mathbf v_t\,dt` along the actual path and Coulomb-truncated at every step, so the
+  slips of a FIRE relaxation are counted exactly as in damped dynamics (the path, and so the
+  history, is not that of damped dynamics: `benchmarks/relaxation.py` measures the effect);
+* there is no energy to minimise (the Mindlin spring is not conservative), so convergence is
+  judged on the force and torque residuals, as for damped dynamics;
+* the largest timestep follows the stiffest contact: ``dt_max = dt_fraction * t_c`` with
+  :math:`t_c` the two-disk contact time at the current largest overlap (Hertz contacts soften
+  as overlaps shrink, so the step grows on decompression).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from granslip.engine.contact import EMPTY_REC, MODE_STEP, pair_forces
+from granslip.engine.integrate import initial_integrate
+
+# FIRE state vector (kept between calls so that a rebuild or a check does not reset it)
+DT, ALPHA, NPOS = 0, 1, 2
+
+
+@nb.njit(cache=True)
+def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_delay, f_inc,
+               f_dec, alpha0, f_alpha, dt_min):
+    """Second half kick, then FIRE's mixing and timestep control. Returns the dt used."""
+    dtf = 0.5 * dt
+    power = 0.0
+    vnorm2 = 0.0
+    fnorm2 = 0.0
+    for i in range(v.shape[0]):
+        if wall[i] < 0:
+            dtfm = dtf / mass[i]
+            v[i, 0] += dtfm * ft[i, 0]
+            v[i, 1] += dtfm * ft[i, 1]
+            omega[i] += (dtf / moment[i]) * ft[i, 2]
+            power += ft[i, 0] * v[i, 0] + ft[i, 1] * v[i, 1] + ft[i, 2] * omega[i]
+            vnorm2 += v[i, 0] ** 2 + v[i, 1] ** 2 + (omega[i] * rbar) ** 2
+            fnorm2 += ft[i, 0] ** 2 + ft[i, 1] ** 2 + (ft[i, 2] / rbar) ** 2
+    alpha = state[ALPHA]
+    if power > 0.0:
+        if fnorm2 > 0.0:
+            scale = alpha * math.sqrt(vnorm2 / fnorm2)
+            for i in range(v.shape[0]):
+                if wall[i] < 0:
+                    v[i, 0] = (1.0 - alpha) * v[i, 0] + scale * ft[i, 0]
+                    v[i, 1] = (1.0 - alpha) * v[i, 1] + scale * ft[i, 1]
+                    omega[i] = (1.0 - alpha) * omega[i] + scale * ft[i, 2] / (rbar * rbar)
+        state[NPOS] += 1
+        if state[NPOS] > n_delay:
+            state[DT] = min(state[DT] * f_inc, dt_max)
+            state[ALPHA] = alpha * f_alpha
+    else:
+        state[NPOS] = 0
+        state[DT] = max(state[DT] * f_dec, dt_min)
+        state[ALPHA] = alpha0
+        for i in range(v.shape[0]):
+            if wall[i] < 0:
+                v[i, 0] = 0.0
+                v[i, 1] = 0.0
+                omega[i] = 0.0
+    return dt
+
+
+@nb.njit(cache=True)
+def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x, v, omega,
+             ft, radius, mass, moment, wall, x_build, pi, pj, shift, shear, flags, onsets, law,
+             kn, kt, gamman, gammat, xmu, limit_damping, nchunk, buf, rec):
+    """Up to ``nsteps`` FIRE steps. Returns (steps done, rebuild needed, time advanced)."""
+    dt_max, n_delay, f_inc, f_dec, alpha0, f_alpha, dt_min = (
+        params[0], params[1], params[2], params[3], params[4], params[5], params[6])
+    elapsed = 0.0
+    for s in range(nsteps):
+        dt = fire_state[DT]
+        if not (s == 0 and resume_at_force):
+            maxd2 = initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build)
+            if maxd2 > half_skin_sq:
+                return s, True, elapsed
+        pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
+                    mass, wall, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, MODE_STEP,
+                    rec, ft)
+        elapsed += _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, fire_state, dt_max,
+                              n_delay, f_inc, f_dec, alpha0, f_alpha, dt_min)
+    return nsteps, False, elapsed
+
+
+class Fire:
+    """FIRE relaxation of a `Simulation`'s state (its contact law, skin and threads).
+
+    Parameters follow Bitzek et al.: ``n_delay`` steps of positive power before the step
+    grows by ``f_inc``, ``f_dec`` on a stop, mixing ``alpha0`` decaying by ``f_alpha``;
+    ``dt_fraction`` sets the largest step as a fraction of the current contact time.
+    """
+
+    def __init__(self, sim, dt_fraction: float = 0.1, n_delay: int = 5, f_inc: float = 1.1,
+                 f_dec: float = 0.5, alpha0: float = 0.1, f_alpha: float = 0.99):
+        self.sim = sim
+        self.dt_fraction = dt_fraction
+        self.n_delay, self.f_inc, self.f_dec = n_delay, f_inc, f_dec
+        self.alpha0, self.f_alpha = alpha0, f_alpha
+        self.state = np.array([sim.dt, alpha0, 0.0])
+
+    def restart(self) -> None:
+        """A new relaxation (after a strain step): start from the base step and full
+        mixing."""
+        self.state[:] = [self.sim.dt, self.alpha0, 0.0]
+
+    def dt_max(self) -> float:
+        from granslip.config import contact_time
+
+        st = self.sim.state
+        c = st.contacts
+        d = st.x[c.i] - (st.x[c.j] + c.shift)
+        ov = st.radius[c.i] + st.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
+        worst = max(float(ov.max(initial=0.0)), 1e-6)
+        m = float(st.mass[st.wall < 0].min())
+        return max(self.dt_fraction * contact_time(self.sim.law, worst, m), self.sim.dt)
+
+    def run(self, nsteps: int) -> None:
+        sim = self.sim
+        if not sim._ready:
+            sim.setup()
+        s = sim.state
+        params = np.array([self.dt_max(), self.n_delay, self.f_inc, self.f_dec, self.alpha0,
+                           self.f_alpha, 0.02 * sim.dt])
+        free = s.wall < 0
+        rbar = float(s.radius[free].mean())
+        half_skin_sq = (0.5 * sim.skin) ** 2
+        left, resume = int(nsteps), False
+        while left > 0:
+            c = s.contacts
+            done, resume, elapsed = run_fire(
+                left, resume, self.state, params, half_skin_sq, rbar, s.x, s.v, s.omega,
+                s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.i, c.j,
+                c.shift, c.shear, c.flags, c.onsets, *sim.law.kernel_args(), sim.threads,
+                sim._buf, EMPTY_REC)
+            sim.force_evaluations += done
+            s.step += done
+            s.time += elapsed
+            left -= done
+            if resume:
+                sim.rebuild()
