@@ -122,3 +122,13 @@ def test_corrupt_checkpoint_is_named(tmp_path):
     assert "checkpoint" in res.stderr and "unreadable" in res.stderr and "Delete it" in res.stderr
     # nothing already written was lost
     assert (out / "seeds" / "seed_3" / "steps.csv").read_text() == table_before
+
+
+def test_parallel_seeds_give_the_same_tables(tmp_path):
+    cfg = tiny(seeds=[3, 4])
+    experiment.run(cfg, tmp_path / "serial", stream=open(os.devnull, "w"), workers=1)
+    experiment.run(cfg, tmp_path / "parallel", stream=open(os.devnull, "w"), workers=2)
+    assert strip_time(tmp_path / "serial" / "steps.csv") == strip_time(
+        tmp_path / "parallel" / "steps.csv")
+    t = read_table(tmp_path / "parallel" / "steps.csv")
+    assert set(t["seed"]) == {3, 4}

@@ -75,7 +75,7 @@ def _cmd_run(args) -> int:
         cfg = config.load(args.config) if args.config else config.preset(args.preset)
         out = args.out
     try:
-        table = experiment.run(cfg, out, resume=bool(args.resume))
+        table = experiment.run(cfg, out, resume=bool(args.resume), workers=args.workers)
     except KeyboardInterrupt:
         print(f"\ninterrupted: everything up to the last checkpoint is kept; continue with "
               f"'granslip run --resume {out}'", file=sys.stderr)
@@ -96,6 +96,21 @@ def _cmd_report(args) -> int:
     path = report.write_report(args.run_dirs, out=args.out)
     print(f"report: {path}")
     return 0
+
+
+def _cmd_sweep(args) -> int:
+    from granslip import sweep
+
+    results = sweep.run_sweep(args.sweep, args.out, scheduler=args.scheduler,
+                              workers=args.workers)
+    failed = [r for r in results if r["status"] == "failed"]
+    for r in results:
+        print(f"{r['point']}: {r['status']}" + (f" — {r['error']}" if "error" in r else ""))
+    if not args.no_report:
+        from granslip.analysis.sweep_report import sweep_report
+
+        print(f"report: {sweep_report(args.out)}")
+    return 1 if failed else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -133,7 +148,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="run directory to create")
     run.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
     run.add_argument("--no-report", action="store_true", help="skip the report at the end")
+    run.add_argument("--workers", type=int, help="processes running seeds side by side "
+                     "(default: one per core); the numbers do not depend on it")
     run.set_defaults(func=_cmd_run)
+
+    sw = sub.add_parser("sweep", help="a grid of runs over a base config, then one report")
+    sw.add_argument("sweep", help="SWEEP.toml")
+    sw.add_argument("--out", required=True, help="sweep directory")
+    sw.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 "
+                    "(default: local processes)")
+    sw.add_argument("--workers", type=int, help="local processes (default: one per core)")
+    sw.add_argument("--no-report", action="store_true")
+    sw.set_defaults(func=_cmd_sweep)
 
     rp = sub.add_parser("report", help="figures, fits and report.html from run directories")
     rp.add_argument("run_dirs", nargs="+")

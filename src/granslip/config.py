@@ -76,7 +76,7 @@ class Relax(Strict):
         "global viscous damping (the paper's method); 'fire' = FIRE with rotations, see "
         "granslip.engine.fire")
     viscous: float = Field(0.5, gt=0, description="global viscous damping gamma_v (damped)")
-    adaptive_dt: bool = Field(False, description="damped: set the timestep of each "
+    adaptive_dt: bool = Field(True, description="damped: set the timestep of each "
                               "relaxation from the current largest overlap (dt_fraction of "
                               "its contact time), never below integration.dt")
     dt_fraction: float = Field(0.1, gt=0, le=0.3, description="largest timestep as a "
@@ -107,6 +107,9 @@ class Protocol(Strict):
                                         "compression step")
     decompress_strain_step: float = Field(1e-4, gt=0, lt=0.1, description="strain of one "
                                           "decompression step")
+    loose_strain_step: float = Field(2e-3, gt=0, lt=0.1, description="compression step "
+                                     "while the packing is still loose (P below p_floor * "
+                                     "p_max): nothing is measured there")
     refine_below: float = Field(0.1, ge=0, le=1, description="below P = refine_below * "
                                 "Pmax the decompression step is multiplied by refine_factor")
     refine_factor: float = Field(

@@ -29,8 +29,7 @@ def theory_amplitude(n: int, p_max: float, p0: float, x: float) -> float:
 class PowerLawFit:
     """Least-squares fit over a window of P/Pmax, with two kinds of interval.
 
-    ``ci``: from the fit covariance (weighted by the spread between legs where there is
-    one), +-1.96 sigma. The points of a cumulative curve are strongly correlated, which this
+    ``ci``: from the fit covariance, +-1.96 sigma. The points of a cumulative curve are strongly correlated, which this
     interval ignores, so it is too narrow (tested on synthetic data); ``boot_ci``: 2.5 and
     97.5 percentiles over ``bootstrap`` resamplings
     of the legs with replacement.
@@ -54,14 +53,19 @@ class PowerLawFit:
         return popt, pcov
 
     def compute(self, p: np.ndarray, y: np.ndarray, p_max: float, spread=None,
-                per_leg: np.ndarray | None = None) -> PowerLawFit:
-        """Fit y(p); ``per_leg`` (legs x len(p)) enables the bootstrap over legs."""
+                per_leg: np.ndarray | None = None, weighted: bool = False) -> PowerLawFit:
+        """Fit y(p); ``per_leg`` (legs x len(p)) enables the bootstrap over legs.
+
+        Unweighted by default, as the paper's two-parameter least squares: weighting by the
+        leg-to-leg spread, which vanishes at P = Pmax where every curve starts at zero, lets
+        the first points dominate and destabilises the fit.
+        """
         self.p_max = float(p_max)
         lo, hi = self.window
         sel = (p >= lo * p_max) & (p <= hi * p_max) & (p < p_max)
         self.p, self.y = p[sel], y[sel]
         sigma = None
-        if spread is not None and np.all(spread[sel] > 0):
+        if weighted and spread is not None and np.all(spread[sel] > 0):
             sigma = spread[sel]
         popt, pcov = self._fit(self.p, self.y, sigma)
         self.a, self.x = float(popt[0]), float(popt[1])

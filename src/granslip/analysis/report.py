@@ -81,8 +81,8 @@ class Analysis:
                 "slip_count_meaning": config_mod.Slips.model_fields["count"].description,
                 "C": "mean number of decompression steps per leg",
                 "N_s": "cumulative slips from P_max down to P, averaged over legs",
-                "fit": "N_s/C = A [1 - (P/P_max)^x], least squares on the leg-mean curve "
-                       "weighted by the leg-to-leg spread",
+                "fit": "N_s/C = A [1 - (P/P_max)^x], unweighted least squares on the "
+                       "leg-mean curve",
                 "P0": "pressure scale kn a^(alpha-1) with a = 1, i.e. P0 = kn",
                 "decompress_strain_step": cfg.protocol.decompress_strain_step,
                 "relaxation": cfg.relax.model_dump(),

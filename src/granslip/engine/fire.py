@@ -133,6 +133,7 @@ class Fire:
         sim = self.sim
         if not sim._ready:
             sim.setup()
+        sim.use_threads()
         s = sim.state
         params = np.array([self.dt_max(), self.n_delay, self.f_inc, self.f_dec, self.alpha0,
                            self.f_alpha, 0.02 * sim.dt])

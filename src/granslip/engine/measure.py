@@ -165,3 +165,60 @@ def elastic_energy(sim, con: Contacts | None = None) -> float:
     reff = ri * rj / (ri + rj)
     return float(np.sum(0.4 * law.kn * np.sqrt(reff) * d**2.5)
                  + 0.5 * law.kt_value * np.sum(np.sqrt(reff * d) * shear2))
+
+
+@dataclass
+class SlipClusters:
+    """Avalanches of one step: slipped contacts joined when they share a free particle.
+
+    Wall particles do not join clusters (a wall would link every slip along it). Each
+    cluster has its size (slipped contacts), its particles and its radius of gyration over
+    the contact points. Pairs that slipped and then left the neighbor list are not in any
+    cluster.
+    """
+
+    size: np.ndarray
+    particles: np.ndarray
+    rg: np.ndarray
+    centre: np.ndarray  # (K, 2)
+
+    def __len__(self) -> int:
+        return len(self.size)
+
+
+def slip_clusters(state) -> SlipClusters:
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    c = state.contacts
+    sl = (c.flags & SLIPPED) > 0
+    i, j = c.i[sl], c.j[sl]
+    if len(i) == 0:
+        z = np.zeros(0)
+        return SlipClusters(z.astype(int), z.astype(int), z, np.zeros((0, 2)))
+    n = state.n
+    free_i, free_j = state.wall[i] < 0, state.wall[j] < 0
+    both = free_i & free_j
+    adj = coo_matrix((np.ones(both.sum()), (i[both], j[both])), shape=(n, n))
+    _, label = connected_components(adj, directed=False)
+    owner = np.where(free_i, i, j)  # a free particle of each contact
+    lab = label[owner]
+    # contact points, with the branch vector so periodic images stay together locally
+    branch = state.x[i] - (state.x[j] + c.shift[sl])
+    ri, rj = state.radius[i], state.radius[j]
+    point = state.x[i] - branch * (ri / (ri + rj))[:, None]
+    uniq, first, inv = np.unique(lab, return_index=True, return_inverse=True)
+    k = len(uniq)
+    size = np.bincount(inv, minlength=k)
+    # minimum image relative to each cluster's first contact point
+    rel = point - point[first[inv]]
+    for d in range(2):
+        if state.box.periodic[d]:
+            length = state.box.length[d]
+            rel[:, d] -= length * np.round(rel[:, d] / length)
+    mean = np.stack([np.bincount(inv, rel[:, d], k) for d in range(2)], axis=1) / size[:, None]
+    dev2 = np.sum((rel - mean[inv]) ** 2, axis=1)
+    rg = np.sqrt(np.bincount(inv, dev2, k) / size)
+    parts = np.unique(np.concatenate([i[free_i], j[free_j]]))
+    nparts = np.bincount(np.searchsorted(uniq, label[parts]), minlength=k)
+    return SlipClusters(size, nparts, rg, mean + point[first])

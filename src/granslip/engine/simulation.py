@@ -90,6 +90,12 @@ class Simulation:
             self._buf = np.zeros((self.threads, s.n, 3))
         self._ready = True
 
+    def use_threads(self) -> None:
+        """Set numba's thread count for the kernels. This also starts numba's threading
+        layer, which compiled code loaded from the cache needs before its first call (the
+        force kernel contains a parallel region, even when it runs serially)."""
+        numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+
     def invalidate(self) -> None:
         """Call after changing positions or radii from outside (e.g. an affine strain step)."""
         self._ready = False
@@ -102,7 +108,7 @@ class Simulation:
         s = self.state
         law = self.law.kernel_args()
         nchunk = self.threads
-        numba.set_num_threads(min(nchunk, numba.config.NUMBA_NUM_THREADS))
+        self.use_threads()
         half_skin_sq = (0.5 * self.skin) ** 2
         left = int(nsteps)
         resume = False
@@ -124,7 +130,7 @@ class Simulation:
     def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
         s = self.state
         c = s.contacts
-        numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+        self.use_threads()
         pair_forces(self.threads, self._buf, c.i, c.j, c.shift, c.shear, c.flags, c.onsets,
                     s.x, s.v, s.omega, s.radius, s.mass, s.wall, *self.law.kernel_args(),
                     self.dt, mode, rec, out)

@@ -90,12 +90,16 @@ class Table:
         atomic_write_text(self.path, "".join(lines[: nrows + 1]))
 
     def append(self, row: dict) -> None:
+        self.append_many([row])
+
+    def append_many(self, rows: list[dict]) -> None:
         new = not self.path.exists()
         buf = io.StringIO()
         w = csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n")
         if new:
             w.writeheader()
-        w.writerow({k: _fmt(row[k]) for k in self.columns})
+        for row in rows:
+            w.writerow({k: _fmt(row[k]) for k in self.columns})
         with open(self.path, "a") as fh:
             fh.write(buf.getvalue())
             fh.flush()

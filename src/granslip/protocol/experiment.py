@@ -9,8 +9,11 @@ and joins their tables.
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +26,7 @@ from granslip.io import lammps
 from granslip.io.rundir import RunDir, Table, load_checkpoint, read_table, save_checkpoint
 from granslip.protocol.packing import Walls, walled_packing
 from granslip.protocol.quasistatic import (
+    CLUSTER_COLUMNS,
     COLUMNS,
     Leg,
     Relaxer,
@@ -99,6 +103,7 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
     sdir = rd.seed_dir(seed)
     (sdir / "snapshots").mkdir(parents=True, exist_ok=True)
     table = Table(sdir / "steps.csv", COLUMNS)
+    ctable = Table(sdir / "clusters.csv", CLUSTER_COLUMNS)
     if (sdir / "done").exists():
         return table.path
     ckpt = sdir / "checkpoint.npz"
@@ -110,14 +115,16 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
         sim = _make_sim(cfg, state)
         sim.resume()
         table.truncate(cur["rows"])
+        ctable.truncate(cur["cluster_rows"])
         rd.log(f"seed {seed}: resumed at cycle {cur['cycle']} {cur['direction']} step "
                f"{cur['step']} ({cur['rows']} rows)")
     else:
         table.truncate(0)
+        ctable.truncate(0)
         state, walls = _prepare(cfg, seed)
         sim = _make_sim(cfg, state)
         sim.setup()
-        cur = {"cycle": 0, "direction": "compress", "step": 0, "rows": 0,
+        cur = {"cycle": 0, "direction": "compress", "step": 0, "rows": 0, "cluster_rows": 0,
                "h0": walls.height, "p_turn": None, "p_last": 0.0, "force_evaluations": 0}
         lammps.write_data(sdir / "initial.data", state, title=f"granslip seed {seed}")
         rd.log(f"seed {seed}: prepared {cfg.system.n} disks, {int((state.wall >= 0).sum())} "
@@ -128,6 +135,7 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
 
     def checkpoint():
         cur["rows"] = table.rows()
+        cur["cluster_rows"] = ctable.rows()
         cur["force_evaluations"] = sim.force_evaluations
         arrays = state.to_arrays()
         arrays["walls"] = walls.to_array()
@@ -143,8 +151,10 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
             evals0 = sim.force_evaluations
             state.reset_slip_marks()
             if direction == "compress":
-                apply_strain(state, walls, pc.compress_strain_step, pc.strain_mode,
-                             pc.moving_walls)
+                loose = pc.p_max is not None and cur["p_last"] < pc.p_floor * pc.p_max
+                apply_strain(state, walls,
+                             pc.loose_strain_step if loose else pc.compress_strain_step,
+                             pc.strain_mode, pc.moving_walls)
                 # below jamming there is no static state to wait for: move on
                 res = relax(sim, walls, cfg, pc.p_floor * (pc.p_max or 0.0) or None, relaxer)
             else:
@@ -156,6 +166,9 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
             check_overlaps(sim, cfg.integration.max_overlap)
             meas = measure_packing(sim, walls, cfg)
             p = meas["pressure"]
+            clusters = measure.slip_clusters(state)
+            meas["clusters"] = len(clusters)
+            meas["largest_cluster"] = int(clusters.size.max(initial=0))
             strain = 1.0 - walls.height / cur["h0"]
             if direction == "compress":
                 end = ((pc.p_max is not None and p >= pc.p_max)
@@ -172,6 +185,13 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
             wall_time = time.perf_counter() - t_step
             row = leg.row(cur["step"], walls, meas, res, snap, wall_time)
             table.append(row)
+            if direction == "decompress":
+                ctable.append_many([
+                    {"seed": seed, "cycle": cycle, "direction": direction, "step": cur["step"],
+                     "pressure": p, "size": int(sz), "particles": int(npart), "rg": float(rg),
+                     "x": float(cx), "y": float(cy)}
+                    for sz, npart, rg, (cx, cy) in zip(clusters.size, clusters.particles,
+                                                       clusters.rg, clusters.centre)])
             if not res.converged and not res.unjammed:
                 rd.log(f"seed {seed} cycle {cycle} {direction} step {cur['step']}: relaxation "
                        f"did not converge in {res.steps} timesteps (ke {res.ke:.2g}, force "
@@ -211,8 +231,22 @@ def _write_snapshot(stem: Path, sim: Simulation) -> None:
                              lammps.dump_local_frame(st, measure.contacts(sim)))
 
 
-def run(cfg, run_dir, resume: bool = False, stream=None) -> Path:
-    """Run every seed of ``cfg`` into ``run_dir``; returns the joined table's path."""
+def _seed_worker(cfg_data: dict, seed: int, run_dir: str, leg_offset: int,
+                 total_legs: int, show_progress: bool) -> str:
+    """A process-pool task: one seed, reporting its own progress lines."""
+    cfg = config_mod.from_dict(cfg_data)
+    rd = RunDir(run_dir)
+    progress = Progress(total_legs, log=rd.log) if show_progress else None
+    return str(run_seed(cfg, seed, run_dir, progress, leg_offset=leg_offset))
+
+
+def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = None) -> Path:
+    """Run every seed of ``cfg`` into ``run_dir``; returns the joined table's path.
+
+    ``workers`` processes run seeds side by side (default: one per core, at most one per
+    seed). Each seed is a deterministic computation of its own, so the tables are the same
+    whatever the number of workers.
+    """
     rd = RunDir(run_dir)
     if resume:
         if not rd.config_path.exists():
@@ -226,13 +260,25 @@ def run(cfg, run_dir, resume: bool = False, stream=None) -> Path:
         rd.create(config_mod.dump(cfg), {"seeds": cfg.seeds, "dt": cfg.dt, "p0": law.p0,
                                          "alpha": law.alpha,
                                          "slip_count_default": cfg.slips.count})
-    rd.log("resume" if resume else "start")
-    progress = Progress(2 * cfg.protocol.cycles * len(cfg.seeds), stream=stream, log=rd.log)
-    paths = []
-    for k, seed in enumerate(cfg.seeds):
-        paths.append(run_seed(cfg, seed, run_dir, progress,
-                              leg_offset=2 * cfg.protocol.cycles * k))
+    if workers is None:
+        workers = min(len(cfg.seeds), os.cpu_count() or 1)
+    rd.log(("resume" if resume else "start") + f" with {workers} worker(s)")
+    total = 2 * cfg.protocol.cycles * len(cfg.seeds)
+    progress = Progress(total, stream=stream, log=rd.log)
+    legs_per_seed = 2 * cfg.protocol.cycles
+    if workers <= 1:
+        paths = [run_seed(cfg, seed, run_dir, progress, leg_offset=legs_per_seed * k)
+                 for k, seed in enumerate(cfg.seeds)]
+    else:
+        data = cfg.model_dump(mode="json")
+        ctx = multiprocessing.get_context("spawn")  # no fork of numba's thread pool
+        with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+            show = stream is None or stream is sys.stderr
+            futures = [pool.submit(_seed_worker, data, seed, str(run_dir), legs_per_seed * k,
+                                   total, show) for k, seed in enumerate(cfg.seeds)]
+            paths = [f.result() for f in futures]
     joined = join_tables(paths, rd.path / "steps.csv")
+    join_tables([Path(p).with_name("clusters.csv") for p in paths], rd.path / "clusters.csv")
     progress.message(f"done: {joined}")
     return joined
 

@@ -1,0 +1,77 @@
+r"""The finite-size scaling study over a sweep, and slip avalanches.
+
+Amplitude and exponent per point come from `Analysis` (the fit N_s/C = A[1 - (P/Pmax)^x]).
+Across points: A against N at fixed Pmax (the theory: A ~ N), A against Pmax at fixed N
+(A ~ Pmax^x), x against mu and contact law, and the collapse of N_s / (N Pmax^x) against
+P / Pmax.
+
+Avalanches (per decompression step, `granslip.engine.measure.slip_clusters`): the
+cluster-size distribution, the mass-extent relation size ~ R_g^{d_s} (the theory assumes
+d_s = 1 in 2D), and the mean extent against pressure, xi(P) ~ (P/P0)^{-zeta} with the
+theory's zeta = nu/psi (2/3 Hertz, 1 Hooke).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def power_fit(xv, yv, bootstrap: int = 500, seed: int = 0) -> dict:
+    """Least squares of log y on log x: slope, prefactor, 95% intervals (covariance and
+    bootstrap over points)."""
+    xv, yv = np.asarray(xv, float), np.asarray(yv, float)
+    ok = (xv > 0) & (yv > 0)
+    lx, ly = np.log(xv[ok]), np.log(yv[ok])
+    if len(lx) < 2 or np.ptp(lx) == 0:
+        return {"slope": float("nan"), "points": int(len(lx))}
+    if len(lx) > 2:
+        coef, cov = np.polyfit(lx, ly, 1, cov=True)
+        err = float(np.sqrt(cov[0, 0]))
+    else:
+        coef, err = np.polyfit(lx, ly, 1), float("nan")
+    out = {"slope": float(coef[0]), "prefactor": float(np.exp(coef[1])),
+           "slope_ci95_cov": [float(coef[0] - 1.96 * err), float(coef[0] + 1.96 * err)],
+           "points": int(len(lx))}
+    if bootstrap and len(lx) > 2:
+        rng = np.random.default_rng(seed)
+        slopes = []
+        for _ in range(bootstrap):
+            k = rng.integers(0, len(lx), len(lx))
+            if np.ptp(lx[k]) > 0:
+                slopes.append(np.polyfit(lx[k], ly[k], 1)[0])
+        out["slope_ci95_bootstrap"] = [float(v) for v in np.percentile(slopes, [2.5, 97.5])]
+    return out
+
+
+def avalanche_stats(clusters: dict, p0: float, min_size: int = 3, bins: int = 10) -> dict:
+    """Cluster statistics from a clusters table (all measured decompression steps)."""
+    size = np.asarray(clusters["size"], float)
+    rg = np.asarray(clusters["rg"], float)
+    p = np.asarray(clusters["pressure"], float)
+    big = (size >= min_size) & (rg > 0)
+    mass_extent = power_fit(rg[big], size[big])
+    out = {"clusters": int(len(size)), "mean_size": float(size.mean()) if len(size) else 0.0,
+           "largest": int(size.max(initial=0)), "d_s": mass_extent}
+    # xi(P): mean extent of the clusters of a step, binned in pressure
+    pos = p > 0
+    if pos.sum() > 2 and big.any():
+        edges = np.geomspace(p[pos].min(), p[pos].max() * (1 + 1e-12), bins + 1)
+        idx = np.digitize(p, edges) - 1
+        centres, xi = [], []
+        for b in range(bins):
+            m = (idx == b) & (size >= 2)
+            if m.sum() >= 3:
+                centres.append(np.sqrt(edges[b] * edges[b + 1]))
+                xi.append(float(np.average(rg[m], weights=size[m])))
+        out["xi_pressure"] = centres
+        out["xi"] = xi
+        fit = power_fit(np.array(centres) / p0, xi)
+        out["zeta"] = {**fit, "zeta": -fit["slope"]}
+        if "slope_ci95_cov" in fit:
+            out["zeta"]["zeta_ci95_cov"] = sorted(-v for v in fit["slope_ci95_cov"])
+        if "slope_ci95_bootstrap" in fit:
+            out["zeta"]["zeta_ci95_bootstrap"] = sorted(-v for v in fit["slope_ci95_bootstrap"])
+    hist_edges = np.unique(np.geomspace(1, max(size.max(initial=1), 2) + 1, 15).astype(int))
+    counts, _ = np.histogram(size, bins=hist_edges)
+    out["size_hist"] = {"edges": hist_edges.tolist(), "counts": counts.tolist()}
+    return out

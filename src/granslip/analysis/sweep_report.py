@@ -1,0 +1,228 @@
+"""The combined report of a sweep: scaling of the amplitude and exponent, collapse, and slip
+avalanches, beside the theory."""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from granslip.analysis.fit import theory_exponent  # noqa: E402
+from granslip.analysis.report import Analysis  # noqa: E402
+from granslip.analysis.scaling import avalanche_stats, power_fit  # noqa: E402
+from granslip.io.lammps import atomic_write_text  # noqa: E402
+from granslip.io.rundir import read_table  # noqa: E402
+
+
+def _points(sweep_dir: Path, bootstrap: int):
+    out = []
+    for d in sorted((sweep_dir / "points").iterdir()):
+        if not (d / "steps.csv").exists():
+            continue
+        try:
+            a = Analysis([d], bootstrap=bootstrap).compute()
+        except ValueError:
+            continue
+        cl = read_table(d / "clusters.csv") if (d / "clusters.csv").exists() else {}
+        if cl:
+            keep = cl["cycle"] >= a.cfg.protocol.discard_cycles
+            cl = {k: v[keep] for k, v in cl.items()}
+        out.append((d.name, a, cl))
+    return out
+
+
+def _groups(points, key):
+    groups: dict = {}
+    for name, a, cl in points:
+        groups.setdefault(key(a), []).append((name, a, cl))
+    return groups
+
+
+def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
+    sweep_dir = Path(sweep_dir)
+    out = Path(out) if out else sweep_dir / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    points = _points(sweep_dir, bootstrap)
+    if not points:
+        raise ValueError(f"{sweep_dir}: no finished sweep points with measured legs")
+    rows = []
+    for name, a, _ in points:
+        r = a.results
+        rows.append({"point": name, "N": r["N"], "model": r["contact_model"], "mu": r["mu"],
+                     "p_max": r["P_max"], "legs": r["legs"], "C": r["C"],
+                     "x": r["fit"]["x"], "x_ci95_bootstrap": r["fit"]["x_ci95_bootstrap"],
+                     "A_over_C": r["fit"]["A_over_C"], "x_theory": r["theory"]["x"],
+                     "decompress_strain_step": a.cfg.protocol.decompress_strain_step,
+                     "relax_method": a.cfg.relax.method, "force_tol": a.cfg.relax.force_tol})
+    figs, results = {}, {"points": rows}
+
+    # A against N at fixed (model, mu, Pmax target, strain step)
+    def fixed_pmax(a):
+        return (a.cfg.contact.model, a.cfg.contact.xmu, a.cfg.protocol.p_max,
+                a.cfg.protocol.decompress_strain_step)
+
+    fig, ax = plt.subplots(figsize=(5, 4))
+    results["A_vs_N"] = []
+    for key, grp in _groups(points, fixed_pmax).items():
+        ns = [a.cfg.system.n for _, a, _ in grp]
+        amp = [a.results["fit"]["A_over_C"] for _, a, _ in grp]
+        if len(set(ns)) < 2:
+            continue
+        fit = power_fit(ns, amp)
+        results["A_vs_N"].append({"group": list(key), **fit})
+        ax.loglog(ns, amp, "o", label=f"{key[0]}, Pmax={key[2]}: A ~ N^{fit['slope']:.2f}")
+        nn = np.geomspace(min(ns), max(ns), 20)
+        ax.loglog(nn, fit["prefactor"] * nn ** fit["slope"], "-", color="0.5")
+    ax.set_xlabel("N")
+    ax.set_ylabel("A (fit of N_s/C)")
+    ax.set_title("amplitude against system size (theory: A ~ N)", fontsize=9)
+    ax.legend(frameon=False, fontsize=7)
+    figs["A_vs_N"] = fig
+
+    # A against Pmax at fixed N
+    def fixed_n(a):
+        return (a.cfg.contact.model, a.cfg.contact.xmu, a.cfg.system.n,
+                a.cfg.protocol.decompress_strain_step)
+
+    fig, ax = plt.subplots(figsize=(5, 4))
+    results["A_vs_Pmax"] = []
+    for key, grp in _groups(points, fixed_n).items():
+        pm = [a.curve.p_max / a.cfg.contact.law().p0 for _, a, _ in grp]
+        amp = [a.results["fit"]["A_over_C"] for _, a, _ in grp]
+        xs = [a.fit.x for _, a, _ in grp]
+        if len(set(np.round(pm, 12))) < 2:
+            continue
+        fit = power_fit(pm, amp)
+        results["A_vs_Pmax"].append({"group": list(key), **fit,
+                                     "x_of_pressure_fits": float(np.mean(xs))})
+        ax.loglog(pm, amp, "s", label=f"{key[0]}, N={key[2]}: A ~ Pmax^{fit['slope']:.2f} "
+                                      f"(x = {np.mean(xs):.2f})")
+    ax.set_xlabel("Pmax / P0")
+    ax.set_ylabel("A (fit of N_s/C)")
+    ax.set_title("amplitude against Pmax (theory: A ~ Pmax^x)", fontsize=9)
+    ax.legend(frameon=False, fontsize=7)
+    figs["A_vs_Pmax"] = fig
+
+    # x against mu, by contact law; and against the strain step
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(9, 4))
+    for model in sorted({a.cfg.contact.model for _, a, _ in points}):
+        sel = [(a.cfg.contact.xmu, a.fit.x, a.fit.x_boot_ci) for _, a, _ in points
+               if a.cfg.contact.model == model]
+        mu, x, ci = zip(*sel)
+        err = np.array([[xx - c[0], c[1] - xx] if np.all(np.isfinite(c)) else [0, 0]
+                        for xx, c in zip(x, ci)]).T
+        ax.errorbar(mu, x, yerr=err, fmt="o", label=model)
+        ax.axhline(theory_exponent(1.5 if model == "hertz" else 1.0), ls="--", color="0.5")
+        st = [(a.cfg.protocol.decompress_strain_step, a.fit.x) for _, a, _ in points
+              if a.cfg.contact.model == model]
+        ax2.semilogx(*zip(*st), "o", label=model)
+    ax.set_xlabel(r"$\mu$")
+    ax.set_ylabel("x")
+    ax.legend(frameon=False, fontsize=8)
+    ax.set_title("exponent against friction (dashed: theory)", fontsize=9)
+    ax2.set_xlabel("decompression strain step")
+    ax2.set_ylabel("x")
+    ax2.set_title("exponent against the strain step", fontsize=9)
+    figs["x_vs_mu"] = fig
+
+    # collapse
+    fig, ax = plt.subplots(figsize=(5, 4))
+    for name, a, _ in points:
+        x_th = a.x_theory
+        pm = a.curve.p_max / a.cfg.contact.law().p0
+        ax.plot(a.curve.pressure / a.curve.p_max,
+                a.curve.ns / a.curve.c / (a.cfg.system.n * pm ** x_th), label=name)
+    ax.set_xlabel("P / Pmax")
+    ax.set_ylabel(r"$\mathcal{N}_s / (C\, N\, (P_{max}/P_0)^{x})$, x = theory")
+    ax.set_title("data collapse", fontsize=9)
+    ax.legend(frameon=False, fontsize=6)
+    figs["collapse"] = fig
+
+    # avalanches
+    fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(12, 3.8))
+    results["avalanches"] = []
+    for name, a, cl in points:
+        if not cl:
+            continue
+        av = avalanche_stats(cl, a.cfg.contact.law().p0)
+        av["point"] = name
+        av["zeta_theory"] = 1.0 / a.cfg.contact.law().alpha
+        results["avalanches"].append(av)
+        h = av["size_hist"]
+        e = np.array(h["edges"], float)
+        c = np.array(h["counts"], float)
+        ok = c > 0
+        a1.loglog(np.sqrt(e[1:] * e[:-1])[ok], (c / np.diff(e))[ok], "o-", ms=3, label=name)
+        big = (cl["size"] >= 3) & (cl["rg"] > 0)
+        a2.loglog(cl["rg"][big], cl["size"][big], ".", ms=2, alpha=0.4)
+        if "xi" in av:
+            a3.loglog(av["xi_pressure"], av["xi"], "o-", ms=3,
+                      label=f"{name}: zeta = {av['zeta']['zeta']:.2f}")
+    if results["avalanches"]:
+        rg = np.geomspace(0.5, 20, 10)
+        a2.loglog(rg, 2 * rg, "--", color="k", label="d_s = 1")
+        a2.loglog(rg, 2 * rg ** 2, ":", color="k", label="d_s = 2")
+    a1.set_xlabel("cluster size (slipped contacts)")
+    a1.set_ylabel("clusters per unit size")
+    a1.legend(frameon=False, fontsize=6)
+    a2.set_xlabel("radius of gyration $R_g$")
+    a2.set_ylabel("size")
+    a2.legend(frameon=False, fontsize=7)
+    a2.set_title("mass-extent relation", fontsize=9)
+    a3.set_xlabel("P")
+    a3.set_ylabel(r"$\xi$ = size-weighted mean $R_g$")
+    a3.legend(frameon=False, fontsize=6)
+    fig.tight_layout()
+    figs["avalanches"] = fig
+
+    pngs = {}
+    for name, f in figs.items():
+        buf = io.BytesIO()
+        f.tight_layout()
+        f.savefig(buf, format="png", dpi=120)
+        (out / f"{name}.png").write_bytes(buf.getvalue())
+        f.savefig(out / f"{name}.pdf")
+        pngs[name] = base64.b64encode(buf.getvalue()).decode()
+        plt.close(f)
+    atomic_write_text(out / "results.json", json.dumps(results, indent=2, default=float) + "\n")
+    table = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(_fmt(r[k]))}</td>" for k in
+                         ("point", "N", "model", "mu", "p_max", "legs", "C", "x",
+                          "x_ci95_bootstrap", "x_theory", "A_over_C")) + "</tr>" for r in rows)
+    imgs = "".join(f"<figure><img src='data:image/png;base64,{b}' alt='{n}'></figure>"
+                   for n, b in pngs.items())
+    summary = html.escape(json.dumps({k: results[k] for k in ("A_vs_N", "A_vs_Pmax")},
+                                     indent=1, default=float))
+    aval = html.escape(json.dumps([{k: v for k, v in av.items() if k in
+                                    ("point", "clusters", "largest", "d_s", "zeta",
+                                     "zeta_theory")} for av in results["avalanches"]],
+                                  indent=1, default=float))
+    atomic_write_text(out / "report.html", f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>granslip sweep report</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}
+td,th{{border:1px solid #bbb;padding:3px 6px}}table{{border-collapse:collapse;font-size:85%}}
+img{{max-width:100%}}pre{{background:#f4f4f4;padding:1em;font-size:75%;overflow:auto}}</style>
+</head><body><h1>Sweep {html.escape(sweep_dir.name)}</h1>
+<table><tr><th>point</th><th>N</th><th>law</th><th>μ</th><th>Pmax</th><th>legs</th><th>C</th>
+<th>x</th><th>x 95% (bootstrap)</th><th>x theory</th><th>A (of N_s/C)</th></tr>{table}</table>
+<h2>Scaling fits</h2><pre>{summary}</pre>
+<h2>Avalanches (d_s: theory 1; zeta: theory nu/psi)</h2><pre>{aval}</pre>
+{imgs}</body></html>
+""")
+    return out / "report.html"
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(f"{float(x):.3g}" for x in v) + "]"
+    return str(v)

@@ -1,0 +1,149 @@
+"""Parameter sweeps: a grid over a base config, one run directory per point, on local cores or
+on a Dask cluster.
+
+A sweep file::
+
+    base = "quick"                  # a preset name, or a config file (relative to this file)
+    name = "scaling"
+    [overrides]                     # applied to every point (dotted keys)
+    "relax.method" = "fire"
+    [grid]                          # the cartesian product of these
+    "system.n" = [250, 500, 1000]
+    "protocol.p_max" = [1.0, 2.18]
+    [[points]]                      # and/or explicit points
+    "contact.model" = "hooke"
+
+Each point is an ordinary run directory under ``OUT/points/<name>``; a point whose run has
+finished is skipped on a rerun, one that fails is reported with its error and the others go on.
+Every point is a deterministic computation, so the results do not depend on the executor.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import multiprocessing
+import os
+import tomllib
+import traceback
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from pydantic import Field
+
+from granslip import config as config_mod
+from granslip.config import Strict
+from granslip.io.lammps import atomic_write_text
+
+
+class SweepSpec(Strict):
+    base: str = Field("quick", description="preset name or config path")
+    name: str = "sweep"
+    overrides: dict[str, Any] = Field(default_factory=dict)
+    grid: dict[str, list[Any]] = Field(default_factory=dict)
+    points: list[dict[str, Any]] = Field(default_factory=list)
+
+
+def _set(data: dict, dotted: str, value) -> None:
+    keys = dotted.split(".")
+    node = data
+    for k in keys[:-1]:
+        if k not in node or not isinstance(node[k], dict):
+            raise config_mod.ConfigError(f"sweep key '{dotted}': '{k}' is not a config section")
+        node = node[k]
+    if keys[-1] not in node:
+        raise config_mod.ConfigError(f"sweep key '{dotted}': no such config key")
+    node[keys[-1]] = value
+
+
+def _label(over: dict) -> str:
+    parts = []
+    for k, v in over.items():
+        parts.append(f"{k.split('.')[-1]}={v}")
+    return ",".join(parts).replace("/", "_") or "base"
+
+
+def load_spec(path) -> tuple[SweepSpec, Path]:
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+        return SweepSpec.model_validate(data), path.parent
+    except (tomllib.TOMLDecodeError, ValueError) as exc:
+        raise config_mod.ConfigError(f"{path}: {exc}") from None
+
+
+def expand(spec: SweepSpec, base_dir: Path) -> list[tuple[str, config_mod.Config]]:
+    """The sweep's points as (name, validated config)."""
+    if spec.base in config_mod.PRESETS:
+        base = config_mod.preset(spec.base).model_dump(mode="json")
+    else:
+        base = config_mod.load(base_dir / spec.base).model_dump(mode="json")
+    for k, v in spec.overrides.items():
+        _set(base, k, v)
+    keys = list(spec.grid)
+    combos = [dict(zip(keys, vals)) for vals in itertools.product(*spec.grid.values())]
+    combos = combos if keys else []
+    combos += [dict(p) for p in spec.points]
+    if not combos:
+        combos = [{}]
+    out = []
+    for over in combos:
+        data = copy.deepcopy(base)
+        for k, v in over.items():
+            _set(data, k, v)
+        name = _label(over)
+        out.append((name, config_mod.from_dict(data, f"sweep point {name}")))
+    names = [n for n, _ in out]
+    if len(set(names)) != len(names):
+        raise config_mod.ConfigError("sweep: two points have the same parameters")
+    return out
+
+
+def run_point(cfg_data: dict, point_dir: str) -> dict:
+    """Run one point (a task for a process pool or a Dask worker). Never raises."""
+    from granslip.protocol import experiment
+
+    point = Path(point_dir)
+    if (point / "steps.csv").exists() and all(
+            (point / "seeds" / f"seed_{s}" / "done").exists() for s in cfg_data["seeds"]):
+        return {"point": point.name, "status": "skipped"}
+    try:
+        cfg = config_mod.from_dict(cfg_data)
+        resume = (point / "config.toml").exists()
+        with open(os.devnull, "w") as devnull:
+            experiment.run(None if resume else cfg, point, resume=resume, stream=devnull,
+                           workers=1)
+        return {"point": point.name, "status": "done"}
+    except Exception as exc:  # a failed point is reported, the sweep goes on
+        return {"point": point.name, "status": "failed",
+                "error": f"{type(exc).__name__}: {exc}",
+                "traceback": traceback.format_exc(limit=5)}
+
+
+def run_sweep(spec_path, out, scheduler: str | None = None,
+              workers: int | None = None) -> list[dict]:
+    spec, base_dir = load_spec(spec_path)
+    points = expand(spec, base_dir)
+    out = Path(out)
+    (out / "points").mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "sweep.toml", Path(spec_path).read_text())
+    tasks = [(cfg.model_dump(mode="json"), str(out / "points" / name)) for name, cfg in points]
+    if scheduler:
+        from distributed import Client
+
+        with Client(scheduler) as client:
+            futures = [client.submit(run_point, data, d, pure=False) for data, d in tasks]
+            results = client.gather(futures)
+    else:
+        workers = workers or min(len(tasks), os.cpu_count() or 1)
+        if workers <= 1:
+            results = [run_point(data, d) for data, d in tasks]
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+                results = list(pool.map(run_point, *zip(*tasks)))
+    lines = [f"{r['point']}: {r['status']}" + (f" ({r['error']})" if "error" in r else "")
+             for r in results]
+    atomic_write_text(out / "status.txt", "\n".join(lines) + "\n")
+    return results

@@ -1,0 +1,56 @@
+"""FIRE relaxation reaches the same kind of static state as damped dynamics, faster."""
+
+import subprocess
+import sys
+
+import numpy as np
+
+from granslip.engine import ContactLaw, Simulation, measure
+from granslip.engine.fire import Fire
+from granslip.protocol.packing import periodic_packing
+
+LAW = ContactLaw.from_lammps("gran/hertz/history 1e4 NULL 50 NULL 0.3 1")
+
+
+def residual(sim):
+    con = measure.contacts(sim)
+    _, ft = sim.contact_forces()
+    return measure.residuals(sim.state, ft, con)
+
+
+def test_fire_relaxes_a_compressed_packing_faster_than_damped_md():
+    base = periodic_packing(300, 0.86, seed=7, max_overlap=0.05)
+    steps = {}
+    for method in ("damped", "fire"):
+        st = base.copy()
+        sim = Simulation(st, LAW, 2e-3, viscous=0.5)
+        fire = Fire(sim) if method == "fire" else None
+        n = 0
+        while n < 200_000:
+            (fire.run if fire else sim.run)(200)
+            n += 200
+            fres, tres = residual(sim)
+            if fres < 1e-4 and tres < 1e-4:
+                break
+        steps[method] = n
+        assert fres < 1e-4 and tres < 1e-4
+        # a static frictional packing: every contact inside the Coulomb cone
+        con = measure.contacts(sim)
+        assert np.all(con.ft_norm <= con.mu_fn * (1 + 1e-9))
+    assert steps["fire"] * 5 <= steps["damped"]
+
+
+def test_fire_first_call_in_a_fresh_process(tmp_path):
+    """FIRE as the very first kernel of a process, on a resumed checkpoint (a sweep rerun in
+    the main process once crashed here)."""
+    st = periodic_packing(100, 0.8, seed=1)
+    Simulation(st, LAW, 1e-4).setup()
+    np.savez(tmp_path / "state.npz", **st.to_arrays())
+    code = ("import numpy as np;"
+            "from granslip.engine import ContactLaw, Simulation, State;"
+            "from granslip.engine.fire import Fire;"
+            f"st = State.from_arrays(np.load({str(tmp_path / 'state.npz')!r}));"
+            "sim = Simulation(st, ContactLaw(kn=1e4), 1e-4); sim.resume();"
+            "Fire(sim).run(50); print('ok')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and "ok" in out.stdout, out.stderr[-2000:]

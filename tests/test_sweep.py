@@ -1,0 +1,99 @@
+"""Sweeps: expansion, local and Dask executors give the same numbers, reruns skip, failures
+are reported; the combined scaling report."""
+
+import json
+
+import pytest
+from conftest import tiny
+
+from granslip import config
+from granslip.analysis.sweep_report import sweep_report
+from granslip.sweep import expand, load_spec, run_sweep
+
+SWEEP = """
+base = "base.toml"
+name = "test"
+[overrides]
+"relax.method" = "fire"
+[grid]
+"system.n" = [80, 120, 160]
+"protocol.p_max" = [0.5, 1.0]
+[[points]]
+"system.n" = 100
+"integration.max_overlap" = 0.0001
+"""
+
+
+@pytest.fixture(scope="module")
+def sweep_file(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sweep")
+    (d / "base.toml").write_text(config.dump(tiny()))
+    (d / "sweep.toml").write_text(SWEEP)
+    return d / "sweep.toml"
+
+
+def test_expand_makes_the_grid_and_the_points(sweep_file):
+    spec, base_dir = load_spec(sweep_file)
+    pts = expand(spec, base_dir)
+    assert len(pts) == 7
+    names = [n for n, _ in pts]
+    assert "n=80,p_max=0.5" in names and "n=100,max_overlap=0.0001" in names
+    cfg = dict(pts)["n=160,p_max=1.0"]
+    assert cfg.system.n == 160 and cfg.protocol.p_max == 1.0 and cfg.relax.method == "fire"
+
+
+def test_unknown_sweep_key_is_refused(tmp_path):
+    (tmp_path / "s.toml").write_text('base = "quick"\n[grid]\n"system.nn" = [1, 2]\n')
+    spec, base_dir = load_spec(tmp_path / "s.toml")
+    with pytest.raises(config.ConfigError, match="system.nn"):
+        expand(spec, base_dir)
+
+
+@pytest.fixture(scope="module")
+def local_sweep(sweep_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("local") / "sw"
+    return out, run_sweep(sweep_file, out, workers=2)
+
+
+def test_failed_point_is_reported_and_others_finish(local_sweep):
+    out, results = local_sweep
+    status = {r["point"]: r for r in results}
+    assert status["n=100,max_overlap=0.0001"]["status"] == "failed"
+    assert "max_overlap" in status["n=100,max_overlap=0.0001"]["error"]
+    assert sum(r["status"] == "done" for r in results) == 6
+    assert "failed" in (out / "status.txt").read_text()
+
+
+def test_rerun_skips_finished_points(sweep_file, local_sweep):
+    out, _ = local_sweep
+    again = run_sweep(sweep_file, out, workers=1)
+    assert sum(r["status"] == "skipped" for r in again) == 6
+
+
+def test_dask_cluster_gives_identical_results(sweep_file, local_sweep, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    out, _ = local_sweep
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        dask_out = tmp_path / "dask"
+        results = run_sweep(sweep_file, dask_out, scheduler=cluster.scheduler_address)
+    assert sum(r["status"] == "done" for r in results) == 6
+    for d in (out / "points").iterdir():
+        if (d / "steps.csv").exists():
+            a = [line.rsplit(",", 1)[0] for line in (d / "steps.csv").read_text().splitlines()]
+            b = [line.rsplit(",", 1)[0] for line in
+                 (dask_out / "points" / d.name / "steps.csv").read_text().splitlines()]
+            assert a == b, d.name  # identical but for the wall-clock column (the last)
+
+
+def test_combined_report(local_sweep):
+    out, _ = local_sweep
+    path = sweep_report(out, bootstrap=20)
+    res = json.loads((out / "report" / "results.json").read_text())
+    assert len(res["points"]) == 6
+    groups = {tuple(g["group"])[2]: g for g in res["A_vs_N"]}
+    assert set(groups) == {0.5, 1.0} and all(g["points"] == 3 for g in groups.values())
+    assert len(res["A_vs_Pmax"]) == 3
+    av = res["avalanches"][0]
+    assert av["clusters"] > 0 and "slope" in av["d_s"]
+    assert path.read_text().count("<img") == 5
