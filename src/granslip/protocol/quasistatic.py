@@ -28,7 +28,8 @@ CLUSTER_COLUMNS = ["seed", "cycle", "direction", "step", "pressure", "size", "pa
 COLUMNS = [
     "seed", "cycle", "measured", "direction", "step", "strain", "height", "phi", "pressure",
     "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "rattlers", "contacts", "mobilized",
-    "slips_contacts", "slips_onsets", "clusters", "largest_cluster", "relax_steps", "converged", "unjammed", "ke",
+    "slips_contacts", "slips_onsets", "clusters", "largest_cluster", "relax_steps",
+    "converged", "unjammed", "ke",
     "force_residual", "torque_residual", "top_wall_force", "snapshot", "wall_time",
 ]
 
