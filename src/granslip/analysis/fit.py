@@ -30,8 +30,8 @@ class PowerLawFit:
     """Least-squares fit over a window of P/Pmax, with two kinds of interval.
 
     ``ci``: from the fit covariance, +-1.96 sigma. The points of a cumulative curve are
-    strongly correlated, which this interval ignores, so it is too narrow (tested on synthetic data); ``boot_ci``: 2.5 and
-    97.5 percentiles over ``bootstrap`` resamplings
+    strongly correlated, which this interval ignores, so it is too narrow (tested on
+    synthetic data). ``boot_ci``: 2.5 and 97.5 percentiles over ``bootstrap`` resamplings
     of the legs with replacement.
     """
 
