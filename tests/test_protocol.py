@@ -132,3 +132,27 @@ def test_parallel_seeds_give_the_same_tables(tmp_path):
         tmp_path / "parallel" / "steps.csv")
     t = read_table(tmp_path / "parallel" / "steps.csv")
     assert set(t["seed"]) == {3, 4}
+
+
+def test_walls_carry_the_stress():
+    """In static equilibrium the top wall's reaction force over the width equals syy."""
+    from granslip.engine import Simulation, measure
+    from granslip.protocol.packing import TOP, walled_packing
+    from granslip.protocol.quasistatic import apply_strain, relax
+
+    cfg = tiny()
+    st, walls = walled_packing(120, seed=5, phi_init=0.78)
+    sim = Simulation(st, cfg.contact.law(), cfg.dt, viscous=0.5)
+    for _ in range(200):
+        apply_strain(st, walls, 2e-3, "affine", "top")
+        res = relax(sim, walls, cfg, None)
+        con = measure.contacts(sim)
+        sigma = measure.stress_tensor(con, walls.area)
+        if res.converged and sigma[1, 1] > 0.3:
+            break
+    assert res.converged
+    _, ft = sim.contact_forces()
+    f_top = measure.wall_forces(st, ft)[TOP][1]  # the packing pushes the top wall up
+    x0, x1, _, _ = walls.region
+    assert sigma[1, 1] > 0
+    assert f_top / (x1 - x0) == pytest.approx(sigma[1, 1], rel=0.05)

@@ -35,6 +35,8 @@ class System(Strict):
     wall_spacing: float = Field(0.5, gt=0, description="centre spacing of wall particles, "
                                 "in wall diameters (< 1: overlapping, a bumpy, frictional "
                                 "surface)")
+    density: float | None = Field(None, gt=0, description="unset: unit mass per disk (the "
+                                  "paper); set: mass = density * pi r^2 (area density)")
     inertia: Literal["disk", "sphere"] = Field("disk", description="I = m r^2/2 (disk) or "
                                                "2/5 m r^2 (sphere, LAMMPS' default)")
     phi_init: float = Field(0.75, gt=0.1, lt=0.84, description="the box height is extended "

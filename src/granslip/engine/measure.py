@@ -147,6 +147,12 @@ def residuals(state, contact_ft: np.ndarray, con: Contacts) -> tuple[float, floa
     return fmax / fmean, tmax / (fmean * rmean)
 
 
+def wall_forces(state, contact_ft: np.ndarray) -> dict[int, np.ndarray]:
+    """Reaction force on each wall group: the sum of the contact forces on its particles."""
+    groups = np.unique(state.wall[state.wall >= 0])
+    return {int(g): contact_ft[state.wall == g, :2].sum(axis=0) for g in groups}
+
+
 def elastic_energy(sim, con: Contacts | None = None) -> float:
     """Energy stored in the contact springs.
 

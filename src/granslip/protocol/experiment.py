@@ -92,7 +92,7 @@ def _prepare(cfg, seed: int):
     state, walls = walled_packing(
         sysc.n, tuple(sysc.box), seed, sysc.side_walls, sysc.wall_diameter, sysc.wall_spacing,
         DISK_INERTIA if sysc.inertia == "disk" else SPHERE_INERTIA, sysc.placement_overlap,
-        sysc.phi_init)
+        sysc.phi_init, sysc.density)
     return state, walls
 
 
@@ -231,13 +231,12 @@ def _write_snapshot(stem: Path, sim: Simulation) -> None:
                              lammps.dump_local_frame(st, measure.contacts(sim)))
 
 
-def _seed_worker(cfg_data: dict, seed: int, run_dir: str, leg_offset: int,
-                 total_legs: int, show_progress: bool) -> str:
-    """A process-pool task: one seed, reporting its own progress lines."""
+def _seed_worker(cfg_data: dict, seed: int, run_dir: str, show_progress: bool) -> str:
+    """A process-pool task: one seed, reporting its own progress (time left: this seed's)."""
     cfg = config_mod.from_dict(cfg_data)
     rd = RunDir(run_dir)
-    progress = Progress(total_legs, log=rd.log) if show_progress else None
-    return str(run_seed(cfg, seed, run_dir, progress, leg_offset=leg_offset))
+    progress = Progress(2 * cfg.protocol.cycles, log=rd.log) if show_progress else None
+    return str(run_seed(cfg, seed, run_dir, progress))
 
 
 def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = None) -> Path:
@@ -274,8 +273,8 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
         ctx = multiprocessing.get_context("spawn")  # no fork of numba's thread pool
         with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
             show = stream is None or stream is sys.stderr
-            futures = [pool.submit(_seed_worker, data, seed, str(run_dir), legs_per_seed * k,
-                                   total, show) for k, seed in enumerate(cfg.seeds)]
+            futures = [pool.submit(_seed_worker, data, seed, str(run_dir), show)
+                       for seed in cfg.seeds]
             paths = [f.result() for f in futures]
     joined = join_tables(paths, rd.path / "steps.csv")
     join_tables([Path(p).with_name("clusters.csv") for p in paths], rd.path / "clusters.csv")

@@ -136,7 +136,8 @@ def _row(x0, x1, y, spacing, periodic):
 def walled_packing(n: int, box=(57.0, 102.0), seed: int = 1, side_walls: str = "particles",
                    wall_diameter: float = 1.0, wall_spacing: float = 0.5,
                    inertia: float = 0.5, max_overlap: float = 0.02,
-                   phi_init: float = 0.75) -> tuple[State, Walls]:
+                   phi_init: float = 0.75, density: float | None = None
+                   ) -> tuple[State, Walls]:
     """N bidisperse disks placed at random between particle walls.
 
     The box is ``box`` for N = 4000 (the paper's 57 x 102) with both sides scaled by
@@ -180,6 +181,7 @@ def walled_packing(n: int, box=(57.0, 102.0), seed: int = 1, side_walls: str = "
     wall = np.concatenate([np.full(n, -1), np.concatenate(groups)]).astype(np.int32)
     ptype = np.where(wall < 0, np.where(allr > 0.6, 2, 1), 3 + np.maximum(wall, 0))
     sbox = Box([0.0, -2.0 * rw], [width, 1.2 * height + 2 * rw], (periodic, False))
-    state = State(allx, allr, sbox, wall=wall, ptype=ptype, inertia=inertia)
+    mass = None if density is None else density * np.pi * allr**2
+    state = State(allx, allr, sbox, wall=wall, ptype=ptype, inertia=inertia, mass=mass)
     relax_overlaps(state, max_overlap)
     return state, walls

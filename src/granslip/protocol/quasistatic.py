@@ -85,7 +85,8 @@ def measure_packing(sim: Simulation, walls: Walls, cfg) -> dict:
         "mobilized": int(np.count_nonzero(con.mobilized(cfg.slips.mobilized_eps)
                                           & ~con.wall_contact)),
         "slips_contacts": distinct, "slips_onsets": onsets,
-        "top_wall_force": float(-contact_ft[st.wall == TOP, 1].sum()),
+        # the push of the packing on the top wall, outward (+y): positive when compressed
+        "top_wall_force": float(measure.wall_forces(st, contact_ft)[TOP][1]),
     }
 
 
