@@ -27,7 +27,7 @@ import numba as nb
 import numpy as np
 
 from granslip.engine.contact import EMPTY_REC, MODE_STEP, pair_forces
-from granslip.engine.integrate import initial_integrate
+from granslip.engine.integrate import final_integrate, initial_integrate
 
 # FIRE state vector (kept between calls so that a rebuild or a check does not reset it)
 DT, ALPHA, NPOS = 0, 1, 2
@@ -37,16 +37,12 @@ DT, ALPHA, NPOS = 0, 1, 2
 def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_delay, f_inc,
                f_dec, alpha0, f_alpha, dt_min):
     """Second half kick, then FIRE's mixing and timestep control. Returns the dt used."""
-    dtf = 0.5 * dt
+    final_integrate(dt, 0.0, v, omega, ft, mass, moment, wall)
     power = 0.0
     vnorm2 = 0.0
     fnorm2 = 0.0
     for i in range(v.shape[0]):
         if wall[i] < 0:
-            dtfm = dtf / mass[i]
-            v[i, 0] += dtfm * ft[i, 0]
-            v[i, 1] += dtfm * ft[i, 1]
-            omega[i] += (dtf / moment[i]) * ft[i, 2]
             power += ft[i, 0] * v[i, 0] + ft[i, 1] * v[i, 1] + ft[i, 2] * omega[i]
             vnorm2 += v[i, 0] ** 2 + v[i, 1] ** 2 + (omega[i] * rbar) ** 2
             fnorm2 += ft[i, 0] ** 2 + ft[i, 1] ** 2 + (ft[i, 2] / rbar) ** 2

@@ -37,6 +37,16 @@ def _cell_index(x, lo, cell, ncx, ncy):
     return out
 
 
+@nb.njit(cache=True, inline="always")
+def _neighbor_cell(c, nc, periodic, length):
+    """Cell index along one axis with its periodic image shift; -1 outside a wall."""
+    if c < 0:
+        return (c + nc, -length) if periodic else (-1, 0.0)
+    if c >= nc:
+        return (c - nc, length) if periodic else (-1, 0.0)
+    return c, 0.0
+
+
 @nb.njit(cache=True)
 def _list_pairs(x, radius, wall, cellid, ncx, ncy, px, py, lx, ly, skin, fill,
                 row_start, pi, pj, shift):
@@ -58,31 +68,13 @@ def _list_pairs(x, radius, wall, cellid, ncx, ncy, px, py, lx, ly, skin, fill,
         cx = c % ncx
         cy = c // ncx
         for dy in range(-1, 2):
-            ny = cy + dy
-            sy = 0.0
+            ny, sy = _neighbor_cell(cy + dy, ncy, py, ly)
             if ny < 0:
-                if not py:
-                    continue
-                ny += ncy
-                sy = -ly
-            elif ny >= ncy:
-                if not py:
-                    continue
-                ny -= ncy
-                sy = ly
+                continue
             for dx in range(-1, 2):
-                nx = cx + dx
-                sx = 0.0
+                nx, sx = _neighbor_cell(cx + dx, ncx, px, lx)
                 if nx < 0:
-                    if not px:
-                        continue
-                    nx += ncx
-                    sx = -lx
-                elif nx >= ncx:
-                    if not px:
-                        continue
-                    nx -= ncx
-                    sx = lx
+                    continue
                 nc = ny * ncx + nx
                 for j in range(cstart[nc], cstart[nc + 1]):
                     if j <= i or (wall[i] >= 0 and wall[j] >= 0):
