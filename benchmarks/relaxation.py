@@ -1,4 +1,6 @@
-"""Does a faster relaxation change the physics? Damped MD vs adaptive-dt damped MD vs FIRE.
+"""Does a faster relaxation change the physics? Damped MD (fixed dt, constant damping, the
+paper's method) against adaptive-dt damped MD, adaptive-dt with the critical damping
+schedule, and FIRE.
 
     python benchmarks/relaxation.py [--n 500] [--seeds 1 2 3 4] [--out runs/relaxation]
 
@@ -26,6 +28,8 @@ from granslip.protocol import experiment
 METHODS = {
     "damped": {"method": "damped", "adaptive_dt": False},
     "damped+adaptive-dt": {"method": "damped", "adaptive_dt": True},
+    "adaptive-dt+critical": {"method": "damped", "adaptive_dt": True,
+                             "viscous_schedule": "critical", "critical_fraction": 0.5},
     "fire": {"method": "fire"},
 }
 

@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from granslip.engine import ContactLaw, Simulation, measure
 from granslip.engine.fire import Fire
@@ -54,3 +55,27 @@ def test_fire_first_call_in_a_fresh_process(tmp_path):
             "Fire(sim).run(50); print('ok')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0 and "ok" in out.stdout, out.stderr[-2000:]
+
+
+def test_critical_damping_schedule_follows_the_stiffness():
+    from conftest import tiny
+    from granslip.protocol.packing import Walls
+    from granslip.protocol.quasistatic import Relaxer
+
+    walls = Walls(20.0, 0.0, 30.0, 0.5, False)
+    out = {}
+    for model in ("hooke", "hertz"):
+        cfg = tiny(contact={"model": model},
+                   relax={"viscous_schedule": "critical", "critical_fraction": 0.5})
+        for phi in (0.86, 0.90):
+            st = periodic_packing(200, phi, seed=2, max_overlap=0.2)
+            sim = Simulation(st, cfg.contact.law(), cfg.dt)
+            sim.setup()
+            r = Relaxer(sim, cfg)
+            r.start(walls)
+            out[model, phi] = sim.viscous
+    # Hooke: 0.5 * 2 m pi sqrt(kn / m) / H whatever the compression
+    expected = 0.5 * 2 * np.pi * np.sqrt(1e4) / 30.0
+    assert out["hooke", 0.86] == out["hooke", 0.90] == pytest.approx(expected)
+    # Hertz: stiffer, so more damping, when more compressed
+    assert out["hertz", 0.90] > out["hertz", 0.86]

@@ -77,7 +77,15 @@ class Relax(Strict):
         "damped", description="relaxation to static equilibrium: 'damped' = dynamics with "
         "global viscous damping (the paper's method); 'fire' = FIRE with rotations, see "
         "granslip.engine.fire")
-    viscous: float = Field(0.5, gt=0, description="global viscous damping gamma_v (damped)")
+    viscous: float = Field(0.5, gt=0, description="global viscous damping gamma_v (damped, "
+                           "constant schedule)")
+    viscous_schedule: Literal["constant", "critical"] = Field(
+        "constant", description="damped: 'constant' uses viscous; 'critical' sets gamma_v "
+        "at every relaxation to critical_fraction times the critical damping 2 m omega_min "
+        "of the slowest mode, omega_min = pi a sqrt(k/m) / H, from the current mean contact "
+        "stiffness k and wall gap H (Hertz contacts soften as P falls, so the damping falls "
+        "with them)")
+    critical_fraction: float = Field(0.5, gt=0, le=5)
     adaptive_dt: bool = Field(True, description="damped: set the timestep of each "
                               "relaxation from the current largest overlap (dt_fraction of "
                               "its contact time), never below integration.dt")

@@ -103,11 +103,32 @@ class Relaxer:
             self.fire = Fire(sim, rc.dt_fraction, rc.fire_n_delay, rc.fire_f_inc,
                              rc.fire_f_dec, rc.fire_alpha0, rc.fire_f_alpha)
 
-    def start(self) -> None:
+    def start(self, walls: Walls) -> None:
         if self.fire is not None:
             self.fire.restart()
-        elif self.cfg.relax.adaptive_dt:
+            return
+        if self.cfg.relax.adaptive_dt:
             self.adapt_timestep()
+        if self.cfg.relax.viscous_schedule == "critical":
+            self.sim.viscous = self.critical_damping(walls)
+
+    def critical_damping(self, walls: Walls) -> float:
+        """critical_fraction * 2 m omega_min of the slowest mode (see the config field)."""
+        st = self.sim.state
+        c = st.contacts
+        d = st.x[c.i] - (st.x[c.j] + c.shift)
+        ov = st.radius[c.i] + st.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
+        ov = ov[ov > 0]
+        m = float(st.mass[st.wall < 0].mean())
+        if len(ov) == 0:
+            return self.cfg.relax.viscous
+        law = self.sim.law
+        if law.model == "hertz":
+            k = float(np.mean(1.5 * law.kn * np.sqrt(0.3 * ov)))  # R_eff of the mixture
+        else:
+            k = law.kn
+        omega_min = math.pi * math.sqrt(k / m) / walls.height
+        return self.cfg.relax.critical_fraction * 2.0 * m * omega_min
 
     def adapt_timestep(self) -> None:
         """Damped dynamics with the timestep of the current stiffest contact."""
@@ -134,7 +155,7 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
     rc = cfg.relax
     st = sim.state
     relaxer = relaxer or Relaxer(sim, cfg)
-    relaxer.start()
+    relaxer.start(walls)
     steps = 0
     nfree = int((st.wall < 0).sum())
     ke = fres = tres = math.inf
