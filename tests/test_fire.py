@@ -59,6 +59,7 @@ def test_fire_first_call_in_a_fresh_process(tmp_path):
 
 def test_critical_damping_schedule_follows_the_stiffness():
     from conftest import tiny
+
     from granslip.protocol.packing import Walls
     from granslip.protocol.quasistatic import Relaxer
 
