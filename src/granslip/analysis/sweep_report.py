@@ -92,21 +92,27 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
         return (a.cfg.contact.model, a.cfg.contact.xmu, a.cfg.system.n,
                 a.cfg.protocol.decompress_strain_step)
 
+    # C (steps per leg) grows with Pmax at a fixed strain step, so A of N_s/C and A of N_s
+    # itself scale differently with Pmax: both are reported
     fig, ax = plt.subplots(figsize=(5, 4))
     results["A_vs_Pmax"] = []
     for key, grp in _groups(points, fixed_n).items():
         pm = [a.curve.p_max / a.cfg.contact.law().p0 for _, a, _ in grp]
         amp = [a.results["fit"]["A_over_C"] for _, a, _ in grp]
+        amp_ns = [a.fit.a for _, a, _ in grp]
         xs = [a.fit.x for _, a, _ in grp]
         if len(set(np.round(pm, 12))) < 2:
             continue
         fit = power_fit(pm, amp)
+        fit_ns = power_fit(pm, amp_ns)
         results["A_vs_Pmax"].append({"group": list(key), **fit,
+                                     "slope_of_A_of_Ns": fit_ns["slope"],
                                      "x_of_pressure_fits": float(np.mean(xs))})
-        ax.loglog(pm, amp, "s", label=f"{key[0]}, N={key[2]}: A ~ Pmax^{fit['slope']:.2f} "
-                                      f"(x = {np.mean(xs):.2f})")
+        ax.loglog(pm, amp, "s", label=f"N={key[2]}, A of N_s/C: Pmax^{fit['slope']:.2f}")
+        ax.loglog(pm, amp_ns, "^", label=f"N={key[2]}, A of N_s: Pmax^{fit_ns['slope']:.2f} "
+                                         f"(x = {np.mean(xs):.2f})")
     ax.set_xlabel("Pmax / P0")
-    ax.set_ylabel("A (fit of N_s/C)")
+    ax.set_ylabel("amplitude A")
     ax.set_title("amplitude against Pmax (theory: A ~ Pmax^x)", fontsize=9)
     ax.legend(frameon=False, fontsize=7)
     figs["A_vs_Pmax"] = fig
