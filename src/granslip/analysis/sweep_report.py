@@ -139,6 +139,23 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
     ax2.set_title("exponent against the strain step", fontsize=9)
     figs["x_vs_mu"] = fig
 
+    # the quasistatic limit: how the slip count depends on the decompression strain step
+    def fixed_but_step(a):
+        return (a.cfg.contact.model, a.cfg.contact.xmu, a.cfg.system.n, a.cfg.protocol.p_max)
+
+    results["strain_step"] = []
+    for key, grp in _groups(points, fixed_but_step).items():
+        steps = [a.cfg.protocol.decompress_strain_step for _, a, _ in grp]
+        if len(set(steps)) < 2:
+            continue
+        total = [float(a.curve.ns[0]) for _, a, _ in grp]  # N_s from Pmax down to the end
+        per_c = [t / a.curve.c for t, (_, a, _) in zip(total, grp)]
+        results["strain_step"].append({
+            "group": list(key), "strain_steps": steps, "N_s_total": total,
+            "N_s_over_C": per_c, "x": [a.fit.x for _, a, _ in grp],
+            "N_s_total_vs_step": power_fit(steps, total, bootstrap=0),
+            "N_s_over_C_vs_step": power_fit(steps, per_c, bootstrap=0)})
+
     # collapse
     fig, ax = plt.subplots(figsize=(5, 4))
     for name, a, _ in points:
@@ -205,7 +222,8 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
                           "x_ci95_bootstrap", "x_theory", "A_over_C")) + "</tr>" for r in rows)
     imgs = "".join(f"<figure><img src='data:image/png;base64,{b}' alt='{n}'></figure>"
                    for n, b in pngs.items())
-    summary = html.escape(json.dumps({k: results[k] for k in ("A_vs_N", "A_vs_Pmax")},
+    summary = html.escape(json.dumps({k: results[k] for k in ("A_vs_N", "A_vs_Pmax",
+                                                              "strain_step")},
                                      indent=1, default=float))
     aval = html.escape(json.dumps([{k: v for k, v in av.items() if k in
                                     ("point", "clusters", "largest", "d_s", "zeta",
