@@ -76,6 +76,10 @@ class Analysis:
                                                           self.configs],
             "legs": c.n_legs, "P_max": c.p_max, "P_max_over_P0": c.p_max / law.p0,
             "C": c.c,
+            "relaxations_not_converged": int(sum(
+                np.sum((t["converged"] == 0) & (t["unjammed"] == 0)) for t in self.tables)),
+            "relaxation_steps_per_quasistatic_step": float(np.mean(np.concatenate(
+                [t["relax_steps"] for t in self.tables]))),
             "definitions": {
                 "slip_count": self.count,
                 "slip_count_meaning": config_mod.Slips.model_fields["count"].description,
@@ -219,7 +223,8 @@ overflow:auto;font-size:80%}}</style></head><body>
 <p>N = {r['N']} disks, {r['contact_model']} contacts, μ = {r['mu']}, kn = {r['kn']:g}
 (P0 = {r['P0']:g}); {r['legs']} measured decompression legs; mean P<sub>max</sub> =
 {r['P_max']:.4g} (P<sub>max</sub>/P0 = {r['P_max_over_P0']:.3g}); C = {r['C']:.1f}
-steps per leg; slips counted as <b>{html.escape(r['definitions']['slip_count'])}</b>
+steps per leg; {r['relaxations_not_converged']} relaxations missed their budget; slips counted
+as <b>{html.escape(r['definitions']['slip_count'])}</b>
 ({html.escape(r['definitions']['slip_count_meaning'])}). granslip {r['granslip_version']}.</p>
 <h2>Fit against theory</h2>
 <p>N_s/C = A [1 − (P/P<sub>max</sub>)<sup>x</sup>], fitted for P/P<sub>max</sub> in
