@@ -80,3 +80,21 @@ def test_critical_damping_schedule_follows_the_stiffness():
     assert out["hooke", 0.86] == out["hooke", 0.90] == pytest.approx(expected)
     # Hertz: stiffer, so more damping, when more compressed
     assert out["hertz", 0.90] > out["hertz", 0.86]
+
+
+def test_adaptive_timestep_depends_on_the_state_only():
+    """Regression: the adaptive step once ratcheted up from the previous relaxation's value
+    (hidden state: a resumed run then differed)."""
+    from granslip.engine.fire import adaptive_timestep
+
+    st = periodic_packing(200, 0.88, seed=3, max_overlap=0.2)
+    sim = Simulation(st, LAW, 1e-4)
+    sim.setup()
+    dense = adaptive_timestep(sim, 0.1, 1e-4)
+    sim.dt = 10.0  # whatever the simulation ran with last
+    assert adaptive_timestep(sim, 0.1, 1e-4) == dense
+    loose = periodic_packing(200, 0.6, seed=3)
+    sim2 = Simulation(loose, LAW, 1e-4)
+    sim2.setup()
+    # softer (smaller overlaps) -> longer step, bounded by the 1e-3 overlap floor
+    assert dense < adaptive_timestep(sim2, 0.1, 1e-4) < 1.0

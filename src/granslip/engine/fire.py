@@ -93,6 +93,22 @@ def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x,
     return nsteps, False, elapsed
 
 
+def adaptive_timestep(sim, fraction: float, base_dt: float,
+                      min_overlap: float = 1e-3) -> float:
+    """``fraction`` of the two-disk contact time at the current largest overlap (at least
+    ``min_overlap`` diameters, so that contacts forming in a loose packing stay resolved),
+    never below ``base_dt``. A function of the state alone, so runs resume exactly."""
+    from granslip.config import contact_time
+
+    st = sim.state
+    c = st.contacts
+    d = st.x[c.i] - (st.x[c.j] + c.shift)
+    ov = st.radius[c.i] + st.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
+    worst = max(float(ov.max(initial=0.0)), min_overlap)
+    m = float(st.mass[st.wall < 0].min())
+    return max(fraction * contact_time(sim.law, worst, m), base_dt)
+
+
 class Fire:
     """FIRE relaxation of a `Simulation`'s state (its contact law, skin and threads).
 
@@ -107,23 +123,16 @@ class Fire:
         self.dt_fraction = dt_fraction
         self.n_delay, self.f_inc, self.f_dec = n_delay, f_inc, f_dec
         self.alpha0, self.f_alpha = alpha0, f_alpha
+        self.base_dt = sim.dt
         self.state = np.array([sim.dt, alpha0, 0.0])
 
     def restart(self) -> None:
         """A new relaxation (after a strain step): start from the base step and full
         mixing."""
-        self.state[:] = [self.sim.dt, self.alpha0, 0.0]
+        self.state[:] = [self.base_dt, self.alpha0, 0.0]
 
     def dt_max(self) -> float:
-        from granslip.config import contact_time
-
-        st = self.sim.state
-        c = st.contacts
-        d = st.x[c.i] - (st.x[c.j] + c.shift)
-        ov = st.radius[c.i] + st.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
-        worst = max(float(ov.max(initial=0.0)), 1e-6)
-        m = float(st.mass[st.wall < 0].min())
-        return max(self.dt_fraction * contact_time(self.sim.law, worst, m), self.sim.dt)
+        return adaptive_timestep(self.sim, self.dt_fraction, self.base_dt)
 
     def run(self, nsteps: int) -> None:
         sim = self.sim
@@ -131,7 +140,9 @@ class Fire:
             sim.setup()
         sim.use_threads()
         s = sim.state
-        params = np.array([self.dt_max(), self.n_delay, self.f_inc, self.f_dec, self.alpha0,
+        dt_max = self.dt_max()  # the stiffest contact now: overlaps change during a relaxation
+        self.state[DT] = min(self.state[DT], dt_max)
+        params = np.array([dt_max, self.n_delay, self.f_inc, self.f_dec, self.alpha0,
                            self.f_alpha, 0.02 * sim.dt])
         free = s.wall < 0
         rbar = float(s.radius[free].mean())

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granslip.engine import measure
-from granslip.engine.fire import Fire
+from granslip.engine.fire import Fire, adaptive_timestep
 from granslip.engine.simulation import Simulation
 from granslip.protocol.packing import TOP, Walls
 
@@ -132,13 +132,14 @@ class Relaxer:
 
     def adapt_timestep(self) -> None:
         """Damped dynamics with the timestep of the current stiffest contact."""
-        probe = Fire(self.sim, self.cfg.relax.dt_fraction)
-        self.sim.dt = max(self.base_dt, probe.dt_max())
+        self.sim.dt = adaptive_timestep(self.sim, self.cfg.relax.dt_fraction, self.base_dt)
 
     def run(self, nsteps: int) -> None:
         if self.fire is not None:
             self.fire.run(nsteps)
         else:
+            if self.cfg.relax.adaptive_dt:  # overlaps change during a relaxation
+                self.adapt_timestep()
             self.sim.run(nsteps)
 
 
