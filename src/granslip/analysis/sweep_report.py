@@ -84,7 +84,7 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
     ax.set_xlabel("N")
     ax.set_ylabel("A (fit of N_s/C)")
     ax.set_title("amplitude against system size (theory: A ~ N)", fontsize=9)
-    ax.legend(frameon=False, fontsize=7)
+    _legend(ax, 7)
     figs["A_vs_N"] = fig
 
     # A against Pmax at fixed N
@@ -114,7 +114,7 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
     ax.set_xlabel("Pmax / P0")
     ax.set_ylabel("amplitude A")
     ax.set_title("amplitude against Pmax (theory: A ~ Pmax^x)", fontsize=9)
-    ax.legend(frameon=False, fontsize=7)
+    _legend(ax, 7)
     figs["A_vs_Pmax"] = fig
 
     # x against mu, by contact law; and against the strain step
@@ -132,7 +132,7 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
         ax2.semilogx(*zip(*st), "o", label=model)
     ax.set_xlabel(r"$\mu$")
     ax.set_ylabel("x")
-    ax.legend(frameon=False, fontsize=8)
+    _legend(ax, 8)
     ax.set_title("exponent against friction (dashed: theory)", fontsize=9)
     ax2.set_xlabel("decompression strain step")
     ax2.set_ylabel("x")
@@ -166,7 +166,7 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
     ax.set_xlabel("P / Pmax")
     ax.set_ylabel(r"$\mathcal{N}_s / (C\, N\, (P_{max}/P_0)^{x})$, x = theory")
     ax.set_title("data collapse", fontsize=9)
-    ax.legend(frameon=False, fontsize=6)
+    _legend(ax, 6)
     figs["collapse"] = fig
 
     # avalanches
@@ -195,14 +195,14 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
         a2.loglog(rg, 2 * rg ** 2, ":", color="k", label="d_s = 2")
     a1.set_xlabel("cluster size (slipped contacts)")
     a1.set_ylabel("clusters per unit size")
-    a1.legend(frameon=False, fontsize=6)
+    _legend(a1, 6)
     a2.set_xlabel("radius of gyration $R_g$")
     a2.set_ylabel("size")
-    a2.legend(frameon=False, fontsize=7)
+    _legend(a2, 7)
     a2.set_title("mass-extent relation", fontsize=9)
     a3.set_xlabel("P")
     a3.set_ylabel(r"$\xi$ = size-weighted mean $R_g$")
-    a3.legend(frameon=False, fontsize=6)
+    _legend(a3, 6)
     fig.tight_layout()
     figs["avalanches"] = fig
 
@@ -242,6 +242,11 @@ img{{max-width:100%}}pre{{background:#f4f4f4;padding:1em;font-size:75%;overflow:
 {imgs}</body></html>
 """)
     return out / "report.html"
+
+
+def _legend(ax, fontsize) -> None:
+    if ax.get_legend_handles_labels()[0]:  # an empty panel (nothing varied) has none
+        ax.legend(frameon=False, fontsize=fontsize)
 
 
 def _fmt(v) -> str:
