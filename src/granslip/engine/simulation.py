@@ -8,7 +8,6 @@ read the state without changing it.
 from __future__ import annotations
 
 import math
-import time
 
 import numba
 import numpy as np
@@ -55,7 +54,6 @@ class Simulation:
         self.threads = max(1, int(threads))
         self.force_evaluations = 0
         self.neighbor_builds = 0
-        self.kernel_seconds = 0.0
         self._ready = False
         self._buf = np.zeros((0, 0, 3))
 
@@ -96,10 +94,6 @@ class Simulation:
         force kernel contains a parallel region, even when it runs serially)."""
         numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
 
-    def invalidate(self) -> None:
-        """Call after changing positions or radii from outside (e.g. an affine strain step)."""
-        self._ready = False
-
     # -- dynamics ---------------------------------------------------------------------------
     def run(self, nsteps: int) -> None:
         """Advance ``nsteps`` timesteps."""
@@ -112,7 +106,6 @@ class Simulation:
         half_skin_sq = (0.5 * self.skin) ** 2
         left = int(nsteps)
         resume = False
-        t0 = time.perf_counter()
         while left > 0:
             c = s.contacts
             done, resume = run_verlet(
@@ -125,7 +118,6 @@ class Simulation:
             if resume:  # the next step has drifted; rebuild before its force evaluation
                 self.rebuild()
         s.time += nsteps * self.dt
-        self.kernel_seconds += time.perf_counter() - t0
 
     def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
         s = self.state

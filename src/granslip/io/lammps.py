@@ -53,8 +53,7 @@ def read_data(path, periodic=(True, True), disc: bool = False) -> State:
             sections[current] = []
         elif current is not None:
             sections[current].append(line)
-        elif words[-1] in ("types", "xy", "bonds"):
-            continue
+        # other header lines (atom types, tilt factors, ...) are not needed
     if natoms is None or "Atoms" not in sections:
         raise DataFileError(f"{path}: no atom count or no Atoms section")
     if "x" not in bounds or "y" not in bounds:

@@ -16,14 +16,12 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
-
 from granslip import config as config_mod
 from granslip.engine import measure
 from granslip.engine.simulation import Simulation
 from granslip.engine.state import DISK_INERTIA, SPHERE_INERTIA, State
 from granslip.io import lammps
-from granslip.io.rundir import RunDir, Table, load_checkpoint, read_table, save_checkpoint
+from granslip.io.rundir import RunDir, Table, load_checkpoint, save_checkpoint
 from granslip.protocol.packing import Walls, walled_packing
 from granslip.protocol.quasistatic import (
     CLUSTER_COLUMNS,
@@ -290,6 +288,3 @@ def join_tables(paths, out: Path) -> Path:
     lammps.atomic_write_text(out, "".join(parts))
     return out
 
-
-def load_steps(run_dir) -> dict[str, np.ndarray]:
-    return read_table(Path(run_dir) / "steps.csv")

@@ -12,7 +12,6 @@ unjamming). Cycles alternate them; the first ``discard_cycles`` are conditioning
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -218,6 +217,3 @@ class Leg:
                     "wall_time": wall_time})
         return row
 
-
-def elapsed(t0: float) -> float:
-    return time.perf_counter() - t0
