@@ -28,6 +28,7 @@ import numpy as np
 
 from granslip.engine.contact import EMPTY_REC, MODE_STEP, pair_forces
 from granslip.engine.integrate import final_integrate, initial_integrate
+from granslip.engine.measure import pair_overlaps
 
 # FIRE state vector (kept between calls so that a rebuild or a check does not reset it)
 DT, ALPHA, NPOS = 0, 1, 2
@@ -101,10 +102,7 @@ def adaptive_timestep(sim, fraction: float, base_dt: float,
     from granslip.config import contact_time
 
     st = sim.state
-    c = st.contacts
-    d = st.x[c.i] - (st.x[c.j] + c.shift)
-    ov = st.radius[c.i] + st.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
-    worst = max(float(ov.max(initial=0.0)), min_overlap)
+    worst = max(float(pair_overlaps(st).max(initial=0.0)), min_overlap)
     m = float(st.mass[st.wall < 0].min())
     return max(fraction * contact_time(sim.law, worst, m), base_dt)
 

@@ -62,10 +62,23 @@ class Contacts:
         return len(self.i)
 
 
+def pair_overlaps(state) -> np.ndarray:
+    """Overlap R_i + R_j - r of every neighbor pair (negative: a gap)."""
+    c = state.contacts
+    d = state.x[c.i] - (state.x[c.j] + c.shift)
+    return state.radius[c.i] + state.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
+
+
 def contacts(sim) -> Contacts:
     """Touching contacts of ``sim`` evaluated read-only at its current state."""
+    return contacts_and_forces(sim)[0]
+
+
+def contacts_and_forces(sim) -> tuple[Contacts, np.ndarray]:
+    """The touching contacts and the per-particle contact force/torque (N, 3), from one
+    read-only force evaluation."""
     s = sim.state
-    rec, _ = sim.contact_forces()
+    rec, contact_ft = sim.contact_forces()
     c = s.contacts
     branch_all = s.x[c.i] - (s.x[c.j] + c.shift)
     r = np.linalg.norm(branch_all, axis=1)
@@ -78,7 +91,7 @@ def contacts(sim) -> Contacts:
         overlap=overlap_all[touch], fn=fn, ft=rec[touch, 1:3], shear=c.shear[touch],
         mu_fn=sim.law.xmu * np.abs(fn),
         truncated=(c.flags[touch] & TRUNCATED) > 0, slipped=(c.flags[touch] & SLIPPED) > 0,
-        wall_contact=(s.wall[i] >= 0) | (s.wall[j] >= 0))
+        wall_contact=(s.wall[i] >= 0) | (s.wall[j] >= 0)), contact_ft
 
 
 def stress_tensor(con: Contacts, volume: float) -> np.ndarray:

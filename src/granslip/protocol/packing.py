@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from granslip.engine.contact import ContactLaw
+from granslip.engine.measure import pair_overlaps
 from granslip.engine.simulation import Simulation
 from granslip.engine.state import Box, State
 
@@ -44,8 +45,7 @@ def relax_overlaps(state: State, max_overlap: float = 0.01, max_steps: int = 200
             sim.run(500)
             steps += 500
             c = state.contacts
-            d = state.x[c.i] - (state.x[c.j] + c.shift)
-            ov = state.radius[c.i] + state.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
+            ov = pair_overlaps(state)
             both_walls = (state.wall[c.i] >= 0) & (state.wall[c.j] >= 0)
             worst = float(ov[~both_walls].max(initial=0.0))
             if worst < max_overlap:

@@ -70,12 +70,11 @@ def apply_strain(state, walls: Walls, strain: float, mode: str, moving: str) -> 
 def measure_packing(sim: Simulation, walls: Walls, cfg) -> dict:
     """Static measurements of the current state (see `granslip.engine.measure`)."""
     st = sim.state
-    con = measure.contacts(sim)
+    con, contact_ft = measure.contacts_and_forces(sim)
     sigma = measure.stress_tensor(con, walls.area)
     p = measure.pressure(sigma)
     coord = measure.coordination(st, con, cfg.slips.rattler_contacts)
     distinct, onsets = st.slip_counts()
-    _, contact_ft = sim.contact_forces()
     return {
         "phi": measure.packing_fraction(st, walls.area), "pressure": p,
         "p_over_p0": p / sim.law.p0, "sxx": sigma[0, 0], "syy": sigma[1, 1],
@@ -114,9 +113,7 @@ class Relaxer:
     def critical_damping(self, walls: Walls) -> float:
         """critical_fraction * 2 m omega_min of the slowest mode (see the config field)."""
         st = self.sim.state
-        c = st.contacts
-        d = st.x[c.i] - (st.x[c.j] + c.shift)
-        ov = st.radius[c.i] + st.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
+        ov = measure.pair_overlaps(st)
         ov = ov[ov > 0]
         m = float(st.mass[st.wall < 0].mean())
         if len(ov) == 0:
@@ -163,8 +160,7 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
         n = min(rc.check_every, rc.max_steps - steps)
         relaxer.run(n)
         steps += n
-        con = measure.contacts(sim)
-        _, contact_ft = sim.contact_forces()
+        con, contact_ft = measure.contacts_and_forces(sim)
         ke_t, _ = measure.kinetic_energy(st)
         if len(con):
             fmean = float(np.mean(np.linalg.norm(con.force, axis=1)))
@@ -186,11 +182,7 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
 
 
 def check_overlaps(sim: Simulation, max_overlap: float) -> None:
-    st = sim.state
-    c = st.contacts
-    d = st.x[c.i] - (st.x[c.j] + c.shift)
-    ov = st.radius[c.i] + st.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
-    worst = float(ov.max(initial=0.0))
+    worst = float(measure.pair_overlaps(sim.state).max(initial=0.0))
     if worst > max_overlap:
         raise RuntimeError(
             f"an overlap of {worst:.3g} diameters exceeds integration.max_overlap = "
