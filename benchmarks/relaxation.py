@@ -1,6 +1,6 @@
 """Does a faster relaxation change the physics? Damped MD (fixed dt, constant damping, the
-paper's method) against adaptive-dt damped MD, adaptive-dt with the critical damping
-schedule, and FIRE.
+paper's method) against adaptive-dt damped MD at timestep fractions 0.02 ... 0.2 (0.2 is the
+default), adaptive-dt with the critical damping schedule, and FIRE.
 
     python benchmarks/relaxation.py [--n 500] [--seeds 1 2 3 4] [--out runs/relaxation]
 
@@ -27,10 +27,13 @@ from granslip.protocol import experiment
 
 METHODS = {
     "damped": {"method": "damped", "adaptive_dt": False},
-    "damped+adaptive-dt": {"method": "damped", "adaptive_dt": True},
-    "adaptive-dt+critical": {"method": "damped", "adaptive_dt": True,
-                             "viscous_schedule": "critical", "critical_fraction": 0.5},
-    "fire": {"method": "fire"},
+    "adaptive-dt 0.02": {"method": "damped", "adaptive_dt": True, "dt_fraction": 0.02},
+    "adaptive-dt 0.05": {"method": "damped", "adaptive_dt": True, "dt_fraction": 0.05},
+    "adaptive-dt 0.1": {"method": "damped", "adaptive_dt": True, "dt_fraction": 0.1},
+    "adaptive-dt 0.2": {"method": "damped", "adaptive_dt": True, "dt_fraction": 0.2},
+    "adaptive+critical": {"method": "damped", "adaptive_dt": True, "dt_fraction": 0.2,
+                          "viscous_schedule": "critical", "critical_fraction": 0.5},
+    "fire": {"method": "fire", "dt_fraction": 0.1},
 }
 
 

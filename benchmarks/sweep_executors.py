@@ -4,7 +4,7 @@
 
 Runs the sweep on a `distributed.LocalCluster` (loopback, two single-threaded workers),
 unless ``DASK`` holds it already, then compares every point's per-step table with the local
-run's, column by column except the wall-clock time.
+run's, column by column except the timing columns.
 """
 
 from __future__ import annotations
@@ -13,13 +13,8 @@ import sys
 import time
 from pathlib import Path
 
+from granslip.protocol.quasistatic import deterministic_rows
 from granslip.sweep import run_sweep
-
-
-def strip_wall_time(path: Path) -> list[str]:
-    lines = path.read_text().splitlines()
-    k = lines[0].split(",").index("wall_time")
-    return [",".join(c for n, c in enumerate(line.split(",")) if n != k) for line in lines]
 
 
 def main() -> None:
@@ -35,7 +30,7 @@ def main() -> None:
     same = 0
     for d in sorted((local / "points").iterdir()):
         a, b = d / "steps.csv", dask_out / "points" / d.name / "steps.csv"
-        equal = strip_wall_time(a) == strip_wall_time(b)
+        equal = deterministic_rows(a) == deterministic_rows(b)
         same += equal
         print(f"{d.name:>24}: {'identical' if equal else 'DIFFERENT'}")
     print(f"{same} of {len(list((local / 'points').iterdir()))} points identical")

@@ -18,7 +18,8 @@ def test_presets_load_and_print_round_trip():
                           "paper-hooke"], capture_output=True, text=True, check=True).stdout
     cfg = config.from_dict(tomllib.loads(out))
     assert cfg.system.n == 4000 and cfg.contact.model == "hooke"
-    assert cfg.protocol.cycles - cfg.protocol.discard_cycles == 2 and len(cfg.seeds) == 5
+    # the paper's 10 measured legs, as 2 packings x (1 conditioning + 5 measured cycles)
+    assert (cfg.protocol.cycles - cfg.protocol.discard_cycles) * len(cfg.seeds) == 10
     assert "# " in out  # commented
 
 

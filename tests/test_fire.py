@@ -1,4 +1,6 @@
-"""FIRE relaxation reaches the same kind of static state as damped dynamics, faster."""
+"""Fast relaxation: FIRE reaches the same kind of static state as damped dynamics, faster;
+the adaptive timestep is stable up to its configured limit; the quick convergence test
+reads the same residuals as the full check."""
 
 import subprocess
 import sys
@@ -98,3 +100,55 @@ def test_adaptive_timestep_depends_on_the_state_only():
     sim2.setup()
     # softer (smaller overlaps) -> longer step, bounded by the 1e-3 overlap floor
     assert dense < adaptive_timestep(sim2, 0.1, 1e-4) < 1.0
+
+
+def test_quick_test_reads_the_residuals_of_a_full_check():
+    """`step_residuals` recovers the net contact force from the forces a damped timestep
+    left (F - gamma_v v at the half-step velocity). Without contact damping the read-only
+    evaluation sees the same contact forces, so both must agree to round-off."""
+    law = ContactLaw.from_lammps("gran/hertz/history 1e4 NULL 0 NULL 0.3 1")
+    st = periodic_packing(200, 0.87, seed=5, max_overlap=0.05)
+    rng = np.random.default_rng(1)
+    st.v[:] = rng.normal(0, 0.05, st.v.shape)
+    st.omega[:] = rng.normal(0, 0.05, st.n)
+    sim = Simulation(st, law, 2e-3, viscous=0.8)
+    sim.run(100)
+    ke_q, fmax_q, tmax_q = measure.step_residuals(st.v, st.omega, st.force_torque, st.mass,
+                                                  st.wall, sim.viscous, sim.dt)
+    con, contact_ft = measure.contacts_and_forces(sim)
+    fres, tres = measure.residuals(st, contact_ft, con)
+    fmean = np.mean(np.linalg.norm(con.force, axis=1))
+    rmean = np.mean(st.radius)
+    assert ke_q == pytest.approx(measure.kinetic_energy(st)[0], rel=1e-12)
+    assert fmax_q == pytest.approx(fres * fmean, rel=1e-9)
+    assert tmax_q == pytest.approx(tres * fmean * rmean, rel=1e-9)
+    # without the viscous correction the agreement would fail (so the test can see it)
+    naive = np.max(np.hypot(st.force_torque[:, 0], st.force_torque[:, 1]))
+    assert abs(naive - fmax_q) > 1e-4 * fmax_q
+
+HOOKE = ContactLaw.from_lammps("gran/hooke/history 1e4 NULL 50 NULL 0.3 1")
+
+
+@pytest.mark.parametrize("law, fraction, stable", [(LAW, 0.3, True), (LAW, 0.6, False),
+                                                   (HOOKE, 0.3, True)])
+def test_adaptive_timestep_is_stable_up_to_its_limit(law, fraction, stable):
+    """0.3 is the largest `relax.dt_fraction` the config allows; a compressed packing stays
+    stable there (its kinetic energy decays under damping), while 0.6 is beyond the Verlet
+    limit of the stiffest Hertz modes. The strongly damped Hooke contacts (gamman = 50) need
+    the damping-time bound: 0.3 of their contact time alone is unstable."""
+    from granslip.engine.fire import adaptive_timestep
+
+    st = periodic_packing(300, 0.86, seed=7, max_overlap=0.05)
+    rng = np.random.default_rng(2)
+    st.v[:] = rng.normal(0, 1e-3, st.v.shape)
+    sim = Simulation(st, law, 1e-4, viscous=0.5)
+    sim.setup()
+    sim.dt = adaptive_timestep(sim, fraction, 1e-4)
+    ke0 = measure.kinetic_energy(st)[0]
+    with np.errstate(all="ignore"):
+        try:
+            sim.run(3000)
+            ke = measure.kinetic_energy(st)[0]
+        except Exception:  # a blown-up run fails in the neighbor build
+            ke = np.inf
+    assert (np.isfinite(ke) and ke < ke0) == stable

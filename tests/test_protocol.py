@@ -6,7 +6,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ from granslip import config
 from granslip.io import lammps
 from granslip.io.rundir import load_checkpoint, read_table
 from granslip.protocol import experiment
+from granslip.protocol.quasistatic import deterministic_rows
 
 
 @pytest.fixture(scope="module")
@@ -23,12 +23,6 @@ def reference(tiny_run):
     return tiny_run
 
 
-def strip_time(path):
-    """The table without its wall-clock column."""
-    lines = Path(path).read_text().splitlines()
-    head = lines[0].split(",")
-    k = head.index("wall_time")
-    return [",".join(c for n, c in enumerate(line.split(",")) if n != k) for line in lines]
 
 
 def test_legs_follow_the_protocol(reference):
@@ -55,6 +49,27 @@ def test_legs_follow_the_protocol(reference):
     assert np.all(t["force_residual"][ok] < 1e-3) and np.all(t["ke"][ok] < 1e-9)
 
 
+def test_jamming_is_crossed_in_loose_steps(reference):
+    """Each compression leg takes loose steps (loose_strain_step, relaxations cut after
+    loose_relax_time and recorded as unjammed) until a relaxation reaches static equilibrium
+    above the floor, and regular steps after that."""
+    cfg = tiny()
+    pc = cfg.protocol
+    t = read_table(reference / "steps.csv")
+    h = t["height"]
+    h_before = np.concatenate([[h[0] / (1.0 - t["strain"][0])], h[:-1]])
+    step = 1.0 - h / h_before
+    for cycle in (0, 1):
+        c = np.where((t["direction"] == "compress") & (t["cycle"] == cycle))[0]
+        jammed = (t["converged"][c] == 1) & (t["pressure"][c] >= pc.p_floor * pc.p_max)
+        first = int(np.argmax(jammed))
+        assert jammed.any() and first < len(c) - 1
+        assert step[c[: first + 1]] == pytest.approx(pc.loose_strain_step, rel=1e-9)
+        loose = c[: first + 1]
+        assert np.all((t["converged"][loose] == 1) | (t["unjammed"][loose] == 1))
+        assert step[c[first + 1:]] == pytest.approx(pc.compress_strain_step, rel=1e-9)
+
+
 def test_run_directory_is_complete(reference):
     assert (reference / "config.toml").exists() and (reference / "log.txt").exists()
     meta = (reference / "meta.json").read_text()
@@ -71,7 +86,8 @@ def test_run_directory_is_complete(reference):
 
 def test_same_seed_same_table(reference, tmp_path):
     experiment.run(tiny(), tmp_path / "again", stream=open(os.devnull, "w"))
-    assert strip_time(tmp_path / "again" / "steps.csv") == strip_time(reference / "steps.csv")
+    again = deterministic_rows(tmp_path / "again" / "steps.csv")
+    assert again == deterministic_rows(reference / "steps.csv")
 
 
 def test_existing_run_is_not_overwritten(reference):
@@ -81,7 +97,7 @@ def test_existing_run_is_not_overwritten(reference):
 
 def _interrupted_run(tmp_path, sig, rows_before_signal):
     cfgfile = tmp_path / "tiny.toml"
-    cfg = tiny(output={"checkpoint_seconds": 0.3})
+    cfg = tiny(output={"checkpoint_seconds": 0.05})
     cfgfile.write_text(config.dump(cfg))
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "granslip.cli", "run", str(cfgfile), "--out",
@@ -107,7 +123,7 @@ def test_resume_after_interrupt_gives_same_numbers(reference, tmp_path, sig):
     res = subprocess.run([sys.executable, "-m", "granslip.cli", "run", "--resume", str(out)],
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
-    assert strip_time(out / "steps.csv") == strip_time(reference / "steps.csv")
+    assert deterministic_rows(out / "steps.csv") == deterministic_rows(reference / "steps.csv")
     assert "resumed" in (out / "log.txt").read_text()
 
 
@@ -128,7 +144,7 @@ def test_parallel_seeds_give_the_same_tables(tmp_path):
     cfg = tiny(seeds=[3, 4])
     experiment.run(cfg, tmp_path / "serial", stream=open(os.devnull, "w"), workers=1)
     experiment.run(cfg, tmp_path / "parallel", stream=open(os.devnull, "w"), workers=2)
-    assert strip_time(tmp_path / "serial" / "steps.csv") == strip_time(
+    assert deterministic_rows(tmp_path / "serial" / "steps.csv") == deterministic_rows(
         tmp_path / "parallel" / "steps.csv")
     t = read_table(tmp_path / "parallel" / "steps.csv")
     assert set(t["seed"]) == {3, 4}

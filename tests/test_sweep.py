@@ -8,6 +8,7 @@ from conftest import tiny
 
 from granslip import config
 from granslip.analysis.sweep_report import sweep_report
+from granslip.protocol.quasistatic import deterministic_rows
 from granslip.sweep import expand, load_spec, run_sweep
 
 SWEEP = """
@@ -80,10 +81,9 @@ def test_dask_cluster_gives_identical_results(sweep_file, local_sweep, tmp_path)
     assert sum(r["status"] == "done" for r in results) == 6
     for d in (out / "points").iterdir():
         if (d / "steps.csv").exists():
-            a = [line.rsplit(",", 1)[0] for line in (d / "steps.csv").read_text().splitlines()]
-            b = [line.rsplit(",", 1)[0] for line in
-                 (dask_out / "points" / d.name / "steps.csv").read_text().splitlines()]
-            assert a == b, d.name  # identical but for the wall-clock column (the last)
+            a = deterministic_rows(d / "steps.csv")
+            b = deterministic_rows(dask_out / "points" / d.name / "steps.csv")
+            assert a == b, d.name  # identical but for the timing columns
 
 
 def test_combined_report(local_sweep):

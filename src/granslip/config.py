@@ -89,16 +89,23 @@ class Relax(Strict):
     adaptive_dt: bool = Field(True, description="damped: set the timestep of each "
                               "relaxation from the current largest overlap (dt_fraction of "
                               "its contact time), never below integration.dt")
-    dt_fraction: float = Field(0.1, gt=0, le=0.3, description="largest timestep as a "
-                               "fraction of the contact time at the current largest overlap "
-                               "(fire, and damped with adaptive_dt)")
+    dt_fraction: float = Field(0.2, gt=0, le=0.3, description="largest timestep as a "
+                               "fraction of the shorter of the contact time and the damping "
+                               "time at the current largest overlap (fire, and damped with "
+                               "adaptive_dt); measured for Hertz at N = 4000: 0.4 is at the "
+                               "edge of stability, 0.5 blows up")
     fire_n_delay: int = Field(5, ge=0, description="FIRE: steps of positive power before "
                               "the timestep grows")
     fire_f_inc: float = Field(1.1, gt=1, le=2)
     fire_f_dec: float = Field(0.5, gt=0, lt=1)
     fire_alpha0: float = Field(0.1, gt=0, lt=1)
     fire_f_alpha: float = Field(0.99, gt=0, lt=1)
-    check_every: int = Field(250, ge=1, description="timesteps between convergence checks")
+    check_every: int = Field(25, ge=1, description="timesteps between convergence tests: a "
+                             "quick test on the forces of the last timestep; when it passes, "
+                             "a full check on a read-only force evaluation decides")
+    full_check_every: int = Field(250, ge=1, description="timesteps between full checks while "
+                                  "the quick test fails (they also test unjamming and "
+                                  "refresh the adaptive timestep)")
     max_steps: int = Field(200_000, ge=1, description="timestep budget of one relaxation")
     ke_tol: float = Field(1e-9, gt=0, description="translational kinetic energy per free "
                           "particle, in units of <F_c> a (mean contact force times diameter)")
@@ -118,8 +125,15 @@ class Protocol(Strict):
     decompress_strain_step: float = Field(1e-4, gt=0, lt=0.1, description="strain of one "
                                           "decompression step")
     loose_strain_step: float = Field(2e-3, gt=0, lt=0.1, description="compression step "
-                                     "while the packing is still loose (P below p_floor * "
-                                     "p_max): nothing is measured there")
+                                     "while the packing is loose: until a relaxation of the "
+                                     "leg reaches static equilibrium at P >= p_floor * p_max "
+                                     "(nothing is measured there)")
+    loose_relax_time: float = Field(
+        30.0, gt=0, description="relaxation budget while loose, in simulated time (15 "
+        "damping times 1/viscous at the default): below jamming there is no static state to "
+        "wait for, and at the jamming point P decays towards the floor for up to 50,000 "
+        "timesteps per step (measured, N = 4000), so jamming is crossed in loose steps; "
+        "such a step is recorded as unjammed, and a compression never turns around on one")
     refine_below: float = Field(0.1, ge=0, le=1, description="below P = refine_below * "
                                 "Pmax the decompression step is multiplied by refine_factor")
     refine_factor: float = Field(
@@ -205,6 +219,20 @@ def contact_time(law: ContactLaw, overlap: float, mass: float = 1.0) -> float:
     else:
         k = 1.5 * law.kn * math.sqrt(0.25 * overlap)
     return math.pi * math.sqrt(meff / k)
+
+
+def damping_time(law: ContactLaw, overlap: float, r2_over_i: float = 2.0) -> float:
+    """Decay time 1 / lambda of the most damped contact mode of two equal free disks at
+    ``overlap``: the tangential one, whose relative velocity the damping force
+    m_eff gamma_t p v_t slows at the rate lambda = gamma_t p m_eff (2/m + 2 R^2/I) =
+    gamma_t p (1 + m R^2 / I) (rotation included; m R^2 / I = 2 for disks), or the normal one,
+    lambda = gamma_n p, whichever is faster (p = sqrt(R_eff overlap) for Hertz, 1 for Hooke).
+    Damping is integrated explicitly, so the timestep must resolve this time as well as the
+    contact time: it binds for the strongly damped Hooke contacts (gamman = 50, kn = 1e4:
+    1 / 75 against a contact time of 1 / 45), not for Hertz, whose damping is weighted by p."""
+    p = 1.0 if law.model == "hooke" else math.sqrt(0.25 * overlap)
+    rate = max(law.gamman, law.gammat_value * (1.0 + r2_over_i)) * p
+    return math.inf if rate == 0.0 else 1.0 / rate
 
 
 def stable_timestep(law: ContactLaw, overlap: float) -> float:

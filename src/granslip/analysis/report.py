@@ -80,6 +80,7 @@ class Analysis:
                 np.sum((t["converged"] == 0) & (t["unjammed"] == 0)) for t in self.tables)),
             "relaxation_steps_per_quasistatic_step": float(np.mean(np.concatenate(
                 [t["relax_steps"] for t in self.tables]))),
+            "cost": _cost(self.tables),
             "definitions": {
                 "slip_count": self.count,
                 "slip_count_meaning": config_mod.Slips.model_fields["count"].description,
@@ -213,6 +214,12 @@ class Analysis:
             f"<figcaption>{html.escape(captions.get(name, name))}</figcaption></figure>"
             for name, b64 in png.items())
         cfg_text = html.escape(config_mod.dump(self.cfg))
+        cost = "; ".join(
+            f"{d}: {c['quasistatic_steps']} quasistatic steps × "
+            f"{c['timesteps_per_quasistatic_step']:.0f} timesteps × "
+            f"{c['microseconds_per_timestep']:.0f} µs = {c['seconds']:.0f} s (of which "
+            f"{c['dynamics_seconds']:.0f} s in the timestep loops)"
+            for d, c in r["cost"].items())
         return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>granslip report</title>
 <style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto;color:#222}}
@@ -223,8 +230,8 @@ overflow:auto;font-size:80%}}</style></head><body>
 <p>N = {r['N']} disks, {r['contact_model']} contacts, μ = {r['mu']}, kn = {r['kn']:g}
 (P0 = {r['P0']:g}); {r['legs']} measured decompression legs; mean P<sub>max</sub> =
 {r['P_max']:.4g} (P<sub>max</sub>/P0 = {r['P_max_over_P0']:.3g}); C = {r['C']:.1f}
-steps per leg; {r['relaxations_not_converged']} relaxations missed their budget; slips counted
-as <b>{html.escape(r['definitions']['slip_count'])}</b>
+steps per leg; {r['relaxations_not_converged']} relaxations missed their budget; {cost};
+slips counted as <b>{html.escape(r['definitions']['slip_count'])}</b>
 ({html.escape(r['definitions']['slip_count_meaning'])}). granslip {r['granslip_version']}.</p>
 <h2>Fit against theory</h2>
 <p>N_s/C = A [1 − (P/P<sub>max</sub>)<sup>x</sup>], fitted for P/P<sub>max</sub> in
@@ -240,6 +247,32 @@ A/C = {r['fit_at_theory_x']['A_over_C']:.4g}.</p>
 <p>Runs: {html.escape(', '.join(r['runs']))}</p>
 </body></html>
 """
+
+
+def _cost(tables) -> dict:
+    """Where the time went, per leg direction: quasistatic steps x timesteps per step x time
+    per timestep. ``seconds`` is the steps' wall time (with their checks, measurements and
+    snapshots), ``dynamics_seconds`` the part inside the compiled timestep loops; both are
+    summed over seeds, so with several workers they are CPU time, not the run's wall time."""
+    out = {}
+    for direction in ("compress", "decompress"):
+        rows = [t["direction"] == direction for t in tables]
+        steps = np.concatenate([t["relax_steps"][m] for t, m in zip(tables, rows)])
+        wall = np.concatenate([t["wall_time"][m] for t, m in zip(tables, rows)])
+        # tables of granslip 0.1 have no dynamics_time column
+        dyn = np.concatenate([t["dynamics_time"][m] if "dynamics_time" in t
+                              else np.full(np.count_nonzero(m), np.nan)
+                              for t, m in zip(tables, rows)])
+        legs = sum(len({(s, c) for s, c in zip(t["seed"][m], t["cycle"][m])})
+                   for t, m in zip(tables, rows))
+        total = float(steps.sum())
+        out[direction] = {
+            "legs": int(legs), "quasistatic_steps": int(len(steps)), "timesteps": int(total),
+            "timesteps_per_quasistatic_step": total / max(len(steps), 1),
+            "seconds": float(wall.sum()), "dynamics_seconds": float(dyn.sum()),
+            "microseconds_per_timestep": 1e6 * float(wall.sum()) / max(total, 1.0),
+            "dynamics_microseconds_per_timestep": 1e6 * float(dyn.sum()) / max(total, 1.0)}
+    return out
 
 
 def _fit_fixed_x(curve: SlipCurve, x: float) -> PowerLawFit:

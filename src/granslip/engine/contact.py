@@ -151,9 +151,12 @@ class ContactLaw:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius, mass, wall,
-               law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out):
+def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, meff_p, reff_p, x, v, omega,
+               radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out):
     """Evaluate pairs p0..p1-1, adding forces and torques into ``out`` (N, 3).
+
+    ``meff_p`` and ``reff_p`` are the pairs' effective masses and radii
+    (`ContactHistory.meff`, ``reff``): constant per pair, so computed once per neighbor build.
 
     ``rec`` (P, 3), if not empty, receives per pair the signed normal force ``c r`` and the
     tangential force vector. Returns nothing; history arrays are updated per ``mode``.
@@ -169,8 +172,8 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
         radj = radius[j]
         radsum = radi + radj
         if rsq >= radsum * radsum:
-            if mode != MODE_MEASURE:
-                # an open pair has no history (slip marks stay until reset)
+            if mode != MODE_MEASURE and flags[p] & TOUCHING:
+                # a pair that opens loses its history (slip marks stay until reset)
                 shear[p, 0] = 0.0
                 shear[p, 1] = 0.0
                 flags[p] &= SLIPPED
@@ -181,7 +184,7 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
             continue
         r = math.sqrt(rsq)
         rinv = 1.0 / r
-        rsqinv = 1.0 / rsq
+        rsqinv = rinv * rinv
         vr1 = v[i, 0] - v[j, 0]
         vr2 = v[i, 1] - v[j, 1]
         vnnr = vr1 * delx + vr2 * dely
@@ -190,18 +193,12 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
         vt1 = vr1 - vn1
         vt2 = vr2 - vn2
         wr3 = (radi * omega[i] + radj * omega[j]) * rinv
-        mi = mass[i]
-        mj = mass[j]
-        meff = mi * mj / (mi + mj)
-        if wall[i] >= 0:
-            meff = mj
-        if wall[j] >= 0:
-            meff = mi
+        meff = meff_p[p]
         damp = meff * gamman * vnnr * rsqinv
         ccel = kn * (radsum - r) * rinv - damp
         poly = 1.0
         if law == HERTZ:
-            poly = math.sqrt((radsum - r) * radi * radj / radsum)
+            poly = math.sqrt((radsum - r) * reff_p[p])
             ccel *= poly
         if limit_damping and ccel < 0.0:
             ccel = 0.0
@@ -264,8 +261,8 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
 
 
 @nb.njit(cache=True, parallel=True)
-def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v, omega,
-                          radius, mass, wall, law, kn, kt, gamman, gammat, xmu, limit_damping,
+def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff, reff, x, v,
+                          omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping,
                           dt, mode, rec, out):
     # Each chunk of pairs writes into its own buffer. Pairs are sorted by i and j follows i
     # within a few cell rows, so a chunk touches only a window [lo, hi) of particles: only
@@ -290,8 +287,8 @@ def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v
             bt[i, 0] = 0.0
             bt[i, 1] = 0.0
             bt[i, 2] = 0.0
-        pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, x, v, omega, radius, mass,
-                   wall, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, bt)
+        pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, meff, reff, x, v, omega,
+                   radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, bt)
     for i in nb.prange(n):
         s0 = 0.0
         s1 = 0.0
@@ -307,18 +304,40 @@ def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v
 
 
 @nb.njit(cache=True)
-def pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v, omega, radius, mass,
-                wall, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out):
+def pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff, reff, x, v, omega,
+                radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out):
     """All pair forces into ``out`` (overwritten). ``nchunk`` > 1 uses per-thread buffers."""
     if nchunk <= 1:
         out[:, :] = 0.0
-        pair_range(0, pi.shape[0], pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
-                   mass, wall, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
-                   out)
+        pair_range(0, pi.shape[0], pi, pj, shift, shear, flags, onsets, meff, reff, x, v, omega,
+                   radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out)
     else:
-        _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v, omega,
-                              radius, mass, wall, law, kn, kt, gamman, gammat, xmu,
+        _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff, reff, x,
+                              v, omega, radius, law, kn, kt, gamman, gammat, xmu,
                               limit_damping, dt, mode, rec, out)
 
 
 EMPTY_REC = np.zeros((0, 3))
+
+
+@nb.njit(cache=True)
+def pair_constants(pi, pj, radius, mass, wall):
+    """Per pair the effective mass (LAMMPS' rule: the free particle's mass in a contact with a
+    wall particle) and the effective radius R_i R_j / (R_i + R_j). Constant while the pair
+    list is, so the force kernel does no division for them."""
+    n = pi.shape[0]
+    meff = np.empty(n)
+    reff = np.empty(n)
+    for p in range(n):
+        i = pi[p]
+        j = pj[p]
+        mi = mass[i]
+        mj = mass[j]
+        m = mi * mj / (mi + mj)
+        if wall[i] >= 0:
+            m = mj
+        if wall[j] >= 0:
+            m = mi
+        meff[p] = m
+        reff[p] = radius[i] * radius[j] / (radius[i] + radius[j])
+    return meff, reff

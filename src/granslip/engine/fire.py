@@ -22,6 +22,7 @@ along the force while the power :math:`\mathcal P = \sum_i (\mathbf F_i\cdot\mat
 from __future__ import annotations
 
 import math
+import time
 
 import numba as nb
 import numpy as np
@@ -74,8 +75,8 @@ def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_dela
 
 @nb.njit(cache=True)
 def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x, v, omega,
-             ft, radius, mass, moment, wall, x_build, pi, pj, shift, shear, flags, onsets, law,
-             kn, kt, gamman, gammat, xmu, limit_damping, nchunk, buf, rec):
+             ft, radius, mass, moment, wall, x_build, pi, pj, shift, shear, flags, onsets, meff,
+             reff, law, kn, kt, gamman, gammat, xmu, limit_damping, nchunk, buf, rec):
     """Up to ``nsteps`` FIRE steps. Returns (steps done, rebuild needed, time advanced)."""
     dt_max, n_delay, f_inc, f_dec, alpha0, f_alpha, dt_min = (
         params[0], params[1], params[2], params[3], params[4], params[5], params[6])
@@ -86,9 +87,9 @@ def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x,
             maxd2 = initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build)
             if maxd2 > half_skin_sq:
                 return s, True, elapsed
-        pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
-                    mass, wall, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, MODE_STEP,
-                    rec, ft)
+        pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff, reff, x, v, omega,
+                    radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, MODE_STEP, rec,
+                    ft)
         elapsed += _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, fire_state, dt_max,
                               n_delay, f_inc, f_dec, alpha0, f_alpha, dt_min)
     return nsteps, False, elapsed
@@ -96,15 +97,19 @@ def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x,
 
 def adaptive_timestep(sim, fraction: float, base_dt: float,
                       min_overlap: float = 1e-3) -> float:
-    """``fraction`` of the two-disk contact time at the current largest overlap (at least
+    """``fraction`` of the shorter of the two-disk contact time and damping time
+    (`config.contact_time`, `config.damping_time`) at the current largest overlap (at least
     ``min_overlap`` diameters, so that contacts forming in a loose packing stay resolved),
     never below ``base_dt``. A function of the state alone, so runs resume exactly."""
-    from granslip.config import contact_time
+    from granslip.config import contact_time, damping_time
 
     st = sim.state
+    free = st.wall < 0
     worst = max(float(pair_overlaps(st).max(initial=0.0)), min_overlap)
-    m = float(st.mass[st.wall < 0].min())
-    return max(fraction * contact_time(sim.law, worst, m), base_dt)
+    m = float(st.mass[free].min())
+    r2_over_i = float(np.max(st.mass[free] * st.radius[free] ** 2 / st.moment[free]))
+    t = min(contact_time(sim.law, worst, m), damping_time(sim.law, worst, r2_over_i))
+    return max(fraction * t, base_dt)
 
 
 class Fire:
@@ -123,39 +128,48 @@ class Fire:
         self.alpha0, self.f_alpha = alpha0, f_alpha
         self.base_dt = sim.dt
         self.state = np.array([sim.dt, alpha0, 0.0])
+        self.dt_max = sim.dt
 
     def restart(self) -> None:
         """A new relaxation (after a strain step): start from the base step and full
         mixing."""
         self.state[:] = [self.base_dt, self.alpha0, 0.0]
 
-    def dt_max(self) -> float:
-        return adaptive_timestep(self.sim, self.dt_fraction, self.base_dt)
+    def refresh(self) -> None:
+        """The largest step from the stiffest contact now (overlaps change during a
+        relaxation); called by the relaxation's checks."""
+        self.dt_max = adaptive_timestep(self.sim, self.dt_fraction, self.base_dt)
 
-    def run(self, nsteps: int) -> None:
+    def run(self, nsteps: int, refresh: bool = True) -> None:
+        """``nsteps`` FIRE steps; ``refresh`` first updates the largest step from the current
+        overlaps (a caller that refreshes at its own checks, as `relax` does, passes False)."""
         sim = self.sim
         if not sim._ready:
             sim.setup()
         sim.use_threads()
         s = sim.state
-        dt_max = self.dt_max()  # the stiffest contact now: overlaps change during a relaxation
+        if refresh:
+            self.refresh()
+        dt_max = self.dt_max
         self.state[DT] = min(self.state[DT], dt_max)
         params = np.array([dt_max, self.n_delay, self.f_inc, self.f_dec, self.alpha0,
                            self.f_alpha, 0.02 * sim.dt])
         free = s.wall < 0
         rbar = float(s.radius[free].mean())
         half_skin_sq = (0.5 * sim.skin) ** 2
+        t0 = time.perf_counter()
         left, resume = int(nsteps), False
         while left > 0:
             c = s.contacts
             done, resume, elapsed = run_fire(
                 left, resume, self.state, params, half_skin_sq, rbar, s.x, s.v, s.omega,
                 s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.i, c.j,
-                c.shift, c.shear, c.flags, c.onsets, *sim.law.kernel_args(), sim.threads,
-                sim._buf, EMPTY_REC)
+                c.shift, c.shear, c.flags, c.onsets, *sim.pair_constants(),
+                *sim.law.kernel_args(), sim.threads, sim._buf, EMPTY_REC)
             sim.force_evaluations += done
             s.step += done
             s.time += elapsed
             left -= done
             if resume:
                 sim.rebuild()
+        sim.dynamics_seconds += time.perf_counter() - t0

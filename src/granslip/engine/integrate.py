@@ -67,8 +67,8 @@ def apply_viscous(viscous, v, ft, wall):
 
 @nb.njit(cache=True)
 def run_verlet(nsteps, resume_at_force, dt, viscous, half_skin_sq, x, v, omega, ft, radius,
-               mass, moment, wall, x_build, pi, pj, shift, shear, flags, onsets, law, kn, kt,
-               gamman, gammat, xmu, limit_damping, nchunk, buf, rec):
+               mass, moment, wall, x_build, pi, pj, shift, shear, flags, onsets, meff, reff, law,
+               kn, kt, gamman, gammat, xmu, limit_damping, nchunk, buf, rec):
     """Run up to ``nsteps`` steps. Returns (steps completed, rebuild needed).
 
     When a rebuild is needed, the step after the completed ones has done its drift (step 1)
@@ -79,8 +79,8 @@ def run_verlet(nsteps, resume_at_force, dt, viscous, half_skin_sq, x, v, omega, 
             maxd2 = initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build)
             if maxd2 > half_skin_sq:
                 return s, True
-        pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, x, v, omega, radius,
-                    mass, wall, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, MODE_STEP,
-                    rec, ft)
+        pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff, reff, x, v, omega,
+                    radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, MODE_STEP, rec,
+                    ft)
         final_integrate(dt, viscous, v, omega, ft, mass, moment, wall)
     return nsteps, False

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from granslip.engine.state import SLIPPED, TRUNCATED
@@ -158,6 +159,35 @@ def residuals(state, contact_ft: np.ndarray, con: Contacts) -> tuple[float, floa
     tmax = float(np.max(np.abs(contact_ft[free, 2])))
     rmean = float(np.mean(state.radius[free]))
     return fmax / fmean, tmax / (fmean * rmean)
+
+
+@nb.njit(cache=True)
+def step_residuals(v, omega, ft, mass, wall, viscous, dt):
+    """(translational kinetic energy, largest |net contact force|, largest |net torque|) of the
+    free particles from the forces a timestep left in ``ft``, without a force evaluation.
+
+    After velocity Verlet's second half kick ``ft`` holds the contact force minus the viscous
+    term at the half-step velocity, which is recovered as ``v - dt/2 ft/m``. The contact
+    damping used the half-step velocities too, so this differs slightly from `residuals` of a
+    read-only evaluation: a cheap pre-test, confirmed by `residuals` before a relaxation is
+    called converged.
+    """
+    dtf = 0.5 * dt
+    ke = 0.0
+    fmax2 = 0.0
+    tmax = 0.0
+    for i in range(v.shape[0]):
+        if wall[i] < 0:
+            ke += 0.5 * mass[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+            fx = ft[i, 0] + viscous * (v[i, 0] - dtf * ft[i, 0] / mass[i])
+            fy = ft[i, 1] + viscous * (v[i, 1] - dtf * ft[i, 1] / mass[i])
+            f2 = fx * fx + fy * fy
+            if f2 > fmax2:
+                fmax2 = f2
+            t = abs(ft[i, 2])
+            if t > tmax:
+                tmax = t
+    return ke, np.sqrt(fmax2), tmax
 
 
 def wall_forces(state, contact_ft: np.ndarray) -> dict[int, np.ndarray]:

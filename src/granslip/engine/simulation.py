@@ -8,6 +8,7 @@ read the state without changing it.
 from __future__ import annotations
 
 import math
+import time
 
 import numba
 import numpy as np
@@ -18,6 +19,7 @@ from granslip.engine.contact import (
     MODE_MEASURE,
     MODE_SETUP,
     ContactLaw,
+    pair_constants,
     pair_forces,
 )
 from granslip.engine.integrate import apply_viscous, run_verlet
@@ -53,6 +55,7 @@ class Simulation:
         self.viscous = float(viscous)
         self.threads = max(1, int(threads))
         self.force_evaluations = 0
+        self.dynamics_seconds = 0.0  # wall time inside the compiled timestep loops
         self.neighbor_builds = 0
         self._ready = False
         self._buf = np.zeros((0, 0, 3))
@@ -106,26 +109,37 @@ class Simulation:
         half_skin_sq = (0.5 * self.skin) ** 2
         left = int(nsteps)
         resume = False
+        t0 = time.perf_counter()
         while left > 0:
             c = s.contacts
             done, resume = run_verlet(
                 left, resume, self.dt, self.viscous, half_skin_sq, s.x, s.v, s.omega,
                 s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.i, c.j,
-                c.shift, c.shear, c.flags, c.onsets, *law, nchunk, self._buf, EMPTY_REC)
+                c.shift, c.shear, c.flags, c.onsets, *self.pair_constants(), *law, nchunk,
+                self._buf, EMPTY_REC)
             self.force_evaluations += done
             s.step += done
             left -= done
             if resume:  # the next step has drifted; rebuild before its force evaluation
                 self.rebuild()
+        self.dynamics_seconds += time.perf_counter() - t0
         s.time += nsteps * self.dt
+
+    def pair_constants(self) -> tuple[np.ndarray, np.ndarray]:
+        """Effective mass and radius of each listed pair (`contact.pair_constants`), from the
+        particles as they are now: computed per call (O(pairs), far below the cost of the
+        steps it serves), so a caller may change masses or radii between runs."""
+        s = self.state
+        c = s.contacts
+        return pair_constants(c.i, c.j, s.radius, s.mass, s.wall)
 
     def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
         s = self.state
         c = s.contacts
         self.use_threads()
         pair_forces(self.threads, self._buf, c.i, c.j, c.shift, c.shear, c.flags, c.onsets,
-                    s.x, s.v, s.omega, s.radius, s.mass, s.wall, *self.law.kernel_args(),
-                    self.dt, mode, rec, out)
+                    *self.pair_constants(), s.x, s.v, s.omega, s.radius,
+                    *self.law.kernel_args(), self.dt, mode, rec, out)
 
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:
         """Per pair (signed normal force, tangential force vector) and per particle contact

@@ -8,6 +8,7 @@ and joins their tables.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import multiprocessing
 import os
@@ -112,6 +113,7 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
         state = State.from_arrays(arrays)
         sim = _make_sim(cfg, state)
         sim.resume()
+        cur.setdefault("jammed", cur["p_last"] >= pc.p_floor * (pc.p_max or 0))  # 0.1 files
         table.truncate(cur["rows"])
         ctable.truncate(cur["cluster_rows"])
         rd.log(f"seed {seed}: resumed at cycle {cur['cycle']} {cur['direction']} step "
@@ -123,7 +125,8 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
         sim = _make_sim(cfg, state)
         sim.setup()
         cur = {"cycle": 0, "direction": "compress", "step": 0, "rows": 0, "cluster_rows": 0,
-               "h0": walls.height, "p_turn": None, "p_last": 0.0, "force_evaluations": 0}
+               "h0": walls.height, "p_turn": None, "p_last": 0.0, "jammed": False,
+               "force_evaluations": 0}
         lammps.write_data(sdir / "initial.data", state, title=f"granslip seed {seed}")
         rd.log(f"seed {seed}: prepared {cfg.system.n} disks, {int((state.wall >= 0).sum())} "
                f"wall particles, phi = {measure.packing_fraction(state, walls.area):.4f}")
@@ -147,14 +150,20 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
         while True:
             t_step = time.perf_counter()
             evals0 = sim.force_evaluations
+            dyn0 = sim.dynamics_seconds
             state.reset_slip_marks()
             if direction == "compress":
-                loose = pc.p_max is not None and cur["p_last"] < pc.p_floor * pc.p_max
+                # loose until a relaxation of this leg reached static equilibrium above the
+                # floor: jamming is crossed in loose steps instead of waiting at it
+                loose = pc.p_max is not None and not cur["jammed"]
                 apply_strain(state, walls,
                              pc.loose_strain_step if loose else pc.compress_strain_step,
                              pc.strain_mode, pc.moving_walls)
                 # below jamming there is no static state to wait for: move on
-                res = relax(sim, walls, cfg, pc.p_floor * (pc.p_max or 0.0) or None, relaxer)
+                res = relax(sim, walls, cfg, pc.p_floor * (pc.p_max or 0.0) or None, relaxer,
+                            max_time=pc.loose_relax_time if loose else None)
+                if loose and not res.converged:
+                    res = dataclasses.replace(res, unjammed=True)
             else:
                 step = pc.decompress_strain_step
                 if cur["p_last"] < pc.refine_below * cur["p_turn"]:
@@ -169,7 +178,8 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
             meas["largest_cluster"] = int(clusters.size.max(initial=0))
             strain = 1.0 - walls.height / cur["h0"]
             if direction == "compress":
-                end = ((pc.p_max is not None and p >= pc.p_max)
+                # never turn around on a loose step: the state at Pmax must be static
+                end = ((pc.p_max is not None and p >= pc.p_max and not loose)
                        or (pc.p_max is None and strain >= pc.strain_max))
             else:
                 end = (res.unjammed or p < pc.p_floor * cur["p_turn"]
@@ -181,7 +191,8 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
                 snap = f"c{cycle}_{direction}_{cur['step']:05d}"
                 _write_snapshot(sdir / "snapshots" / snap, sim)
             wall_time = time.perf_counter() - t_step
-            row = leg.row(cur["step"], walls, meas, res, snap, wall_time)
+            row = leg.row(cur["step"], walls, meas, res, snap, wall_time,
+                          sim.dynamics_seconds - dyn0)
             table.append(row)
             if direction == "decompress":
                 ctable.append_many([
@@ -199,6 +210,8 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
                 progress.step(leg_index, row, p_target if direction == "compress"
                               else cur["p_turn"], rate)
             cur["p_last"] = p
+            if direction == "compress" and res.converged and p >= pc.p_floor * (pc.p_max or 0):
+                cur["jammed"] = True
             cur["step"] += 1
             if end:
                 break
@@ -214,6 +227,7 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
             cur["direction"] = "decompress"
         else:
             cur["direction"] = "compress"
+            cur["jammed"] = False
             cur["cycle"] += 1
         cur["step"] = 0
         checkpoint()
@@ -260,6 +274,7 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
     if workers is None:
         workers = min(len(cfg.seeds), os.cpu_count() or 1)
     rd.log(("resume" if resume else "start") + f" with {workers} worker(s)")
+    t_start = time.perf_counter()
     total = 2 * cfg.protocol.cycles * len(cfg.seeds)
     progress = Progress(total, stream=stream, log=rd.log)
     legs_per_seed = 2 * cfg.protocol.cycles
@@ -276,7 +291,8 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
             paths = [f.result() for f in futures]
     joined = join_tables(paths, rd.path / "steps.csv")
     join_tables([Path(p).with_name("clusters.csv") for p in paths], rd.path / "clusters.csv")
-    progress.message(f"done: {joined}")
+    progress.message(f"done in {_fmt_time(time.perf_counter() - t_start)} "
+                     f"({workers} worker(s)): {joined}")
     return joined
 
 

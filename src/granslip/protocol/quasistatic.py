@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -30,7 +31,20 @@ COLUMNS = [
     "slips_contacts", "slips_onsets", "clusters", "largest_cluster", "relax_steps",
     "converged", "unjammed", "ke",
     "force_residual", "torque_residual", "top_wall_force", "snapshot", "wall_time",
+    "dynamics_time",
 ]
+# wall-clock seconds of the step, and of them inside the compiled timestep loops
+TIMING_COLUMNS = ("wall_time", "dynamics_time")
+
+
+def deterministic_rows(path) -> list[str]:
+    """The lines of a step table without its timing columns: what two runs of the same
+    config and seed must reproduce exactly."""
+    lines = Path(path).read_text().splitlines()
+    head = lines[0].split(",")
+    drop = {head.index(c) for c in TIMING_COLUMNS if c in head}
+    return [",".join(c for n, c in enumerate(line.split(",")) if n not in drop)
+            for line in lines]
 
 
 @dataclass
@@ -104,6 +118,7 @@ class Relaxer:
     def start(self, walls: Walls) -> None:
         if self.fire is not None:
             self.fire.restart()
+            self.fire.refresh()
             return
         if self.cfg.relax.adaptive_dt:
             self.adapt_timestep()
@@ -130,43 +145,74 @@ class Relaxer:
         """Damped dynamics with the timestep of the current stiffest contact."""
         self.sim.dt = adaptive_timestep(self.sim, self.cfg.relax.dt_fraction, self.base_dt)
 
+    def refresh(self) -> None:
+        """Follow the overlaps, which change during a relaxation: the damped timestep, or
+        FIRE's largest one, from the current stiffest contact."""
+        if self.fire is not None:
+            self.fire.refresh()
+        elif self.cfg.relax.adaptive_dt:
+            self.adapt_timestep()
+
+    @property
+    def viscous(self) -> float:
+        """The viscous coefficient inside the forces a timestep leaves (FIRE has none)."""
+        return 0.0 if self.fire is not None else self.sim.viscous
+
     def run(self, nsteps: int) -> None:
         if self.fire is not None:
-            self.fire.run(nsteps)
+            self.fire.run(nsteps, refresh=False)
         else:
-            if self.cfg.relax.adaptive_dt:  # overlaps change during a relaxation
-                self.adapt_timestep()
             self.sim.run(nsteps)
 
 
 def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
-          relaxer: Relaxer | None = None) -> RelaxResult:
+          relaxer: Relaxer | None = None, max_time: float | None = None) -> RelaxResult:
     """Damped dynamics until static equilibrium (or the budget, or unjamming).
 
     Converged when, at a check, the translational kinetic energy per free particle is below
     ``ke_tol <F_c> a`` and the largest net force and torque ratios are below their
     tolerances. Rattlers keep spinning without contacts, so the rotational energy is not part
-    of the criterion. With ``p_unjam`` set (decompression), a check that finds P below it or
-    the non-rattler Z below ``z_floor`` ends the relaxation as unjammed.
+    of the criterion. With ``p_unjam`` set, a check that finds P below it or the
+    non-rattler Z below ``z_floor`` ends the relaxation as unjammed. ``max_time`` also ends it
+    after that much simulated time (a budget in time, not timesteps, so that it means the
+    same for every timestep and method).
+
+    Two levels of checks, so that a relaxation stops within ``check_every`` timesteps of
+    meeting the criterion without paying a force evaluation each time: every
+    ``check_every`` timesteps a quick test on the forces the last timestep left
+    (`measure.step_residuals`, with <F_c> from the last full check); when it passes, or
+    ``full_check_every`` timesteps after the last full check, a full check on a read-only
+    evaluation decides (and tests unjamming, and refreshes the adaptive timestep).
     """
     rc = cfg.relax
     st = sim.state
+    t_end = st.time + max_time if max_time is not None else math.inf
     relaxer = relaxer or Relaxer(sim, cfg)
     relaxer.start(walls)
     steps = 0
     nfree = int((st.wall < 0).sum())
+    free = st.wall < 0
+    rmean = float(np.mean(st.radius[free])) if nfree else 1.0
     ke = fres = tres = math.inf
+    unit = _force_unit(sim, measure.contacts_and_forces(sim)[0])
+    since_full = 0
     while steps < rc.max_steps:
         n = min(rc.check_every, rc.max_steps - steps)
         relaxer.run(n)
         steps += n
+        since_full += n
+        ke_q, fmax_q, tmax_q = measure.step_residuals(st.v, st.omega, st.force_torque, st.mass,
+                                                      st.wall, relaxer.viscous, sim.dt)
+        quick = (ke_q / nfree / unit < rc.ke_tol and fmax_q / unit < rc.force_tol
+                 and tmax_q / (unit * rmean) < rc.torque_tol)
+        out_of_time = st.time >= t_end
+        if not (quick or since_full >= rc.full_check_every or out_of_time
+                or steps >= rc.max_steps):
+            continue
+        since_full = 0
         con, contact_ft = measure.contacts_and_forces(sim)
         ke_t, _ = measure.kinetic_energy(st)
-        if len(con):
-            fmean = float(np.mean(np.linalg.norm(con.force, axis=1)))
-        else:
-            fmean = 0.0
-        unit = fmean if fmean > 0 else sim.law.p0 * 1e-6  # a loose packing has no contacts
+        unit = _force_unit(sim, con)
         ke = ke_t / nfree / unit
         fres, tres = measure.residuals(st, contact_ft, con)
         if len(con) == 0:
@@ -178,7 +224,16 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
             z = measure.coordination(st, con, cfg.slips.rattler_contacts)["z"]
             if p < p_unjam or z < cfg.protocol.z_floor:
                 return RelaxResult(steps, False, True, ke, fres, tres)
+        if out_of_time:
+            break
+        relaxer.refresh()
     return RelaxResult(steps, False, False, ke, fres, tres)
+
+
+def _force_unit(sim: Simulation, con) -> float:
+    """<F_c>, the unit of the residuals; a loose packing without contacts gets a tiny one."""
+    fmean = float(np.mean(np.linalg.norm(con.force, axis=1))) if len(con) else 0.0
+    return fmean if fmean > 0 else sim.law.p0 * 1e-6
 
 
 def check_overlaps(sim: Simulation, max_overlap: float) -> None:
@@ -197,7 +252,8 @@ class Leg:
         self.seed, self.cycle, self.measured, self.direction = seed, cycle, measured, direction
         self.h0 = h0
 
-    def row(self, step, walls, meas, res: RelaxResult, snapshot, wall_time) -> dict:
+    def row(self, step, walls, meas, res: RelaxResult, snapshot, wall_time,
+            dynamics_time) -> dict:
         row = {"seed": self.seed, "cycle": self.cycle, "measured": int(self.measured),
                "direction": self.direction, "step": step,
                "strain": 1.0 - walls.height / self.h0, "height": walls.height}
@@ -206,6 +262,6 @@ class Leg:
                     "unjammed": int(res.unjammed), "ke": res.ke,
                     "force_residual": res.force_residual,
                     "torque_residual": res.torque_residual, "snapshot": snapshot,
-                    "wall_time": wall_time})
+                    "wall_time": wall_time, "dynamics_time": dynamics_time})
         return row
 
