@@ -113,8 +113,8 @@ def test_quick_test_reads_the_residuals_of_a_full_check():
     st.omega[:] = rng.normal(0, 0.05, st.n)
     sim = Simulation(st, law, 2e-3, viscous=0.8)
     sim.run(100)
-    ke_q, fmax_q, tmax_q = measure.step_residuals(st.v, st.omega, st.force_torque, st.mass,
-                                                  st.wall, sim.viscous, sim.dt)
+    ke_q, fmax_q, tmax_q = measure.step_residuals(st.v, st.force_torque, st.mass, st.wall,
+                                                  sim.viscous, sim.dt)
     con, contact_ft = measure.contacts_and_forces(sim)
     fres, tres = measure.residuals(st, contact_ft, con)
     fmean = np.mean(np.linalg.norm(con.force, axis=1))

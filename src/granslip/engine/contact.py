@@ -155,8 +155,8 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, meff_p, reff_p, x, v
                radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out):
     """Evaluate pairs p0..p1-1, adding forces and torques into ``out`` (N, 3).
 
-    ``meff_p`` and ``reff_p`` are the pairs' effective masses and radii
-    (`ContactHistory.meff`, ``reff``): constant per pair, so computed once per neighbor build.
+    ``meff_p`` and ``reff_p`` are the pairs' effective masses and radii (`pair_constants`,
+    computed by the caller once per run of many timesteps).
 
     ``rec`` (P, 3), if not empty, receives per pair the signed normal force ``c r`` and the
     tangential force vector. Returns nothing; history arrays are updated per ``mode``.

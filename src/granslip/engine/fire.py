@@ -131,9 +131,10 @@ class Fire:
         self.dt_max = sim.dt
 
     def restart(self) -> None:
-        """A new relaxation (after a strain step): start from the base step and full
-        mixing."""
+        """A new relaxation (after a strain step): start from the base step and full mixing,
+        with the largest step of the current overlaps."""
         self.state[:] = [self.base_dt, self.alpha0, 0.0]
+        self.refresh()
 
     def refresh(self) -> None:
         """The largest step from the stiffest contact now (overlaps change during a

@@ -145,6 +145,12 @@ def kinetic_energy(state) -> tuple[float, float]:
     return kt, kr
 
 
+def mean_contact_force(con: Contacts) -> float:
+    """<F_c>, the mean magnitude of the contact forces (0 without contacts): the force unit of
+    the relaxation criteria."""
+    return float(np.mean(np.linalg.norm(con.force, axis=1))) if len(con) else 0.0
+
+
 def residuals(state, contact_ft: np.ndarray, con: Contacts) -> tuple[float, float]:
     """Largest net contact force and torque on a free particle, relative to the mean contact
     force (torque relative to mean force times mean radius). ``contact_ft`` is the per-particle
@@ -152,7 +158,7 @@ def residuals(state, contact_ft: np.ndarray, con: Contacts) -> tuple[float, floa
     free = state.wall < 0
     if len(con) == 0 or not free.any():
         return 0.0, 0.0
-    fmean = float(np.mean(np.linalg.norm(con.force, axis=1)))
+    fmean = mean_contact_force(con)
     if fmean == 0.0:
         return 0.0, 0.0
     fmax = float(np.max(np.hypot(contact_ft[free, 0], contact_ft[free, 1])))
@@ -162,7 +168,7 @@ def residuals(state, contact_ft: np.ndarray, con: Contacts) -> tuple[float, floa
 
 
 @nb.njit(cache=True)
-def step_residuals(v, omega, ft, mass, wall, viscous, dt):
+def step_residuals(v, ft, mass, wall, viscous, dt):
     """(translational kinetic energy, largest |net contact force|, largest |net torque|) of the
     free particles from the forces a timestep left in ``ft``, without a force evaluation.
 

@@ -118,7 +118,6 @@ class Relaxer:
     def start(self, walls: Walls) -> None:
         if self.fire is not None:
             self.fire.restart()
-            self.fire.refresh()
             return
         if self.cfg.relax.adaptive_dt:
             self.adapt_timestep()
@@ -190,9 +189,9 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
     relaxer = relaxer or Relaxer(sim, cfg)
     relaxer.start(walls)
     steps = 0
-    nfree = int((st.wall < 0).sum())
     free = st.wall < 0
-    rmean = float(np.mean(st.radius[free])) if nfree else 1.0
+    nfree = int(free.sum())
+    rmean = float(np.mean(st.radius[free]))
     ke = fres = tres = math.inf
     unit = _force_unit(sim, measure.contacts_and_forces(sim)[0])
     since_full = 0
@@ -201,8 +200,8 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
         relaxer.run(n)
         steps += n
         since_full += n
-        ke_q, fmax_q, tmax_q = measure.step_residuals(st.v, st.omega, st.force_torque, st.mass,
-                                                      st.wall, relaxer.viscous, sim.dt)
+        ke_q, fmax_q, tmax_q = measure.step_residuals(st.v, st.force_torque, st.mass, st.wall,
+                                                      relaxer.viscous, sim.dt)
         quick = (ke_q / nfree / unit < rc.ke_tol and fmax_q / unit < rc.force_tol
                  and tmax_q / (unit * rmean) < rc.torque_tol)
         out_of_time = st.time >= t_end
@@ -232,7 +231,7 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
 
 def _force_unit(sim: Simulation, con) -> float:
     """<F_c>, the unit of the residuals; a loose packing without contacts gets a tiny one."""
-    fmean = float(np.mean(np.linalg.norm(con.force, axis=1))) if len(con) else 0.0
+    fmean = measure.mean_contact_force(con)
     return fmean if fmean > 0 else sim.law.p0 * 1e-6
 
 
