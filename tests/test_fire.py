@@ -10,6 +10,7 @@ import pytest
 
 from granslip.engine import ContactLaw, Simulation, measure
 from granslip.engine.fire import Fire
+from granslip.engine.integrate import Damping
 from granslip.protocol.packing import periodic_packing
 
 LAW = ContactLaw.from_lammps("gran/hertz/history 1e4 NULL 50 NULL 0.3 1")
@@ -102,19 +103,24 @@ def test_adaptive_timestep_depends_on_the_state_only():
     assert dense < adaptive_timestep(sim2, 0.1, 1e-4) < 1.0
 
 
-def test_quick_test_reads_the_residuals_of_a_full_check():
-    """`step_residuals` recovers the net contact force from the forces a damped timestep
-    left (F - gamma_v v at the half-step velocity). Without contact damping the read-only
-    evaluation sees the same contact forces, so both must agree to round-off."""
+@pytest.mark.parametrize("damping", [
+    Damping(viscous=0.8), Damping(viscous=0.8, viscous_rotation=0.3),
+    Damping(cundall_linear=0.7, cundall_angular=0.6),
+    Damping(viscous=0.2, viscous_rotation=0.1, cundall_linear=0.3, cundall_angular=0.3)])
+def test_quick_test_reads_the_residuals_of_a_full_check(damping):
+    """`step_residuals` recovers the net contact force and torque from what a damped timestep
+    left (every post-force damping term undone at the half-step velocities). Without contact
+    damping the read-only evaluation sees the same contact forces, so both must agree to
+    round-off."""
     law = ContactLaw.from_lammps("gran/hertz/history 1e4 NULL 0 NULL 0.3 1")
     st = periodic_packing(200, 0.87, seed=5, max_overlap=0.05)
     rng = np.random.default_rng(1)
     st.v[:] = rng.normal(0, 0.05, st.v.shape)
     st.omega[:] = rng.normal(0, 0.05, st.n)
-    sim = Simulation(st, law, 2e-3, viscous=0.8)
+    sim = Simulation(st, law, 2e-3, damping=damping)
     sim.run(100)
-    ke_q, fmax_q, tmax_q = measure.step_residuals(st.v, st.force_torque, st.mass, st.wall,
-                                                  sim.viscous, sim.dt)
+    ke_q, fmax_q, tmax_q = measure.step_residuals(st.v, st.omega, st.force_torque, st.mass,
+                                                  st.moment, st.wall, damping.array(), sim.dt)
     con, contact_ft = measure.contacts_and_forces(sim)
     fres, tres = measure.residuals(st, contact_ft, con)
     fmean = np.mean(np.linalg.norm(con.force, axis=1))
@@ -122,9 +128,13 @@ def test_quick_test_reads_the_residuals_of_a_full_check():
     assert ke_q == pytest.approx(measure.kinetic_energy(st)[0], rel=1e-12)
     assert fmax_q == pytest.approx(fres * fmean, rel=1e-9)
     assert tmax_q == pytest.approx(tres * fmean * rmean, rel=1e-9)
-    # without the viscous correction the agreement would fail (so the test can see it)
-    naive = np.max(np.hypot(st.force_torque[:, 0], st.force_torque[:, 1]))
-    assert abs(naive - fmax_q) > 1e-4 * fmax_q
+    # without undoing the damping the agreement would fail (so the test can see it)
+    naive_f = np.max(np.hypot(st.force_torque[:, 0], st.force_torque[:, 1]))
+    naive_t = np.max(np.abs(st.force_torque[:, 2]))
+    assert abs(naive_f - fmax_q) > 1e-4 * fmax_q
+    if damping.viscous_rotation or damping.cundall_angular:
+        assert abs(naive_t - tmax_q) > 1e-4 * tmax_q
+
 
 HOOKE = ContactLaw.from_lammps("gran/hooke/history 1e4 NULL 50 NULL 0.3 1")
 

@@ -103,3 +103,95 @@ def test_masses_from_density_follow_lammps(tmp_path):
     o = np.argsort(ours.tag)
     assert np.allclose(ours.mass[o], ref["mass"], rtol=1e-15, atol=0)
     assert np.allclose(ours.mass[o], st.mass[np.argsort(st.tag)], rtol=1e-14)
+
+
+def _md(datafile, tmp_path, pair, steps, *flags):
+    """`granslip md` as a user runs it; returns its last dump frame."""
+    cmd = [sys.executable, "-m", "granslip.cli", "md", str(datafile), "--pair", pair,
+           "--timestep", str(DT), "--run", str(steps), "--disc", "--skin", str(SKIN),
+           "--dump", str(tmp_path / "gs.dump"), *flags]
+    subprocess.run(cmd, check=True, capture_output=True)
+    return lammps.read_dump(tmp_path / "gs.dump")[-1]
+
+
+def _deviation(ref, ours, rows):
+    """Largest deviations of positions, forces and torques over ``rows`` (forces and torques
+    over the mean force magnitude)."""
+    fscale = float(np.mean(np.hypot(ref["fx"][rows], ref["fy"][rows])))
+    return {
+        "position": max(float(np.abs(ref[c][rows] - ours[c][rows]).max()) for c in "xy"),
+        "force": max(float(np.abs(ref[c][rows] - ours[c][rows]).max()) for c in ("fx", "fy"))
+        / fscale,
+        "torque": float(np.abs(ref["tqz"][rows] - ours["tqz"][rows]).max()) / fscale,
+        "omega": float(np.abs(ref["omegaz"][rows]).max()),
+    }
+
+
+@pytest.mark.parametrize("fixes, flags", [
+    ({"viscous_sphere": 0.05}, ["--viscous-sphere", "0.05"]),
+    ({"cundall": (0.3, 0.2)}, ["--cundall", "0.3", "0.2"]),
+    ({"viscous": VISCOUS, "viscous_sphere": 0.05, "cundall": (0.1, 0.4)},
+     ["--viscous", str(VISCOUS), "--viscous-sphere", "0.05", "--cundall", "0.1", "0.4"]),
+])
+def test_damping_fixes_agree_with_lammps(datafile, tmp_path, fixes, flags):
+    """fix viscous/sphere and fix damping/cundall (LAMMPS' GRANULAR package) and granslip's
+    rotational and local damping, on the same 600-disk packing with spins."""
+    pair = PAIRS["hertz"].format(mu=0.5)
+    lammps_ref.run(tmp_path, lammps_ref.script(str(datafile), pair, DT, STEPS, disc=True,
+                                                skin=SKIN, dump="ref.dump", **fixes))
+    ref = lammps.read_dump(tmp_path / "ref.dump")[-1]
+    ours = _md(datafile, tmp_path, pair, STEPS, *flags)
+    dev = _deviation(ref, ours, slice(None))
+    print(f"{fixes}: largest deviations {dev}")
+    assert dev["position"] < 1e-9 and dev["force"] < 1e-7 and dev["torque"] < 1e-7
+    assert dev["omega"] > 0.1  # rotation was exercised
+    # the damping did something: the run without it ends elsewhere
+    plain = _md(datafile, tmp_path, pair, STEPS)
+    assert _deviation(ref, plain, slice(None))["position"] > 1e-6
+
+
+@pytest.fixture(scope="module")
+def walled_datafile(tmp_path_factory):
+    """A walled packing (the protocol's: free types 1, 2; wall types 3-6 at rest), free disks
+    with random velocities, in a box with room around the walls."""
+    from granslip.engine import Box
+    from granslip.protocol.packing import walled_packing
+
+    st, _ = walled_packing(300, seed=4, phi_init=0.8)
+    rng = np.random.default_rng(7)
+    free = st.wall < 0
+    st.v[free] = rng.normal(0, 0.5, (int(free.sum()), 2))
+    st.omega[free] = rng.normal(0, 1.0, int(free.sum()))
+    st.box = Box(st.box.lo - 2.0, st.box.hi + 2.0, (False, False))
+    path = tmp_path_factory.mktemp("walled") / "walled.lmp"
+    lammps.write_data(path, st)
+    return path
+
+
+@pytest.mark.parametrize("fix_freeze", [False, True])
+def test_frozen_wall_deck_agrees_with_lammps(walled_datafile, tmp_path, fix_freeze):
+    """A deck whose wall types are left out of the integrator (and, with fix freeze, take the
+    moving particle's mass as effective mass) runs as it is with --freeze-types."""
+    pair = PAIRS["hertz"].format(mu=0.5)
+    walls = (3, 4, 5, 6)
+    lammps_ref.run(tmp_path, lammps_ref.script(
+        str(walled_datafile), pair, DT, STEPS, viscous=VISCOUS, freeze_types=walls,
+        fix_freeze=fix_freeze, disc=True, skin=SKIN, boundary="f f", dump="ref.dump"))
+    ref = lammps.read_dump(tmp_path / "ref.dump")[-1]
+    flags = ["--viscous", str(VISCOUS), "--boundary", "f f", "--freeze-types", "3", "4",
+             "5", "6"] + (["--fix-freeze"] if fix_freeze else [])
+    ours = _md(walled_datafile, tmp_path, pair, STEPS, *flags)
+    assert np.array_equal(ref["id"], ours["id"])
+    mobile = ref["type"] <= 2
+    dev = _deviation(ref, ours, mobile)
+    print(f"fix freeze {fix_freeze}: largest deviations of the mobile disks {dev}")
+    assert dev["position"] < 1e-9 and dev["force"] < 1e-7 and dev["torque"] < 1e-7
+    start = lammps.read_data(walled_datafile, periodic=(False, False))
+    o = np.argsort(start.tag)
+    frozen = ~mobile
+    assert np.array_equal(ours["x"][frozen], start.x[o][frozen, 0])  # walls never moved
+    # the walls were hit: the effective-mass rule matters (the other rule ends elsewhere)
+    other = _md(walled_datafile, tmp_path, pair, STEPS, *[f for f in flags
+                                                          if f != "--fix-freeze"]
+                + ([] if fix_freeze else ["--fix-freeze"]))
+    assert _deviation(ref, other, mobile)["position"] > 1e-8

@@ -9,15 +9,22 @@ import time
 
 def _cmd_md(args) -> int:
     from granslip.engine import ContactLaw, Simulation, measure
+    from granslip.engine.integrate import Damping
     from granslip.io import lammps
 
     law = ContactLaw.from_lammps(args.pair)
     periodic = tuple(b == "p" for b in args.boundary.split())
     if len(periodic) != 2:
         raise SystemExit("--boundary: give two letters, e.g. 'p p' or 'p f'")
-    state = lammps.read_data(args.datafile, periodic=periodic, disc=args.disc)
-    sim = Simulation(state, law, dt=args.timestep, skin=args.skin, viscous=args.viscous,
-                     threads=args.threads)
+    if args.fix_freeze and not args.freeze_types:
+        raise SystemExit("--fix-freeze: name the frozen types with --freeze-types T ...")
+    state = lammps.read_data(args.datafile, periodic=periodic, disc=args.disc,
+                             freeze_types=args.freeze_types or ())
+    gl, ga = args.cundall or (0.0, 0.0)
+    damping = Damping(viscous=args.viscous, viscous_rotation=args.viscous_sphere,
+                      cundall_linear=gl, cundall_angular=ga)
+    sim = Simulation(state, law, dt=args.timestep, skin=args.skin, damping=damping,
+                     threads=args.threads, wall_takes_free_mass=args.fix_freeze)
     sim.setup()
     dump = open(args.dump, "w") if args.dump else None
     cdump = open(args.dump_contacts, "w") if args.dump_contacts else None
@@ -127,6 +134,16 @@ def build_parser() -> argparse.ArgumentParser:
     md.add_argument("--timestep", type=float, required=True)
     md.add_argument("--run", type=int, required=True, help="number of timesteps")
     md.add_argument("--viscous", type=float, default=0.0, help="fix viscous gamma")
+    md.add_argument("--viscous-sphere", type=float, default=0.0, metavar="G",
+                    help="fix viscous/sphere gamma: torque -= G omega")
+    md.add_argument("--cundall", type=float, nargs=2, metavar=("GL", "GA"),
+                    help="fix damping/cundall gamma_lin gamma_ang (local damping)")
+    md.add_argument("--freeze-types", type=int, nargs="+", metavar="T",
+                    help="atom types that never move (a wall group left out of the "
+                    "integrator); they must be at rest in the data file")
+    md.add_argument("--fix-freeze", action="store_true",
+                    help="the frozen types are also a LAMMPS 'fix freeze' group: contacts "
+                    "with them take the moving particle's mass as effective mass")
     md.add_argument("--disc", action="store_true", help="disk inertia (fix nve/sphere disc)")
     md.add_argument("--skin", type=float, default=0.3, help="neighbor skin (neighbor bin)")
     md.add_argument("--boundary", default="p p", help="'p p', 'p f', 'f p' or 'f f'")

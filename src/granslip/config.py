@@ -73,12 +73,22 @@ class Integration(Strict):
 
 
 class Relax(Strict):
-    method: Literal["damped", "fire"] = Field(
+    method: Literal["damped", "fire", "cundall"] = Field(
         "damped", description="relaxation to static equilibrium: 'damped' = dynamics with "
-        "global viscous damping (the paper's method); 'fire' = FIRE with rotations, see "
-        "granslip.engine.fire")
+        "global viscous damping (the paper's method, LAMMPS fix viscous); 'cundall' = "
+        "dynamics with Cundall's local non-viscous damping (LAMMPS fix damping/cundall, YADE's "
+        "NewtonIntegrator damping); 'fire' = FIRE with rotations, see granslip.engine.fire")
     viscous: float = Field(0.5, gt=0, description="global viscous damping gamma_v (damped, "
-                           "constant schedule)")
+                           "constant schedule): F -= gamma_v v")
+    viscous_rotation: float = Field(
+        0.0, ge=0, description="rotational viscous damping gamma_r on free disks, tau -= "
+        "gamma_r omega (LAMMPS fix viscous/sphere), with 'damped' or 'cundall'. Without it "
+        "only friction removes spin: with undamped contacts (gamman = 0 or dampflag = 0) "
+        "spinning rattlers keep rubbing their neighbours and relaxations may never settle")
+    cundall_linear: float = Field(0.7, ge=0, lt=1, description="cundall: F_k *= 1 - "
+                                  "gamma_l sign(F_k v_k) per component (PFC's default 0.7)")
+    cundall_angular: float = Field(0.7, ge=0, lt=1, description="cundall: tau *= 1 - "
+                                   "gamma_a sign(tau omega)")
     viscous_schedule: Literal["constant", "critical"] = Field(
         "constant", description="damped: 'constant' uses viscous; 'critical' sets gamma_v "
         "at every relaxation to critical_fraction times the critical damping 2 m omega_min "
@@ -86,7 +96,7 @@ class Relax(Strict):
         "stiffness k and wall gap H (Hertz contacts soften as P falls, so the damping falls "
         "with them)")
     critical_fraction: float = Field(0.5, gt=0, le=5)
-    adaptive_dt: bool = Field(True, description="damped: set the timestep of each "
+    adaptive_dt: bool = Field(True, description="damped, cundall: set the timestep of each "
                               "relaxation from the current largest overlap (dt_fraction of "
                               "its contact time), never below integration.dt")
     dt_fraction: float = Field(0.2, gt=0, le=0.3, description="largest timestep as a "
@@ -112,6 +122,20 @@ class Relax(Strict):
     force_tol: float = Field(1e-3, gt=0, description="largest net force on a free particle "
                              "over the mean contact force")
     torque_tol: float = Field(1e-3, gt=0, description="largest net torque over <F_c> <R>")
+
+
+    def damping(self):
+        """The post-force damping of the relaxation dynamics (FIRE steers velocities
+        itself and uses none)."""
+        from granslip.engine.integrate import Damping
+
+        if self.method == "cundall":
+            return Damping(viscous_rotation=self.viscous_rotation,
+                           cundall_linear=self.cundall_linear,
+                           cundall_angular=self.cundall_angular)
+        if self.method == "fire":
+            return Damping()
+        return Damping(viscous=self.viscous, viscous_rotation=self.viscous_rotation)
 
 
 class Protocol(Strict):

@@ -321,10 +321,14 @@ EMPTY_REC = np.zeros((0, 3))
 
 
 @nb.njit(cache=True)
-def pair_constants(pi, pj, radius, mass, wall):
-    """Per pair the effective mass (LAMMPS' rule: the free particle's mass in a contact with a
-    wall particle) and the effective radius R_i R_j / (R_i + R_j). Constant while the pair
-    list is, so the force kernel does no division for them."""
+def pair_constants(pi, pj, radius, mass, wall, wall_takes_free_mass):
+    """Per pair the effective mass and the effective radius R_i R_j / (R_i + R_j), constant
+    while the pair list is, so the force kernel does no division for them.
+
+    The effective mass is m_i m_j / (m_i + m_j); with ``wall_takes_free_mass`` a contact with
+    a wall particle takes the free particle's mass instead, as LAMMPS' granular pair styles
+    do for particles of a ``fix freeze`` group (without that fix, a wall group that is merely
+    left out of the integrator enters with its own masses)."""
     n = pi.shape[0]
     meff = np.empty(n)
     reff = np.empty(n)
@@ -334,10 +338,11 @@ def pair_constants(pi, pj, radius, mass, wall):
         mi = mass[i]
         mj = mass[j]
         m = mi * mj / (mi + mj)
-        if wall[i] >= 0:
-            m = mj
-        if wall[j] >= 0:
-            m = mi
+        if wall_takes_free_mass:
+            if wall[i] >= 0:
+                m = mj
+            if wall[j] >= 0:
+                m = mi
         meff[p] = m
         reff[p] = radius[i] * radius[j] / (radius[i] + radius[j])
     return meff, reff

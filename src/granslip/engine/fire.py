@@ -28,7 +28,7 @@ import numba as nb
 import numpy as np
 
 from granslip.engine.contact import EMPTY_REC, MODE_STEP, pair_forces
-from granslip.engine.integrate import final_integrate, initial_integrate
+from granslip.engine.integrate import NO_DAMPING, final_integrate, initial_integrate
 from granslip.engine.measure import pair_overlaps
 
 # FIRE state vector (kept between calls so that a rebuild or a check does not reset it)
@@ -39,7 +39,7 @@ DT, ALPHA, NPOS = 0, 1, 2
 def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_delay, f_inc,
                f_dec, alpha0, f_alpha, dt_min):
     """Second half kick, then FIRE's mixing and timestep control. Returns the dt used."""
-    final_integrate(dt, 0.0, v, omega, ft, mass, moment, wall)
+    final_integrate(dt, NO_DAMPING, v, omega, ft, mass, moment, wall)
     power = 0.0
     vnorm2 = 0.0
     fnorm2 = 0.0
@@ -97,10 +97,11 @@ def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x,
 
 def adaptive_timestep(sim, fraction: float, base_dt: float,
                       min_overlap: float = 1e-3) -> float:
-    """``fraction`` of the shorter of the two-disk contact time and damping time
+    """``fraction`` of the shortest of the two-disk contact time and damping time
     (`config.contact_time`, `config.damping_time`) at the current largest overlap (at least
-    ``min_overlap`` diameters, so that contacts forming in a loose packing stay resolved),
-    never below ``base_dt``. A function of the state alone, so runs resume exactly."""
+    ``min_overlap`` diameters, so that contacts forming in a loose packing stay resolved) and
+    of the decay times m/gamma_v and I/gamma_r of the simulation's global damping (explicit
+    too), never below ``base_dt``. A function of the state alone, so runs resume exactly."""
     from granslip.config import contact_time, damping_time
 
     st = sim.state
@@ -109,6 +110,11 @@ def adaptive_timestep(sim, fraction: float, base_dt: float,
     m = float(st.mass[free].min())
     r2_over_i = float(np.max(st.mass[free] * st.radius[free] ** 2 / st.moment[free]))
     t = min(contact_time(sim.law, worst, m), damping_time(sim.law, worst, r2_over_i))
+    d = sim.damping
+    if d.viscous > 0:
+        t = min(t, m / d.viscous)
+    if d.viscous_rotation > 0:
+        t = min(t, float(st.moment[free].min()) / d.viscous_rotation)
     return max(fraction * t, base_dt)
 
 

@@ -168,16 +168,19 @@ def residuals(state, contact_ft: np.ndarray, con: Contacts) -> tuple[float, floa
 
 
 @nb.njit(cache=True)
-def step_residuals(v, ft, mass, wall, viscous, dt):
+def step_residuals(v, omega, ft, mass, moment, wall, damping, dt):
     """(translational kinetic energy, largest |net contact force|, largest |net torque|) of the
     free particles from the forces a timestep left in ``ft``, without a force evaluation.
 
-    After velocity Verlet's second half kick ``ft`` holds the contact force minus the viscous
-    term at the half-step velocity, which is recovered as ``v - dt/2 ft/m``. The contact
-    damping used the half-step velocities too, so this differs slightly from `residuals` of a
-    read-only evaluation: a cheap pre-test, confirmed by `residuals` before a relaxation is
-    called converged.
+    After velocity Verlet's second half kick ``ft`` holds the contact force and torque after
+    the post-force damping (`integrate.post_force`) at the half-step velocities, which are
+    recovered as ``v - dt/2 ft/m``; each damping term is then undone in reverse order (a
+    Cundall factor 1 -+ gamma keeps the sign of F v, so the sign is read off the damped force).
+    The contact damping used the half-step velocities too, so this differs slightly from
+    `residuals` of a read-only evaluation: a cheap pre-test, confirmed by `residuals` before a
+    relaxation is called converged.
     """
+    gv, gr, gl, ga = damping[0], damping[1], damping[2], damping[3]
     dtf = 0.5 * dt
     ke = 0.0
     fmax2 = 0.0
@@ -185,14 +188,23 @@ def step_residuals(v, ft, mass, wall, viscous, dt):
     for i in range(v.shape[0]):
         if wall[i] < 0:
             ke += 0.5 * mass[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
-            fx = ft[i, 0] + viscous * (v[i, 0] - dtf * ft[i, 0] / mass[i])
-            fy = ft[i, 1] + viscous * (v[i, 1] - dtf * ft[i, 1] / mass[i])
+            vx = v[i, 0] - dtf * ft[i, 0] / mass[i]
+            vy = v[i, 1] - dtf * ft[i, 1] / mass[i]
+            w = omega[i] - dtf * ft[i, 2] / moment[i]
+            fx, fy, t = ft[i, 0], ft[i, 1], ft[i, 2]
+            if gl > 0.0:
+                fx /= (1.0 - gl) if fx * vx >= 0.0 else (1.0 + gl)
+                fy /= (1.0 - gl) if fy * vy >= 0.0 else (1.0 + gl)
+            if ga > 0.0:
+                t /= (1.0 - ga) if t * w >= 0.0 else (1.0 + ga)
+            fx += gv * vx
+            fy += gv * vy
+            t += gr * w
             f2 = fx * fx + fy * fy
             if f2 > fmax2:
                 fmax2 = f2
-            t = abs(ft[i, 2])
-            if t > tmax:
-                tmax = t
+            if abs(t) > tmax:
+                tmax = abs(t)
     return ke, np.sqrt(fmax2), tmax
 
 

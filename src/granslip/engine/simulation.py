@@ -7,6 +7,7 @@ read the state without changing it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -22,7 +23,7 @@ from granslip.engine.contact import (
     pair_constants,
     pair_forces,
 )
-from granslip.engine.integrate import apply_viscous, run_verlet
+from granslip.engine.integrate import Damping, post_force, run_verlet
 from granslip.engine.state import State
 
 
@@ -36,24 +37,32 @@ class Simulation:
     dt : timestep.
     skin : Verlet skin; the list is rebuilt when a particle moved more than ``skin / 2``.
     viscous : global viscous damping coefficient gamma_v (``fix viscous``): F -= gamma_v v.
+    damping : all post-force damping (`Damping`: viscous, rotational, Cundall); ``viscous``
+        is a shortcut for ``Damping(viscous=...)``.
     threads : threads of the force loop (results agree to round-off across thread counts and
         are bit-identical for a fixed count).
+    wall_takes_free_mass : the effective mass of a contact with a wall particle is the free
+        particle's mass (LAMMPS' rule for a ``fix freeze`` group; the default, as walls are
+        immovable); False uses both masses, as LAMMPS does for a group that is only left out
+        of the integrator.
     """
 
     def __init__(self, state: State, law: ContactLaw, dt: float, *, skin: float = 0.3,
-                 viscous: float = 0.0, threads: int = 1):
+                 viscous: float = 0.0, damping: Damping | None = None, threads: int = 1,
+                 wall_takes_free_mass: bool = True):
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt: the timestep must be a positive number, got {dt}")
         if skin <= 0:
             raise ValueError(f"skin: must be positive, got {skin}")
-        if viscous < 0:
-            raise ValueError(f"viscous: the damping coefficient must be >= 0, got {viscous}")
+        if damping is not None and viscous:
+            raise ValueError("give the viscous coefficient inside damping, not both")
         self.state = state
         self.law = law
         self.dt = float(dt)
         self.skin = float(skin)
-        self.viscous = float(viscous)
+        self.damping = damping if damping is not None else Damping(viscous=float(viscous))
         self.threads = max(1, int(threads))
+        self.wall_takes_free_mass = bool(wall_takes_free_mass)
         self.force_evaluations = 0
         self.dynamics_seconds = 0.0  # wall time inside the compiled timestep loops
         self.neighbor_builds = 0
@@ -76,9 +85,8 @@ class Simulation:
         """
         self.rebuild()
         self._evaluate(MODE_SETUP, EMPTY_REC, self.state.force_torque)
-        if self.viscous > 0:
-            s = self.state
-            apply_viscous(self.viscous, s.v, s.force_torque, s.wall)
+        s = self.state
+        post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall)  # LAMMPS' setup
         self._ready = True
 
     def resume(self) -> None:
@@ -97,6 +105,14 @@ class Simulation:
         force kernel contains a parallel region, even when it runs serially)."""
         numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
 
+    @property
+    def viscous(self) -> float:
+        return self.damping.viscous
+
+    @viscous.setter
+    def viscous(self, value: float) -> None:
+        self.damping = dataclasses.replace(self.damping, viscous=float(value))
+
     # -- dynamics ---------------------------------------------------------------------------
     def run(self, nsteps: int) -> None:
         """Advance ``nsteps`` timesteps."""
@@ -107,13 +123,14 @@ class Simulation:
         nchunk = self.threads
         self.use_threads()
         half_skin_sq = (0.5 * self.skin) ** 2
+        damping = self.damping.array()
         left = int(nsteps)
         resume = False
         t0 = time.perf_counter()
         while left > 0:
             c = s.contacts
             done, resume = run_verlet(
-                left, resume, self.dt, self.viscous, half_skin_sq, s.x, s.v, s.omega,
+                left, resume, self.dt, damping, half_skin_sq, s.x, s.v, s.omega,
                 s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.i, c.j,
                 c.shift, c.shear, c.flags, c.onsets, *self.pair_constants(), *law, nchunk,
                 self._buf, EMPTY_REC)
@@ -131,7 +148,7 @@ class Simulation:
         steps it serves), so a caller may change masses or radii between runs."""
         s = self.state
         c = s.contacts
-        return pair_constants(c.i, c.j, s.radius, s.mass, s.wall)
+        return pair_constants(c.i, c.j, s.radius, s.mass, s.wall, self.wall_takes_free_mass)
 
     def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
         s = self.state

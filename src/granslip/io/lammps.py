@@ -21,8 +21,14 @@ class DataFileError(ValueError):
     pass
 
 
-def read_data(path, periodic=(True, True), disc: bool = False) -> State:
-    """Read a 2D LAMMPS data file of ``atom_style sphere``."""
+def read_data(path, periodic=(True, True), disc: bool = False,
+              freeze_types=()) -> State:
+    """Read a 2D LAMMPS data file of ``atom_style sphere``.
+
+    Particles of ``freeze_types`` become wall particles (group 0): they never move and never
+    interact with each other, as a deck's wall group that is left out of the integrator (they
+    must be at rest in the file: LAMMPS would keep a velocity in the contact damping without
+    moving them, which granslip does not emulate)."""
     path = Path(path)
     lines = path.read_text().splitlines()
     natoms = None
@@ -90,6 +96,21 @@ def read_data(path, periodic=(True, True), disc: bool = False) -> State:
             n = pos[int(row[0])]
             state.v[n] = row[1:3]
             state.omega[n] = row[6]
+    if len(freeze_types):
+        types = sorted({int(t) for t in freeze_types})
+        missing = [t for t in types if not np.any(state.ptype == t)]
+        if missing:
+            raise DataFileError(f"{path}: --freeze-types {' '.join(map(str, missing))}: no "
+                                f"atom of that type (types present: "
+                                f"{' '.join(map(str, np.unique(state.ptype)))})")
+        frozen = np.isin(state.ptype, types)
+        if np.any(state.v[frozen]) or np.any(state.omega[frozen]):
+            raise DataFileError(f"{path}: atoms of the frozen type(s) {types} have non-zero "
+                                "velocities; a frozen particle never moves: set their "
+                                "velocities to 0 in the Velocities section")
+        state.wall[frozen] = 0
+        if not np.any(~frozen):
+            raise DataFileError(f"{path}: --freeze-types freezes every atom; nothing moves")
     return state
 
 

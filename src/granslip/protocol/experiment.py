@@ -83,7 +83,7 @@ def _fmt_time(sec: float) -> str:
 
 def _make_sim(cfg, state) -> Simulation:
     return Simulation(state, cfg.contact.law(), cfg.dt, skin=cfg.integration.skin,
-                      viscous=cfg.relax.viscous, threads=cfg.integration.threads)
+                      damping=cfg.relax.damping(), threads=cfg.integration.threads)
 
 
 def _prepare(cfg, seed: int):

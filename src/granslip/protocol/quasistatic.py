@@ -19,6 +19,7 @@ import numpy as np
 
 from granslip.engine import measure
 from granslip.engine.fire import Fire, adaptive_timestep
+from granslip.engine.integrate import NO_DAMPING
 from granslip.engine.simulation import Simulation
 from granslip.protocol.packing import TOP, Walls
 
@@ -121,7 +122,7 @@ class Relaxer:
             return
         if self.cfg.relax.adaptive_dt:
             self.adapt_timestep()
-        if self.cfg.relax.viscous_schedule == "critical":
+        if self.cfg.relax.method == "damped" and self.cfg.relax.viscous_schedule == "critical":
             self.sim.viscous = self.critical_damping(walls)
 
     def critical_damping(self, walls: Walls) -> float:
@@ -153,9 +154,9 @@ class Relaxer:
             self.adapt_timestep()
 
     @property
-    def viscous(self) -> float:
-        """The viscous coefficient inside the forces a timestep leaves (FIRE has none)."""
-        return 0.0 if self.fire is not None else self.sim.viscous
+    def damping(self) -> np.ndarray:
+        """The post-force damping inside the forces a timestep leaves (FIRE has none)."""
+        return NO_DAMPING if self.fire is not None else self.sim.damping.array()
 
     def run(self, nsteps: int) -> None:
         if self.fire is not None:
@@ -200,8 +201,9 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
         relaxer.run(n)
         steps += n
         since_full += n
-        ke_q, fmax_q, tmax_q = measure.step_residuals(st.v, st.force_torque, st.mass, st.wall,
-                                                      relaxer.viscous, sim.dt)
+        ke_q, fmax_q, tmax_q = measure.step_residuals(
+            st.v, st.omega, st.force_torque, st.mass, st.moment, st.wall, relaxer.damping,
+            sim.dt)
         quick = (ke_q / nfree / unit < rc.ke_tol and fmax_q / unit < rc.force_tol
                  and tmax_q / (unit * rmean) < rc.torque_tol)
         out_of_time = st.time >= t_end

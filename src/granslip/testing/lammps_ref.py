@@ -34,17 +34,34 @@ def lammps_env() -> dict:
 
 
 def script(datafile: str, pair: str, dt: float, steps: int, *, viscous: float = 0.0,
-           disc: bool = False, skin: float = 0.3, boundary: str = "p p",
-           dump: str | None = None, dump_every: int | None = None) -> str:
+           viscous_sphere: float = 0.0, cundall: tuple[float, float] | None = None,
+           freeze_types=(), fix_freeze: bool = False, disc: bool = False, skin: float = 0.3,
+           boundary: str = "p p", dump: str | None = None,
+           dump_every: int | None = None) -> str:
+    """A LAMMPS input for the same run as ``granslip md`` with the same options: the frozen
+    types are left out of the integrator (and held by ``fix freeze`` with ``fix_freeze``);
+    the damping fixes are defined in the order granslip applies them."""
+    group = "all"
     lines = [
         "units lj", "atom_style sphere", "dimension 2", f"boundary {boundary} p",
         "comm_modify vel yes", "atom_modify map array", f"read_data {datafile}",
         f"pair_style {pair}", "pair_coeff * *", f"neighbor {skin} bin",
         "neigh_modify delay 0 every 1 check yes",
-        f"fix integrate all nve/sphere{' disc' if disc else ''}", "fix twod all enforce2d",
     ]
+    if len(freeze_types):
+        group = "mobile"
+        lines += [f"group frozen type {' '.join(str(t) for t in freeze_types)}",
+                  "group mobile subtract all frozen"]
+        if fix_freeze:
+            lines.append("fix hold frozen freeze")
+    lines += [f"fix integrate {group} nve/sphere{' disc' if disc else ''}",
+              "fix twod all enforce2d"]
     if viscous > 0:
-        lines.append(f"fix damp all viscous {viscous!r}")
+        lines.append(f"fix damp {group} viscous {viscous!r}")
+    if viscous_sphere > 0:
+        lines.append(f"fix dampspin {group} viscous/sphere {viscous_sphere!r}")
+    if cundall is not None:
+        lines.append(f"fix local {group} damping/cundall {cundall[0]!r} {cundall[1]!r}")
     lines.append(f"timestep {dt!r}")
     if dump:
         lines.append(f"dump d all custom {dump_every or steps} {dump} id type x y vx vy "
