@@ -37,7 +37,8 @@ def energy_drift(st0, dt, t_total):
         sim.run(int(round(t_total / dt / 20)))
         worst = max(worst, abs(total() - e0))
     assert len(measure.contacts(sim)) == ncon0  # persistent contacts: no opening losses
-    assert st.slip_counts() == (0, 0)  # all contacts stuck
+    counts = st.slip_counts()
+    assert counts["contacts"] == counts["onsets"] == 0  # all contacts stuck
     return worst / e0, st
 
 

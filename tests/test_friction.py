@@ -52,7 +52,8 @@ def test_stick_then_slide_at_mu_fn(model):
                 assert np.linalg.norm(con.shear[0]) == pytest.approx(drag, rel=2e-2)
     assert stuck > 50 and slid > 50
     # the onset happened once: one stick-to-slip transition
-    assert st.slip_counts() == (1, 1)
+    counts = st.slip_counts()
+    assert (counts["contacts"], counts["onsets"]) == (1, 1)
 
 
 def test_sliding_force_opposes_motion():

@@ -67,7 +67,7 @@ def test_trajectory_agrees_with_lammps(datafile, tmp_path, model, mu):
     assert dev["torque"] < 1e-7
     # the comparison exercised what it should: rebuilds, sliding contacts, rotation
     assert sim.neighbor_builds >= 3
-    assert st.slip_counts()[0] > 20
+    assert st.slip_counts()["contacts"] > 20
     assert np.abs(st.omega).max() > 0.1
 
 

@@ -47,8 +47,12 @@ def test_history_survives_rebuilds(moving_packing):
     assert np.allclose(sa, sb, rtol=0, atol=1e-12)
     oa, ob = np.argsort(a.tag), np.argsort(b.tag)
     assert np.allclose(a.unwrapped()[oa], b.unwrapped()[ob], rtol=0, atol=1e-12)
-    assert a.slip_counts()[0] > 0
-    assert a.slip_counts() == b.slip_counts()
+    ca, cb = a.slip_counts(1e-6), b.slip_counts(1e-6)
+    assert ca["contacts"] > 0 and ca["slip_distance"] > 0
+    for key in ("contacts", "onsets", "new", "moved"):  # the skin changes no count
+        assert ca[key] == cb[key], key
+    for key in ("slip_distance", "friction_work"):  # summed in another order
+        assert ca[key] == pytest.approx(cb[key], rel=1e-12), key
 
 
 def test_checkpoint_continues_bit_for_bit(moving_packing):

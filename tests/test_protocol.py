@@ -49,25 +49,45 @@ def test_legs_follow_the_protocol(reference):
     assert np.all(t["force_residual"][ok] < 1e-3) and np.all(t["ke"][ok] < 1e-9)
 
 
+def _is_halving_of(steps, base):
+    """Each step is ``base`` or ``base`` halved a whole number of times (a refined step)."""
+    k = np.log2(base / np.asarray(steps))
+    return np.all(np.abs(k - np.round(k)) < 1e-9) and np.all(k > -1e-9)
+
+
 def test_jamming_is_crossed_in_loose_steps(reference):
     """Each compression leg takes loose steps (loose_strain_step, relaxations cut after
-    loose_relax_time and recorded as unjammed) until a relaxation reaches static equilibrium
-    above the floor, and regular steps after that."""
+    loose_relax_time and recorded as unjammed) until a step ends above the floor, whether its
+    relaxation converged or not (what the state shows), then regular steps; an overshooting
+    step is redone at half the strain, so the turnaround lands within p_max_tolerance."""
     cfg = tiny()
     pc = cfg.protocol
     t = read_table(reference / "steps.csv")
-    h = t["height"]
-    h_before = np.concatenate([[h[0] / (1.0 - t["strain"][0])], h[:-1]])
-    step = 1.0 - h / h_before
     for cycle in (0, 1):
         c = np.where((t["direction"] == "compress") & (t["cycle"] == cycle))[0]
-        jammed = (t["converged"][c] == 1) & (t["pressure"][c] >= pc.p_floor * pc.p_max)
-        first = int(np.argmax(jammed))
-        assert jammed.any() and first < len(c) - 1
-        assert step[c[: first + 1]] == pytest.approx(pc.loose_strain_step, rel=1e-9)
-        loose = c[: first + 1]
+        above = t["pressure"][c] >= pc.p_floor * pc.p_max
+        first = int(np.argmax(above))
+        assert above.any() and first < len(c) - 1
+        loose, regular = c[: first + 1], c[first + 1:]
+        assert _is_halving_of(t["strain_step"][loose], pc.loose_strain_step)
         assert np.all((t["converged"][loose] == 1) | (t["unjammed"][loose] == 1))
-        assert step[c[first + 1:]] == pytest.approx(pc.compress_strain_step, rel=1e-9)
+        assert _is_halving_of(t["strain_step"][regular], pc.compress_strain_step)
+        p_turn = t["pressure"][c[-1]]
+        assert pc.p_max <= p_turn <= pc.p_max * (1 + pc.p_max_tolerance)
+
+
+def test_compression_lands_on_its_target_for_any_tolerance(tmp_path):
+    """Tight tolerances once left every loose relaxation unconverged, so the loose phase ran
+    on to 6x p_max. Now the loose phase ends on the state's pressure and overshooting steps
+    are refined."""
+    cfg = tiny(relax={"force_tol": 1e-6, "torque_tol": 1e-6, "ke_tol": 1e-15,
+                      "max_steps": 20000}, protocol={"cycles": 1, "discard_cycles": 0})
+    experiment.run(cfg, tmp_path / "tight", stream=open(os.devnull, "w"))
+    t = read_table(tmp_path / "tight" / "steps.csv")
+    comp = t["direction"] == "compress"
+    p_turn = t["pressure"][comp][-1]
+    assert cfg.protocol.p_max <= p_turn <= cfg.protocol.p_max * 1.05
+    assert "ERROR" not in (tmp_path / "tight" / "log.txt").read_text()
 
 
 def test_run_directory_is_complete(reference):
@@ -154,14 +174,14 @@ def test_walls_carry_the_stress():
     """In static equilibrium the top wall's reaction force over the width equals syy."""
     from granslip.engine import Simulation, measure
     from granslip.protocol.packing import TOP, walled_packing
-    from granslip.protocol.quasistatic import apply_strain, relax
+    from granslip.protocol.steppers import RelaxStepper
 
     cfg = tiny()
     st, walls = walled_packing(120, seed=5, phi_init=0.78)
     sim = Simulation(st, cfg.contact.law(), cfg.dt, viscous=0.5)
+    stepper = RelaxStepper(sim, walls, cfg)
     for _ in range(200):
-        apply_strain(st, walls, 2e-3, "affine", "top")
-        res = relax(sim, walls, cfg, None)
+        res = stepper.advance(2e-3, None).relax
         con = measure.contacts(sim)
         sigma = measure.stress_tensor(con, walls.area)
         if res.converged and sigma[1, 1] > 0.3:
@@ -172,3 +192,14 @@ def test_walls_carry_the_stress():
     x0, x1, _, _ = walls.region
     assert sigma[1, 1] > 0
     assert f_top / (x1 - x0) == pytest.approx(sigma[1, 1], rel=0.05)
+
+
+def test_a_turnaround_far_above_p_max_is_an_error_in_the_log(tmp_path):
+    cfg = tiny(protocol={"cycles": 1, "discard_cycles": 0, "max_refinements": 0,
+                         "compress_strain_step": 0.02, "loose_strain_step": 0.02})
+    experiment.run(cfg, tmp_path / "coarse", stream=open(os.devnull, "w"))
+    t = read_table(tmp_path / "coarse" / "steps.csv")
+    p_turn = t["pressure"][t["direction"] == "compress"][-1]
+    assert p_turn > 1.05 * cfg.protocol.p_max
+    log = (tmp_path / "coarse" / "log.txt").read_text()
+    assert "ERROR" in log and "turned around" in log and "compress_strain_step" in log

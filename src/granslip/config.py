@@ -117,6 +117,14 @@ class Relax(Strict):
                                   "the quick test fails (they also test unjamming and "
                                   "refresh the adaptive timestep)")
     max_steps: int = Field(200_000, ge=1, description="timestep budget of one relaxation")
+    tolerance: Literal["fixed", "step"] = Field(
+        "fixed", description="'fixed': the tolerances below; 'step': for every quasistatic "
+        "step the force and torque tolerances are step_tolerance times the step's own "
+        "perturbation (the largest net force the strain caused, over <F_c>) when that is "
+        "smaller, and ke_tol shrinks with the square of the ratio, so that a tiny step is "
+        "relaxed well below what it perturbed instead of being accepted unrelaxed")
+    step_tolerance: float = Field(0.1, gt=0, le=1, description="'step' tolerance: fraction "
+                                  "of the step's perturbation")
     ke_tol: float = Field(1e-9, gt=0, description="translational kinetic energy per free "
                           "particle, in units of <F_c> a (mean contact force times diameter)")
     force_tol: float = Field(1e-3, gt=0, description="largest net force on a free particle "
@@ -142,12 +150,34 @@ class Protocol(Strict):
     strain_mode: Literal["affine", "wall"] = Field(
         "affine", description="affine: free particles follow the strain step affinely "
         "before relaxing; wall: only the moving wall is displaced")
+    affine_shear: bool = Field(
+        False, description="true: the step's imposed displacement loads the tangential "
+        "springs as the same motion integrated in time would (the quasistatic path, what "
+        "linear response follows); false: it only moves positions, as LAMMPS fix deform "
+        "remap x, so the affine part of each contact's tangential displacement never reaches "
+        "its spring (granslip 0.1 and the paper presets)")
+    stepper: Literal["relax", "event"] = Field(
+        "relax", description="'relax': strain step, then damped relaxation; 'event': linear "
+        "response of the static packing between contact events, damped dynamics only at "
+        "events (granslip.protocol.event)")
     moving_walls: Literal["top", "both"] = Field("top", description="which compression "
                                                   "walls move")
     compress_strain_step: float = Field(5e-4, gt=0, lt=0.1, description="strain of one "
                                         "compression step")
+    decompress_step: Literal["strain", "overlap", "pressure"] = Field(
+        "strain", description="size of a decompression step: 'strain' = "
+        "decompress_strain_step every step (the paper); 'overlap' = the step that lowers the "
+        "mean overlap of the load-bearing contacts by the fraction step_fraction (predicted "
+        "from the previous step's measured rate; the first from the affine estimate); "
+        "'pressure' = the step with Delta P / P = step_fraction (see "
+        "granslip.protocol.steps)")
     decompress_strain_step: float = Field(1e-4, gt=0, lt=0.1, description="strain of one "
-                                          "decompression step")
+                                          "decompression step ('strain' mode)")
+    step_fraction: float = Field(0.01, gt=0, lt=0.5, description="'overlap' and 'pressure' "
+                                 "modes: the relative change of every step")
+    min_strain_step: float = Field(1e-9, gt=0, description="'overlap', 'pressure': bounds "
+                                   "of a predicted step")
+    max_strain_step: float = Field(1e-2, gt=0, lt=0.1)
     loose_strain_step: float = Field(2e-3, gt=0, lt=0.1, description="compression step "
                                      "while the packing is loose: until a relaxation of the "
                                      "leg reaches static equilibrium at P >= p_floor * p_max "
@@ -164,6 +194,12 @@ class Protocol(Strict):
         1.0, gt=0, le=1, description="1 keeps the step uniform; a smaller step makes more "
         "steps, and each step has its own slips, so N_s depends on it")
     p_max: float | None = Field(2.18, gt=0, description="turn around at this pressure")
+    p_max_tolerance: float = Field(
+        0.05, gt=0, le=1, description="a compression step that ends more than this fraction "
+        "above p_max is undone and redone at half the strain (up to max_refinements times), "
+        "so the turnaround lands within it; a turnaround above it anyway is an error in the "
+        "log and the results")
+    max_refinements: int = Field(12, ge=0, le=40)
     strain_max: float | None = Field(None, gt=0, lt=0.9, description="or at this "
                                      "compressive strain (if p_max is not set)")
     p_floor: float = Field(1e-3, gt=0, lt=1, description="unjamming: P below p_floor * Pmax")
@@ -178,6 +214,14 @@ class Protocol(Strict):
         if self.p_max is None and self.strain_max is None:
             raise ValueError("protocol: set p_max (a pressure) or strain_max (a strain) to "
                              "turn the compression around")
+        if self.min_strain_step >= self.max_strain_step:
+            raise ValueError(f"protocol.min_strain_step ({self.min_strain_step:g}) must be "
+                             f"below protocol.max_strain_step ({self.max_strain_step:g})")
+        if self.stepper == "event" and not self.affine_shear:
+            raise ValueError("protocol.stepper = 'event' follows the quasistatic path, which "
+                             "loads the tangential springs by every displacement: set "
+                             "protocol.affine_shear = true (a 'relax' run to compare with "
+                             "needs it too)")
         if self.discard_cycles >= self.cycles:
             raise ValueError(f"protocol.discard_cycles ({self.discard_cycles}) must be less "
                              f"than protocol.cycles ({self.cycles}), or nothing is measured")
@@ -185,11 +229,19 @@ class Protocol(Strict):
 
 
 class Slips(Strict):
-    count: Literal["contacts", "onsets"] = Field(
+    count: Literal["contacts", "onsets", "new", "moved"] = Field(
         "contacts", description="what the analysis counts as the slips of a step: "
-        "'contacts' = distinct contacts that reached the Coulomb limit during the step's "
-        "relaxation; 'onsets' = stick-to-slip transitions (a contact that stays at the limit "
-        "while it slides counts once; one that flickers counts each time)")
+        "'contacts' = distinct contacts that reached the Coulomb limit during the step; "
+        "'onsets' = stick-to-slip transitions (a contact that stays at the limit while it "
+        "slides counts once; one that flickers counts each time); 'new' = contacts that "
+        "reached the limit and were not mobilized (within mobilized_eps) in the equilibrium "
+        "the step started from; 'moved' = contacts whose plastic slip in the step exceeds "
+        "moved_length. Every measure is in the step table, with slip_distance (the plastic "
+        "slip, summed over contacts) and friction_work (the energy friction dissipated)")
+    moved_length: float = Field(1e-7, gt=0, description="'moved': plastic slip (in "
+                                "diameters) above which a contact counts as having slid in the "
+                                "step, so that a contact flickering at the limit (sliding "
+                                "only by round-off-sized increments) does not")
     mobilized_eps: float = Field(1e-3, ge=0, lt=1, description="mobilized contact: |F_t| >= "
                                  "mu F_n (1 - eps)")
     rattler_contacts: int = Field(2, ge=1, description="free particles with fewer contacts "

@@ -29,7 +29,11 @@ LAMMPS' frozen-particle rule), one evaluation does (paper symbols; LAMMPS names 
   force is scaled to :math:`\mu|c\,r|` and the history reset to the spring length that gives it,
   :math:`\mathbf t \leftarrow (\mu|c r|/|\mathbf F^{(t)}|)(\mathbf t + m_{\rm eff}\gamma_t
   \mathbf v_t/k_t) - m_{\rm eff}\gamma_t\mathbf v_t/k_t`. The contact is then *truncated* for
-  this evaluation: this is where a frictional slip is seen, at every timestep;
+  this evaluation: this is where a frictional slip is seen, at every timestep. The length by
+  which the spring moved, :math:`|\Delta\mathbf t| = (1 - \mu|c r|/|\mathbf F^{(t)}|)\,
+  |\mathbf t + m_{\rm eff}\gamma_t\mathbf v_t/k_t|`, is the plastic slip of that timestep,
+  and :math:`\mu|c r|\,|\Delta\mathbf t|` the energy friction dissipated in it; both are
+  summed per contact (``slip``, ``work``);
 * force on i :math:`c\,\mathbf r_{ij} + \mathbf F^{(t)}` (minus that on j) and torques
   :math:`\tau_i = -R_i\,(\mathbf r_{ij}\times\mathbf F^{(t)})_z/r`, :math:`\tau_j` likewise
   with :math:`R_j`.
@@ -54,7 +58,9 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from granslip.engine.state import SLIPPED, TOUCHING, TRUNCATED
+from granslip.engine.state import MOBILIZED0, SLIPPED, TOUCHING, TRUNCATED
+
+MARKS = SLIPPED | MOBILIZED0  # per-step marks, kept until `State.reset_slip_marks`
 
 HOOKE = 0
 HERTZ = 1
@@ -151,8 +157,9 @@ class ContactLaw:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, meff_p, reff_p, x, v, omega,
-               radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out):
+def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, slip, work, meff_p, reff_p, x, v,
+               omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
+               out):
     """Evaluate pairs p0..p1-1, adding forces and torques into ``out`` (N, 3).
 
     ``meff_p`` and ``reff_p`` are the pairs' effective masses and radii (`pair_constants`,
@@ -176,7 +183,7 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, meff_p, reff_p, x, v
                 # a pair that opens loses its history (slip marks stay until reset)
                 shear[p, 0] = 0.0
                 shear[p, 1] = 0.0
-                flags[p] &= SLIPPED
+                flags[p] &= MARKS
             if record:
                 rec[p, 0] = 0.0
                 rec[p, 1] = 0.0
@@ -228,10 +235,17 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, meff_p, reff_p, x, v
             if shrmag2 != 0.0 and kt > 0.0:  # kt = 0 only with xmu = 0 (validated)
                 dv1 = meff * gammat * vtr1 / kt
                 dv2 = meff * gammat * vtr2 / kt
-                s1 = (fn / fs) * (s1 + dv1) - dv1
-                s2 = (fn / fs) * (s2 + dv2) - dv2
-                fs1 *= fn / fs
-                fs2 *= fn / fs
+                a1 = s1 + dv1
+                a2 = s2 + dv2
+                ratio = fn / fs
+                s1 = ratio * a1 - dv1
+                s2 = ratio * a2 - dv2
+                fs1 *= ratio
+                fs2 *= ratio
+                if mode != MODE_MEASURE:
+                    plastic = (1.0 - ratio) * math.sqrt(a1 * a1 + a2 * a2)
+                    slip[p] += plastic
+                    work[p] += fn * plastic
             else:
                 fs1 = 0.0
                 fs2 = 0.0
@@ -244,7 +258,7 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, meff_p, reff_p, x, v
                     onsets[p] += 1
                 flags[p] = fl | TOUCHING | TRUNCATED | SLIPPED
             else:
-                flags[p] = (fl & SLIPPED) | TOUCHING
+                flags[p] = (fl & MARKS) | TOUCHING
         if record:
             rec[p, 0] = ccel * r
             rec[p, 1] = fs1
@@ -261,9 +275,9 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, meff_p, reff_p, x, v
 
 
 @nb.njit(cache=True, parallel=True)
-def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff, reff, x, v,
-                          omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping,
-                          dt, mode, rec, out):
+def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, slip, work, meff,
+                          reff, x, v, omega, radius, law, kn, kt, gamman, gammat, xmu,
+                          limit_damping, dt, mode, rec, out):
     # Each chunk of pairs writes into its own buffer. Pairs are sorted by i and j follows i
     # within a few cell rows, so a chunk touches only a window [lo, hi) of particles: only
     # that window is cleared and summed.
@@ -287,8 +301,9 @@ def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff
             bt[i, 0] = 0.0
             bt[i, 1] = 0.0
             bt[i, 2] = 0.0
-        pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, meff, reff, x, v, omega,
-                   radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, bt)
+        pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, slip, work, meff, reff, x, v,
+                   omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
+                   bt)
     for i in nb.prange(n):
         s0 = 0.0
         s1 = 0.0
@@ -304,17 +319,19 @@ def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff
 
 
 @nb.njit(cache=True)
-def pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff, reff, x, v, omega,
-                radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out):
+def pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, slip, work, meff, reff, x, v,
+                omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
+                out):
     """All pair forces into ``out`` (overwritten). ``nchunk`` > 1 uses per-thread buffers."""
     if nchunk <= 1:
         out[:, :] = 0.0
-        pair_range(0, pi.shape[0], pi, pj, shift, shear, flags, onsets, meff, reff, x, v, omega,
-                   radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out)
+        pair_range(0, pi.shape[0], pi, pj, shift, shear, flags, onsets, slip, work, meff, reff,
+                   x, v, omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt,
+                   mode, rec, out)
     else:
-        _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff, reff, x,
-                              v, omega, radius, law, kn, kt, gamman, gammat, xmu,
-                              limit_damping, dt, mode, rec, out)
+        _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, slip, work,
+                              meff, reff, x, v, omega, radius, law, kn, kt, gamman, gammat,
+                              xmu, limit_damping, dt, mode, rec, out)
 
 
 EMPTY_REC = np.zeros((0, 3))
@@ -346,3 +363,34 @@ def pair_constants(pi, pj, radius, mass, wall, wall_takes_free_mass):
         meff[p] = m
         reff[p] = radius[i] * radius[j] / (radius[i] + radius[j])
     return meff, reff
+
+
+@nb.njit(cache=True)
+def load_springs(pi, pj, shift, shear, flags, x, du, dtheta, radius):
+    """Increment the shear history of every touching pair by the relative tangential
+    displacement of the move ``du`` (N, 2), ``dtheta`` (N,) of the particles at ``x``, as the
+    kernel's ``shear += v_t dt`` integrates a motion (v_t including the LAMMPS rotation term
+    R_i omega_i + R_j omega_j), evaluated at the midpoint geometry, then project it onto the
+    tangent plane at ``x + du`` as the kernel does. Pairs that were not touching start from
+    zero history when they touch. Call before moving the particles."""
+    for p in range(pi.shape[0]):
+        if not (flags[p] & TOUCHING):
+            continue
+        i = pi[p]
+        j = pj[p]
+        mx = (x[i, 0] + 0.5 * du[i, 0]) - (x[j, 0] + 0.5 * du[j, 0] + shift[p, 0])
+        my = (x[i, 1] + 0.5 * du[i, 1]) - (x[j, 1] + 0.5 * du[j, 1] + shift[p, 1])
+        rinv = 1.0 / math.sqrt(mx * mx + my * my)
+        nx = mx * rinv
+        ny = my * rinv
+        dx = du[i, 0] - du[j, 0]
+        dy = du[i, 1] - du[j, 1]
+        dn = dx * nx + dy * ny
+        turn = radius[i] * dtheta[i] + radius[j] * dtheta[j]
+        s1 = shear[p, 0] + (dx - dn * nx) + ny * turn
+        s2 = shear[p, 1] + (dy - dn * ny) - nx * turn
+        ex = (x[i, 0] + du[i, 0]) - (x[j, 0] + du[j, 0] + shift[p, 0])
+        ey = (x[i, 1] + du[i, 1]) - (x[j, 1] + du[j, 1] + shift[p, 1])
+        rsht = (s1 * ex + s2 * ey) / (ex * ex + ey * ey)
+        shear[p, 0] = s1 - rsht * ex
+        shear[p, 1] = s2 - rsht * ey

@@ -136,8 +136,8 @@ NO_DAMPING = np.zeros(4)
 
 @nb.njit(cache=True)
 def run_verlet(nsteps, resume_at_force, dt, damping, half_skin_sq, x, v, omega, ft, radius,
-               mass, moment, wall, x_build, pi, pj, shift, shear, flags, onsets, meff, reff, law,
-               kn, kt, gamman, gammat, xmu, limit_damping, nchunk, buf, rec):
+               mass, moment, wall, x_build, pi, pj, shift, shear, flags, onsets, slip, work,
+               meff, reff, law, kn, kt, gamman, gammat, xmu, limit_damping, nchunk, buf, rec):
     """Run up to ``nsteps`` steps. Returns (steps completed, rebuild needed).
 
     When a rebuild is needed, the step after the completed ones has done its drift (step 1)
@@ -148,8 +148,8 @@ def run_verlet(nsteps, resume_at_force, dt, damping, half_skin_sq, x, v, omega, 
             maxd2 = initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build)
             if maxd2 > half_skin_sq:
                 return s, True
-        pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, meff, reff, x, v, omega,
-                    radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, MODE_STEP, rec,
-                    ft)
+        pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, slip, work, meff, reff, x,
+                    v, omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt,
+                    MODE_STEP, rec, ft)
         final_integrate(dt, damping, v, omega, ft, mass, moment, wall)
     return nsteps, False

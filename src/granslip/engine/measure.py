@@ -32,6 +32,7 @@ from granslip.engine.state import SLIPPED, TRUNCATED
 class Contacts:
     """Touching contacts at one instant (each pair once)."""
 
+    pair: np.ndarray  # index into the neighbor list (`ContactHistory`)
     i: np.ndarray  # particle indices (current order)
     j: np.ndarray
     tag_i: np.ndarray
@@ -88,7 +89,8 @@ def contacts_and_forces(sim) -> tuple[Contacts, np.ndarray]:
     i, j = c.i[touch], c.j[touch]
     fn = rec[touch, 0]
     return Contacts(
-        i=i, j=j, tag_i=s.tag[i], tag_j=s.tag[j], branch=branch_all[touch],
+        pair=np.flatnonzero(touch), i=i, j=j, tag_i=s.tag[i], tag_j=s.tag[j],
+        branch=branch_all[touch],
         overlap=overlap_all[touch], fn=fn, ft=rec[touch, 1:3], shear=c.shear[touch],
         mu_fn=sim.law.xmu * np.abs(fn),
         truncated=(c.flags[touch] & TRUNCATED) > 0, slipped=(c.flags[touch] & SLIPPED) > 0,
@@ -111,7 +113,10 @@ def packing_fraction(state, area: float) -> float:
 
 
 def coordination(state, con: Contacts, rattler_contacts: int = 2) -> dict:
-    """Mean coordination of free particles, with rattlers removed recursively."""
+    """Mean coordination of free particles, with rattlers removed recursively.
+
+    Also returns the masks ``rattler`` (per particle) and ``load_bearing`` (per contact: the
+    contacts left once the rattlers are removed, which carry the packing's stress)."""
     n = state.n
     free = state.wall < 0
     active = np.ones(len(con), bool)
@@ -134,6 +139,8 @@ def coordination(state, con: Contacts, rattler_contacts: int = 2) -> dict:
         "z_all": float(counts_all[free].sum() / max(nfree, 1)),
         "z": float(counts[alive].sum() / nnr) if nnr else 0.0,
         "rattlers": nfree - nnr,
+        "rattler": free & ~alive,
+        "load_bearing": active,
     }
 
 

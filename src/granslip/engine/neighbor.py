@@ -17,7 +17,14 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from granslip.engine.state import SLIPPED, TOUCHING, ContactHistory, State
+from granslip.engine.state import (
+    MOBILIZED0,
+    SLIPPED,
+    TOUCHING,
+    ContactHistory,
+    LostSlips,
+    State,
+)
 
 
 class NeighborError(RuntimeError):
@@ -99,8 +106,8 @@ def _list_pairs(x, radius, wall, cellid, ncx, ncy, px, py, lx, ly, skin, fill,
 
 
 @nb.njit(cache=True)
-def _transfer_history(oi, oj, oshear, oflags, oonsets, inv, row_start, nj, nshear, nflags,
-                      nonsets):
+def _transfer_history(oi, oj, oshear, oflags, oonsets, oslip, owork, inv, row_start, nj, nshear,
+                      nflags, nonsets, nslip, nwork):
     """Copy per-pair state from the old list to the new one; returns what was dropped."""
     lost_onsets = 0
     lost_touching = 0
@@ -124,6 +131,8 @@ def _transfer_history(oi, oj, oshear, oflags, oonsets, inv, row_start, nj, nshea
             nshear[found, 1] = sign * oshear[p, 1]
             nflags[found] = oflags[p]
             nonsets[found] = oonsets[p]
+            nslip[found] = oslip[p]
+            nwork[found] = owork[p]
         else:
             if oflags[p] & TOUCHING:
                 lost_touching += 1
@@ -185,25 +194,40 @@ def rebuild(state: State, skin: float) -> None:
     # 4. carry the history over
     old = state.contacts
     new = ContactHistory(pi, pj, pshift, np.zeros((npairs, 2)), np.zeros(npairs, np.uint8),
-                         np.zeros(npairs, np.int32), row_start)
+                         np.zeros(npairs, np.int32), row_start, np.zeros(npairs),
+                         np.zeros(npairs))
     dropped, lost_onsets, lost_touching = _transfer_history(
-        old.i, old.j, old.shear, old.flags, old.onsets, inv, row_start, pj, new.shear,
-        new.flags, new.onsets)
+        old.i, old.j, old.shear, old.flags, old.onsets, old.slip, old.work, inv, row_start,
+        pj, new.shear, new.flags, new.onsets, new.slip, new.work)
     if lost_touching:
         raise NeighborError(f"{lost_touching} touching contacts vanished from the neighbor "
                             "list: particles moved more than the skin between checks")
     state.lost_onsets += int(lost_onsets)
     # A pair that slipped, left the list and comes back is still the same contact for the
-    # count of distinct slipped contacts: remember it by its particle tags.
-    lost = state.lost_slipped_keys
+    # slip counts of this step: remember it by its particle tags, with its slip measures.
+    lost = state.lost
     if dropped.any():
-        lost = np.union1d(lost, pair_keys(old_tag[old.i[dropped]], old_tag[old.j[dropped]]))
+        lost = LostSlips(
+            np.concatenate([lost.keys, pair_keys(old_tag[old.i[dropped]],
+                                                 old_tag[old.j[dropped]])]),
+            np.concatenate([lost.slip, old.slip[dropped]]),
+            np.concatenate([lost.work, old.work[dropped]]),
+            np.concatenate([lost.mobilized, (old.flags[dropped] & MOBILIZED0) > 0]))
     if len(lost):
-        back = np.isin(pair_keys(state.tag[pi], state.tag[pj]), lost)
-        if back.any():
-            new.flags[back] |= SLIPPED
-            lost = np.setdiff1d(lost, pair_keys(state.tag[pi[back]], state.tag[pj[back]]))
-    state.lost_slipped_keys = lost
+        keys = pair_keys(state.tag[pi], state.tag[pj])
+        back = np.flatnonzero(np.isin(keys, lost.keys))
+        if len(back):
+            where = {int(k): n for n, k in enumerate(lost.keys)}
+            src = np.array([where[int(k)] for k in keys[back]])
+            new.flags[back] |= SLIPPED | np.where(lost.mobilized[src], MOBILIZED0, 0).astype(
+                np.uint8)
+            new.slip[back] += lost.slip[src]
+            new.work[back] += lost.work[src]
+            keep = np.ones(len(lost), bool)
+            keep[src] = False
+            lost = LostSlips(lost.keys[keep], lost.slip[keep], lost.work[keep],
+                             lost.mobilized[keep])
+    state.lost = lost
     state.contacts = new
     state.x_build[:] = state.x
 

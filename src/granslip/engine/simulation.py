@@ -20,6 +20,7 @@ from granslip.engine.contact import (
     MODE_MEASURE,
     MODE_SETUP,
     ContactLaw,
+    load_springs,
     pair_constants,
     pair_forces,
 )
@@ -132,7 +133,8 @@ class Simulation:
             done, resume = run_verlet(
                 left, resume, self.dt, damping, half_skin_sq, s.x, s.v, s.omega,
                 s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.i, c.j,
-                c.shift, c.shear, c.flags, c.onsets, *self.pair_constants(), *law, nchunk,
+                c.shift, c.shear, c.flags, c.onsets, c.slip, c.work, *self.pair_constants(), *law,
+                nchunk,
                 self._buf, EMPTY_REC)
             self.force_evaluations += done
             s.step += done
@@ -141,6 +143,29 @@ class Simulation:
                 self.rebuild()
         self.dynamics_seconds += time.perf_counter() - t0
         s.time += nsteps * self.dt
+
+    def displace(self, du: np.ndarray, dtheta: np.ndarray | None = None) -> None:
+        """Move every particle by ``du`` (N, 2; walls too) and turn it by ``dtheta`` (N,), as
+        if the motion had been integrated: each touching contact's shear spring is loaded by
+        the relative tangential displacement (`contact.load_springs`), then the forces are
+        evaluated with the Coulomb cap committed (LAMMPS' setup evaluation, plus the
+        post-force damping), so the truncations of the move set the slip marks and measures
+        like those of a timestep. How quasistatic steps are applied without teleporting the
+        particles past their springs."""
+        if not self._ready:
+            self.setup()
+        s = self.state
+        c = s.contacts
+        dtheta = np.zeros(s.n) if dtheta is None else np.asarray(dtheta, dtype=np.float64)
+        du = np.ascontiguousarray(du, dtype=np.float64)
+        load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, dtheta, s.radius)
+        s.x += du
+        moved = s.x - s.x_build
+        if float(np.max(np.einsum("ij,ij->i", moved, moved), initial=0.0)) > (
+                0.5 * self.skin) ** 2:
+            self.rebuild()
+        self._evaluate(MODE_SETUP, EMPTY_REC, s.force_torque)
+        post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall)
 
     def pair_constants(self) -> tuple[np.ndarray, np.ndarray]:
         """Effective mass and radius of each listed pair (`contact.pair_constants`), from the
@@ -155,7 +180,7 @@ class Simulation:
         c = s.contacts
         self.use_threads()
         pair_forces(self.threads, self._buf, c.i, c.j, c.shift, c.shear, c.flags, c.onsets,
-                    *self.pair_constants(), s.x, s.v, s.omega, s.radius,
+                    c.slip, c.work, *self.pair_constants(), s.x, s.v, s.omega, s.radius,
                     *self.law.kernel_args(), self.dt, mode, rec, out)
 
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:

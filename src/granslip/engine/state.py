@@ -21,6 +21,7 @@ import numpy as np
 TOUCHING = np.uint8(1)  # the disks overlap at the last force evaluation
 TRUNCATED = np.uint8(2)  # Coulomb-truncated (|F_t| capped at mu F_n) at the last evaluation
 SLIPPED = np.uint8(4)  # truncated at least once since the last `State.reset_slip_marks()`
+MOBILIZED0 = np.uint8(8)  # mobilized in the equilibrium the current step started from
 
 DISK_INERTIA = 0.5  # I = m r^2 / 2, a disk (LAMMPS `fix nve/sphere disc`)
 SPHERE_INERTIA = 0.4  # I = 2/5 m r^2, LAMMPS' default even in 2D
@@ -61,8 +62,10 @@ class ContactHistory:
     ``shift[p]`` is the periodic image offset: the branch vector is
     ``x[i] - (x[j] + shift[p])``. ``shear[p]`` is the elastic tangential displacement of i
     relative to j (LAMMPS' ``shear`` history), zero for a pair that is not touching.
-    ``onsets[p]`` counts stick-to-slip transitions since the last reset. ``row_start`` is the
-    CSR index of the pairs by ``i``.
+    ``onsets[p]`` counts stick-to-slip transitions since the last reset; ``slip[p]`` is the
+    plastic tangential slip since then (the length by which Coulomb truncations moved the
+    shear spring, summed over timesteps) and ``work[p]`` the energy friction dissipated
+    (mu |F_n| times that length). ``row_start`` is the CSR index of the pairs by ``i``.
     """
 
     i: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
@@ -72,6 +75,8 @@ class ContactHistory:
     flags: np.ndarray = field(default_factory=lambda: np.zeros(0, np.uint8))
     onsets: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
     row_start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
+    slip: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    work: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __len__(self) -> int:
         return len(self.i)
@@ -117,9 +122,9 @@ class State:
         self.contacts = ContactHistory()
         self.step = 0
         self.time = 0.0
-        # slip marks of pairs that left the neighbor list since the last reset: the pairs that
-        # slipped (keys of their tags, see `neighbor.pair_keys`) and their onsets
-        self.lost_slipped_keys = np.zeros(0, np.int64)
+        # slip marks of pairs that slipped and then left the neighbor list since the last
+        # reset (`LostSlips`), and the onsets of every pair that left
+        self.lost = LostSlips()
         self.lost_onsets = 0
 
     # -- views ------------------------------------------------------------------------------
@@ -143,29 +148,51 @@ class State:
         return self.x + self.image * self.box.length
 
     # -- slip bookkeeping ---------------------------------------------------------------------
-    def reset_slip_marks(self) -> None:
-        """Start a new slip count (e.g. at the start of a quasistatic step)."""
-        self.contacts.flags &= np.uint8(~SLIPPED & 0xFF)
-        self.contacts.onsets[:] = 0
-        self.lost_slipped_keys = np.zeros(0, np.int64)
+    def reset_slip_marks(self, mobilized_pairs: np.ndarray | None = None) -> None:
+        """Start a new slip count (at the start of a quasistatic step). ``mobilized_pairs``
+        (indices into the pair list) are the contacts mobilized in the equilibrium the step
+        starts from: a slip of one of them is not a new slip (`slip_counts`)."""
+        c = self.contacts
+        c.flags &= np.uint8(~(SLIPPED | MOBILIZED0) & 0xFF)
+        if mobilized_pairs is not None:
+            c.flags[mobilized_pairs] |= MOBILIZED0
+        c.onsets[:] = 0
+        c.slip[:] = 0.0
+        c.work[:] = 0.0
+        self.lost = LostSlips()
         self.lost_onsets = 0
 
-    def slip_counts(self) -> tuple[int, int]:
-        """(distinct contacts that slipped, stick-to-slip transitions) since the last reset."""
+    def slip_counts(self, moved_length: float = 0.0) -> dict:
+        """The slips since the last reset, by every measure (see `granslip.config.Slips`):
+        ``contacts`` (distinct contacts truncated at least once), ``onsets`` (stick-to-slip
+        transitions), ``new`` (slipped contacts that were not mobilized when the step
+        started), ``moved`` (contacts whose plastic slip exceeds ``moved_length``),
+        ``slip_distance`` (total plastic slip) and ``friction_work`` (energy dissipated by
+        friction). Pairs that left the neighbor list after slipping are included."""
         c = self.contacts
-        distinct = int(np.count_nonzero(c.flags & SLIPPED)) + len(self.lost_slipped_keys)
-        onsets = int(c.onsets.sum()) + self.lost_onsets
-        return distinct, onsets
+        lost = self.lost
+        slipped = (c.flags & SLIPPED) > 0
+        new = slipped & ((c.flags & MOBILIZED0) == 0)
+        return {
+            "contacts": int(np.count_nonzero(slipped)) + len(lost),
+            "onsets": int(c.onsets.sum()) + self.lost_onsets,
+            "new": int(np.count_nonzero(new)) + int(np.count_nonzero(~lost.mobilized)),
+            "moved": int(np.count_nonzero(c.slip > moved_length))
+            + int(np.count_nonzero(lost.slip > moved_length)),
+            "slip_distance": float(c.slip.sum() + lost.slip.sum()),
+            "friction_work": float(c.work.sum() + lost.work.sum()),
+        }
 
     # -- (de)serialisation for exact checkpoints ----------------------------------------------
     def to_arrays(self) -> dict[str, np.ndarray]:
         out = {name: getattr(self, name) for name in self.ARRAYS}
         c = self.contacts
         out.update(c_i=c.i, c_j=c.j, c_shift=c.shift, c_shear=c.shear, c_flags=c.flags,
-                   c_onsets=c.onsets, c_row_start=c.row_start,
+                   c_onsets=c.onsets, c_row_start=c.row_start, c_slip=c.slip, c_work=c.work,
                    box_lo=self.box.lo, box_hi=self.box.hi,
                    box_periodic=np.array(self.box.periodic),
-                   lost_slipped_keys=self.lost_slipped_keys,
+                   lost_keys=self.lost.keys, lost_slip=self.lost.slip,
+                   lost_work=self.lost.work, lost_mobilized=self.lost.mobilized,
                    counters=np.array([self.step, self.lost_onsets], dtype=np.int64),
                    time=np.array([self.time]))
         return out
@@ -177,17 +204,47 @@ class State:
         s.box = box
         for name in cls.ARRAYS:
             setattr(s, name, np.array(a[name]))
+        npair = len(a["c_i"])
         s.contacts = ContactHistory(np.array(a["c_i"]), np.array(a["c_j"]),
                                     np.array(a["c_shift"]), np.array(a["c_shear"]),
                                     np.array(a["c_flags"]), np.array(a["c_onsets"]),
-                                    np.array(a["c_row_start"]))
+                                    np.array(a["c_row_start"]),
+                                    np.array(a.get("c_slip", np.zeros(npair))),
+                                    np.array(a.get("c_work", np.zeros(npair))))
         s.step, s.lost_onsets = (int(c) for c in a["counters"])
-        s.lost_slipped_keys = np.array(a["lost_slipped_keys"])
+        if "lost_keys" in a:
+            s.lost = LostSlips(np.array(a["lost_keys"]), np.array(a["lost_slip"]),
+                               np.array(a["lost_work"]), np.array(a["lost_mobilized"]))
+        else:  # a granslip 0.1 checkpoint: slipped pairs that left, no slip measures yet
+            keys = np.array(a["lost_slipped_keys"])
+            s.lost = LostSlips(keys, np.zeros(len(keys)), np.zeros(len(keys)),
+                               np.zeros(len(keys), bool))
         s.time = float(a["time"][0])
         return s
 
     def copy(self) -> State:
         return State.from_arrays({k: np.copy(v) for k, v in self.to_arrays().items()})
+
+    def assign(self, other: State) -> None:
+        """Become a copy of ``other`` in place (objects holding this state keep holding it):
+        how a step that has to be redone is undone."""
+        twin = other.copy()
+        self.__dict__.update(twin.__dict__)
+
+
+@dataclass
+class LostSlips:
+    """Pairs that slipped since the last reset and then left the neighbor list: their keys
+    (`neighbor.pair_keys` of their tags), plastic slip, friction work, and whether they were
+    mobilized when the step started. A pair that comes back takes its marks back."""
+
+    keys: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    slip: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    work: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    mobilized: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+
+    def __len__(self) -> int:
+        return len(self.keys)
 
 
 def _per_particle(value, n: int, name: str) -> np.ndarray:

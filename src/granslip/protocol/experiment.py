@@ -1,8 +1,8 @@
 """The paper's experiment for a whole config: every seed's cycles, resumable.
 
-`run_seed` is the unit of work: one packing (one seed) through all its cycles, with its own
-table, snapshots and checkpoint in its own folder. It takes only picklable arguments, so a
-process pool or a Dask worker can run it; `run` runs the seeds of a config one after another
+`run_seed` (a `SeedRun`) is the unit of work: one packing (one seed) through all its cycles,
+with its own table, snapshots and checkpoint in its own folder. It takes only picklable
+arguments, so a process pool or a Dask worker can run it; `run` runs the seeds of a config
 and joins their tables.
 """
 
@@ -27,13 +27,14 @@ from granslip.protocol.packing import Walls, walled_packing
 from granslip.protocol.quasistatic import (
     CLUSTER_COLUMNS,
     COLUMNS,
-    Leg,
     Relaxer,
-    apply_strain,
+    affine_overlap_rate,
     check_overlaps,
     measure_packing,
-    relax,
+    start_step,
 )
+from granslip.protocol.steppers import StepOutcome, make_stepper
+from granslip.protocol.steps import LegHistory, step_policy
 
 
 class Progress:
@@ -95,145 +96,256 @@ def _prepare(cfg, seed: int):
     return state, walls
 
 
+class SeedRun:
+    """One packing (one seed) through all its cycles, resumable: its own table, snapshots and
+    checkpoint in its own folder (see `granslip.io.rundir`).
+
+    Each leg is a loop of quasistatic steps that reads as the protocol does: choose the step
+    (`granslip.protocol.steps`), apply it and settle (`granslip.protocol.steppers`), measure,
+    record. The cursor (cycle, leg, step, and the leg's history for the step policy) is saved
+    with the state in the checkpoint, so a resumed run makes the same steps.
+    """
+
+    def __init__(self, cfg, seed: int, run_dir, progress: Progress | None = None,
+                 leg_offset: int = 0):
+        self.cfg, self.seed, self.progress, self.leg_offset = cfg, seed, progress, leg_offset
+        self.rd = RunDir(run_dir)
+        self.sdir = self.rd.seed_dir(seed)
+        (self.sdir / "snapshots").mkdir(parents=True, exist_ok=True)
+        self.table = Table(self.sdir / "steps.csv", COLUMNS)
+        self.ctable = Table(self.sdir / "clusters.csv", CLUSTER_COLUMNS)
+        self.ckpt = self.sdir / "checkpoint.npz"
+
+    # -- set-up and checkpoints -------------------------------------------------------------
+    def _start(self) -> None:
+        cfg, pc = self.cfg, self.cfg.protocol
+        if self.ckpt.exists():
+            arrays, cur = load_checkpoint(self.ckpt)
+            self.walls = Walls.from_array(arrays.pop("walls"))
+            self.state = State.from_arrays(arrays)
+            self.sim = _make_sim(cfg, self.state)
+            self.sim.resume()
+            cur.setdefault("jammed", cur["p_last"] >= pc.p_floor * (pc.p_max or 0))  # 0.1
+            cur.setdefault("history", None)
+            cur.setdefault("overlap_last", None)
+            self.table.truncate(cur["rows"])
+            self.ctable.truncate(cur["cluster_rows"])
+            self.rd.log(f"seed {self.seed}: resumed at cycle {cur['cycle']} "
+                        f"{cur['direction']} step {cur['step']} ({cur['rows']} rows)")
+        else:
+            self.table.truncate(0)
+            self.ctable.truncate(0)
+            self.state, self.walls = _prepare(cfg, self.seed)
+            self.sim = _make_sim(cfg, self.state)
+            self.sim.setup()
+            cur = {"cycle": 0, "direction": "compress", "step": 0, "rows": 0,
+                   "cluster_rows": 0, "h0": self.walls.height, "p_turn": None, "p_last": 0.0,
+                   "jammed": False, "force_evaluations": 0, "history": None,
+                   "overlap_last": None}
+            lammps.write_data(self.sdir / "initial.data", self.state,
+                              title=f"granslip seed {self.seed}")
+            self.rd.log(f"seed {self.seed}: prepared {cfg.system.n} disks, "
+                        f"{int((self.state.wall >= 0).sum())} wall particles, phi = "
+                        f"{measure.packing_fraction(self.state, self.walls.area):.4f}")
+        self.cur = cur
+        self.sim.force_evaluations = cur["force_evaluations"]
+        self.relaxer = Relaxer(self.sim, cfg)
+        self.stepper = make_stepper(self.sim, self.walls, cfg, self.relaxer)
+        self.last_ckpt = time.perf_counter()
+
+    def checkpoint(self) -> None:
+        cur = self.cur
+        cur["rows"] = self.table.rows()
+        cur["cluster_rows"] = self.ctable.rows()
+        cur["force_evaluations"] = self.sim.force_evaluations
+        arrays = self.state.to_arrays()
+        arrays["walls"] = self.walls.to_array()
+        save_checkpoint(self.ckpt, arrays, cur)
+        self.last_ckpt = time.perf_counter()
+
+    def _maybe_checkpoint(self) -> None:
+        if time.perf_counter() - self.last_ckpt >= self.cfg.output.checkpoint_seconds:
+            self.checkpoint()
+
+    # -- the cycles -------------------------------------------------------------------------
+    def run(self) -> Path:
+        if (self.sdir / "done").exists():
+            return self.table.path
+        self._start()
+        pc, cur = self.cfg.protocol, self.cur
+        while cur["cycle"] < pc.cycles:
+            if cur["direction"] == "compress":
+                self._compression_leg()
+                cur["p_turn"] = cur["p_last"]
+                cur["direction"] = "decompress"
+            else:
+                self._decompression_leg()
+                cur["direction"] = "compress"
+                cur["jammed"] = False
+                cur["cycle"] += 1
+            cur["step"] = 0
+            cur["history"] = None
+            self.checkpoint()
+        (self.sdir / "done").write_text("done\n")
+        return self.table.path
+
+    def _compression_leg(self) -> None:
+        """From loose (or unjammed) to the first static state at or above p_max (or
+        strain_max). Loose steps cross jamming until a relaxation of the leg ends above the
+        floor (converged or not: what the state shows); a step that overshoots p_max by more
+        than p_max_tolerance is undone and redone at half the strain."""
+        pc, cur = self.cfg.protocol, self.cur
+        p_floor = pc.p_floor * pc.p_max if pc.p_max is not None else None
+        while True:
+            loose = pc.p_max is not None and not cur["jammed"]
+            strain = pc.loose_strain_step if loose else pc.compress_strain_step
+            out, meas = self._compression_step(strain, loose, p_floor)
+            p = meas["pressure"]
+            if loose and not out.relax.converged:
+                # below jamming there is no static state to wait for: recorded as unjammed
+                out.relax = dataclasses.replace(out.relax, unjammed=True)
+            strain_total = 1.0 - self.walls.height / cur["h0"]
+            # never turn around on a loose step: the state at Pmax must be static
+            end = ((pc.p_max is not None and p >= pc.p_max and not loose)
+                   or (pc.p_max is None and strain_total >= pc.strain_max)
+                   or cur["step"] + 1 >= pc.max_steps_per_leg)
+            self._record(out, meas, end)
+            if loose and p >= p_floor:
+                cur["jammed"] = True
+            if end:
+                break
+            self._maybe_checkpoint()
+        self._log_leg_end(out)
+        if pc.p_max is not None and cur["p_last"] > pc.p_max * (1.0 + pc.p_max_tolerance):
+            self.rd.log(f"ERROR seed {self.seed} cycle {cur['cycle']}: the compression "
+                        f"turned around at P = {cur['p_last']:.4g}, "
+                        f"{100 * (cur['p_last'] / pc.p_max - 1):.0f} % above p_max = "
+                        f"{pc.p_max:g} (beyond protocol.p_max_tolerance = "
+                        f"{pc.p_max_tolerance:g} even after {pc.max_refinements} "
+                        "refinements): lower protocol.compress_strain_step")
+
+    def _compression_step(self, strain, loose, p_floor):
+        """One compression step, refined (undone, halved) while it overshoots p_max."""
+        pc = self.cfg.protocol
+        saved = None
+        timesteps = 0
+        for attempt in range(pc.max_refinements + 1):
+            if pc.p_max is not None and attempt < pc.max_refinements:
+                saved = saved or (self.state.copy(), self.walls.to_array())
+            out = self._settle(strain, p_floor, pc.loose_relax_time if loose else None)
+            timesteps += out.timesteps
+            meas = self._measure()
+            if (pc.p_max is None or meas["pressure"] <= pc.p_max * (1.0 + pc.p_max_tolerance)
+                    or attempt == pc.max_refinements):
+                break
+            self.rd.log(f"seed {self.seed} cycle {self.cur['cycle']} compress step "
+                        f"{self.cur['step']}: a strain of {strain:.3g} overshot to P = "
+                        f"{meas['pressure']:.4g} (p_max {pc.p_max:g}); redone at half the "
+                        "strain")
+            self.state.assign(saved[0])
+            self.walls.assign(saved[1])
+            strain *= 0.5
+        out.timesteps = timesteps
+        return out, meas
+
+    def _decompression_leg(self) -> None:
+        """From the turnaround down to unjamming, in steps of the decompression policy."""
+        pc, cur = self.cfg.protocol, self.cur
+        if cur["history"] is None:
+            meas0 = self._measure()
+            cur["history"] = LegHistory(cur["p_turn"], affine_overlap_rate(self.sim),
+                                        [meas0["mean_overlap"]], [cur["p_turn"]]).to_json()
+        history = LegHistory.from_json(cur["history"])
+        policy = step_policy(pc, self.sim.law.alpha)
+        p_unjam = pc.p_floor * cur["p_turn"]
+        while True:
+            strain = policy.next_strain(history)
+            out = self._settle(-strain, p_unjam)
+            meas = self._measure()
+            end = (out.relax.unjammed or meas["pressure"] < p_unjam or meas["z"] < pc.z_floor
+                   or cur["step"] + 1 >= pc.max_steps_per_leg)
+            self._record(out, meas, end)
+            history.record(strain, meas["mean_overlap"], meas["pressure"])
+            cur["history"] = history.to_json()
+            if end:
+                break
+            self._maybe_checkpoint()
+        self._log_leg_end(out)
+
+    # -- one step ---------------------------------------------------------------------------
+    def _settle(self, strain: float, p_unjam, max_time=None) -> StepOutcome:
+        self._t_step = time.perf_counter()
+        self._evals0 = self.sim.force_evaluations
+        self._dyn0 = self.sim.dynamics_seconds
+        start_step(self.sim, self.cfg)
+        return self.stepper.advance(strain, p_unjam, max_time)
+
+    def _measure(self) -> dict:
+        check_overlaps(self.sim, self.cfg.integration.max_overlap)
+        return measure_packing(self.sim, self.walls, self.cfg)
+
+    def _record(self, out: StepOutcome, meas: dict, end: bool) -> None:
+        """The step's row (and its slip clusters and snapshot)."""
+        cfg, cur = self.cfg, self.cur
+        cycle, direction, step = cur["cycle"], cur["direction"], cur["step"]
+        clusters = measure.slip_clusters(self.state)
+        snap = ""
+        every = cfg.output.snapshot_every
+        if end or (every and step % every == 0):
+            snap = f"c{cycle}_{direction}_{step:05d}"
+            _write_snapshot(self.sdir / "snapshots" / snap, self.sim)
+        res, d = out.relax, out.relax.diagnosis
+        last = cur["overlap_last"]
+        row = {"seed": self.seed, "cycle": cycle,
+               "measured": int(cycle >= cfg.protocol.discard_cycles),
+               "direction": direction, "step": step,
+               "strain": 1.0 - self.walls.height / cur["h0"], "strain_step": out.strain,
+               "height": self.walls.height, **meas,
+               "overlap_change": (last - meas["mean_overlap"]) / last if last else 0.0,
+               "clusters": len(clusters), "largest_cluster": int(clusters.size.max(initial=0)),
+               "relax_steps": out.timesteps, "events": out.events,
+               "linear_solves": out.linear_solves, "perturbation": out.perturbation,
+               "force_tol": out.force_tol, "converged": int(res.converged),
+               "unjammed": int(res.unjammed), "ke": res.ke, "ke_rot": d.ke_rot,
+               "force_residual": res.force_residual, "torque_residual": res.torque_residual,
+               "sliding_contacts": d.sliding, "worst_particle": d.worst_tag,
+               "miss_cause": "" if res.converged or res.unjammed else d.cause,
+               "snapshot": snap, "wall_time": time.perf_counter() - self._t_step,
+               "dynamics_time": self.sim.dynamics_seconds - self._dyn0}
+        self.table.append(row)
+        if direction == "decompress":
+            self.ctable.append_many([
+                {"seed": self.seed, "cycle": cycle, "direction": direction, "step": step,
+                 "pressure": meas["pressure"], "size": int(sz), "particles": int(npart),
+                 "rg": float(rg), "x": float(cx), "y": float(cy)}
+                for sz, npart, rg, (cx, cy) in zip(clusters.size, clusters.particles,
+                                                   clusters.rg, clusters.centre)])
+        if row["miss_cause"]:
+            self.rd.log(f"seed {self.seed} cycle {cycle} {direction} step {step}: relaxation "
+                        f"did not converge in {res.steps} timesteps (force residual "
+                        f"{res.force_residual:.2g}, torque {res.torque_residual:.2g}): "
+                        f"{d.sentence()}")
+        if self.progress:
+            rate = (self.sim.force_evaluations - self._evals0) / max(row["wall_time"], 1e-9)
+            p_target = (cfg.protocol.p_max or math.inf) if direction == "compress" else \
+                cur["p_turn"]
+            leg_index = self.leg_offset + 2 * cycle + (direction == "decompress")
+            self.progress.step(leg_index, row, p_target, rate)
+        cur["p_last"] = meas["pressure"]
+        cur["overlap_last"] = meas["mean_overlap"]
+        cur["step"] += 1
+
+    def _log_leg_end(self, out: StepOutcome) -> None:
+        cur = self.cur
+        self.rd.log(f"seed {self.seed} cycle {cur['cycle']} {cur['direction']}: "
+                    f"{cur['step']} steps, P = {cur['p_last']:.4g}"
+                    f"{', unjammed' if out.relax.unjammed else ''}")
+
+
 def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
              leg_offset: int = 0) -> Path:
     """Run (or resume) every cycle of one packing. Returns the seed's table path."""
-    rd = RunDir(run_dir)
-    sdir = rd.seed_dir(seed)
-    (sdir / "snapshots").mkdir(parents=True, exist_ok=True)
-    table = Table(sdir / "steps.csv", COLUMNS)
-    ctable = Table(sdir / "clusters.csv", CLUSTER_COLUMNS)
-    if (sdir / "done").exists():
-        return table.path
-    ckpt = sdir / "checkpoint.npz"
-    pc = cfg.protocol
-    if ckpt.exists():
-        arrays, cur = load_checkpoint(ckpt)
-        walls = Walls.from_array(arrays.pop("walls"))
-        state = State.from_arrays(arrays)
-        sim = _make_sim(cfg, state)
-        sim.resume()
-        cur.setdefault("jammed", cur["p_last"] >= pc.p_floor * (pc.p_max or 0))  # 0.1 files
-        table.truncate(cur["rows"])
-        ctable.truncate(cur["cluster_rows"])
-        rd.log(f"seed {seed}: resumed at cycle {cur['cycle']} {cur['direction']} step "
-               f"{cur['step']} ({cur['rows']} rows)")
-    else:
-        table.truncate(0)
-        ctable.truncate(0)
-        state, walls = _prepare(cfg, seed)
-        sim = _make_sim(cfg, state)
-        sim.setup()
-        cur = {"cycle": 0, "direction": "compress", "step": 0, "rows": 0, "cluster_rows": 0,
-               "h0": walls.height, "p_turn": None, "p_last": 0.0, "jammed": False,
-               "force_evaluations": 0}
-        lammps.write_data(sdir / "initial.data", state, title=f"granslip seed {seed}")
-        rd.log(f"seed {seed}: prepared {cfg.system.n} disks, {int((state.wall >= 0).sum())} "
-               f"wall particles, phi = {measure.packing_fraction(state, walls.area):.4f}")
-    sim.force_evaluations = cur["force_evaluations"]
-    relaxer = Relaxer(sim, cfg)
-    last_ckpt = time.perf_counter()
-
-    def checkpoint():
-        cur["rows"] = table.rows()
-        cur["cluster_rows"] = ctable.rows()
-        cur["force_evaluations"] = sim.force_evaluations
-        arrays = state.to_arrays()
-        arrays["walls"] = walls.to_array()
-        save_checkpoint(ckpt, arrays, cur)
-
-    p_target = pc.p_max if pc.p_max is not None else math.inf
-    while cur["cycle"] < pc.cycles:
-        cycle, direction = cur["cycle"], cur["direction"]
-        leg = Leg(seed, cycle, cycle >= pc.discard_cycles, direction, cur["h0"])
-        leg_index = leg_offset + 2 * cycle + (direction == "decompress")
-        while True:
-            t_step = time.perf_counter()
-            evals0 = sim.force_evaluations
-            dyn0 = sim.dynamics_seconds
-            state.reset_slip_marks()
-            if direction == "compress":
-                # loose until a relaxation of this leg reached static equilibrium above the
-                # floor: jamming is crossed in loose steps instead of waiting at it
-                loose = pc.p_max is not None and not cur["jammed"]
-                apply_strain(state, walls,
-                             pc.loose_strain_step if loose else pc.compress_strain_step,
-                             pc.strain_mode, pc.moving_walls)
-                # below jamming there is no static state to wait for: move on
-                res = relax(sim, walls, cfg, pc.p_floor * (pc.p_max or 0.0) or None, relaxer,
-                            max_time=pc.loose_relax_time if loose else None)
-                if loose and not res.converged:
-                    res = dataclasses.replace(res, unjammed=True)
-            else:
-                step = pc.decompress_strain_step
-                if cur["p_last"] < pc.refine_below * cur["p_turn"]:
-                    step *= pc.refine_factor
-                apply_strain(state, walls, -step, pc.strain_mode, pc.moving_walls)
-                res = relax(sim, walls, cfg, pc.p_floor * cur["p_turn"], relaxer)
-            check_overlaps(sim, cfg.integration.max_overlap)
-            meas = measure_packing(sim, walls, cfg)
-            p = meas["pressure"]
-            clusters = measure.slip_clusters(state)
-            meas["clusters"] = len(clusters)
-            meas["largest_cluster"] = int(clusters.size.max(initial=0))
-            strain = 1.0 - walls.height / cur["h0"]
-            if direction == "compress":
-                # never turn around on a loose step: the state at Pmax must be static
-                end = ((pc.p_max is not None and p >= pc.p_max and not loose)
-                       or (pc.p_max is None and strain >= pc.strain_max))
-            else:
-                end = (res.unjammed or p < pc.p_floor * cur["p_turn"]
-                       or meas["z"] < pc.z_floor)
-            end = end or cur["step"] + 1 >= pc.max_steps_per_leg
-            snap = ""
-            every = cfg.output.snapshot_every
-            if end or (every and cur["step"] % every == 0):
-                snap = f"c{cycle}_{direction}_{cur['step']:05d}"
-                _write_snapshot(sdir / "snapshots" / snap, sim)
-            wall_time = time.perf_counter() - t_step
-            row = leg.row(cur["step"], walls, meas, res, snap, wall_time,
-                          sim.dynamics_seconds - dyn0)
-            table.append(row)
-            if direction == "decompress":
-                ctable.append_many([
-                    {"seed": seed, "cycle": cycle, "direction": direction, "step": cur["step"],
-                     "pressure": p, "size": int(sz), "particles": int(npart), "rg": float(rg),
-                     "x": float(cx), "y": float(cy)}
-                    for sz, npart, rg, (cx, cy) in zip(clusters.size, clusters.particles,
-                                                       clusters.rg, clusters.centre)])
-            if not res.converged and not res.unjammed:
-                rd.log(f"seed {seed} cycle {cycle} {direction} step {cur['step']}: relaxation "
-                       f"did not converge in {res.steps} timesteps (ke {res.ke:.2g}, force "
-                       f"residual {res.force_residual:.2g}, torque {res.torque_residual:.2g})")
-            if progress:
-                rate = (sim.force_evaluations - evals0) / max(wall_time, 1e-9)
-                progress.step(leg_index, row, p_target if direction == "compress"
-                              else cur["p_turn"], rate)
-            cur["p_last"] = p
-            if direction == "compress" and res.converged and p >= pc.p_floor * (pc.p_max or 0):
-                cur["jammed"] = True
-            cur["step"] += 1
-            if end:
-                break
-            if time.perf_counter() - last_ckpt >= cfg.output.checkpoint_seconds:
-                checkpoint()
-                last_ckpt = time.perf_counter()
-        # leg finished
-        msg = (f"seed {seed} cycle {cycle} {direction}: {cur['step']} steps, P = "
-               f"{cur['p_last']:.4g}{', unjammed' if res.unjammed else ''}")
-        rd.log(msg)
-        if direction == "compress":
-            cur["p_turn"] = cur["p_last"]
-            cur["direction"] = "decompress"
-        else:
-            cur["direction"] = "compress"
-            cur["jammed"] = False
-            cur["cycle"] += 1
-        cur["step"] = 0
-        checkpoint()
-        last_ckpt = time.perf_counter()
-    (sdir / "done").write_text("done\n")
-    return table.path
+    return SeedRun(cfg, seed, run_dir, progress, leg_offset).run()
 
 
 def _write_snapshot(stem: Path, sim: Simulation) -> None:

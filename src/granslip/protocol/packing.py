@@ -122,6 +122,10 @@ class Walls:
     def from_array(cls, a) -> Walls:
         return cls(a[0], a[1], a[2], a[3], bool(a[4]))
 
+    def assign(self, a) -> None:
+        """Take the geometry of `to_array`'s ``a`` in place (undoing a step)."""
+        self.__dict__.update(Walls.from_array(a).__dict__)
+
 
 def _row(x0, x1, y, spacing, periodic):
     if periodic:

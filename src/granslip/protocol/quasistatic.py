@@ -1,9 +1,10 @@
-"""Quasistatic compression-decompression cycles with relaxation after every strain step.
+"""Relaxation to static equilibrium and the measurements of a quasistatic step.
 
-One *quasistatic step*: reset the slip marks, strain the packing by a small step (the moving
-wall(s), and with ``strain_mode = "affine"`` the free particles too), relax to static
-equilibrium with damped dynamics, then measure. The slips of the step are the contacts the
-force kernel truncated at any timestep of that relaxation: counted exactly, not sampled.
+One *quasistatic step* (`granslip.protocol.experiment`): reset the slip marks, choose the
+step's strain (`granslip.protocol.steps`), apply it and settle (`granslip.protocol.steppers`:
+damped relaxation, or the event-driven stepper), then measure (`measure_packing`). The slips
+of the step are the contacts the force kernel truncated at any timestep of the step: counted
+exactly, not sampled.
 
 A *leg* is one compression (P from ~0 up to Pmax) or one decompression (Pmax down to
 unjamming). Cycles alternate them; the first ``discard_cycles`` are conditioning.
@@ -27,12 +28,14 @@ CLUSTER_COLUMNS = ["seed", "cycle", "direction", "step", "pressure", "size", "pa
                    "x", "y"]
 
 COLUMNS = [
-    "seed", "cycle", "measured", "direction", "step", "strain", "height", "phi", "pressure",
-    "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "rattlers", "contacts", "mobilized",
-    "slips_contacts", "slips_onsets", "clusters", "largest_cluster", "relax_steps",
-    "converged", "unjammed", "ke",
-    "force_residual", "torque_residual", "top_wall_force", "snapshot", "wall_time",
-    "dynamics_time",
+    "seed", "cycle", "measured", "direction", "step", "strain", "strain_step", "height", "phi",
+    "pressure", "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "rattlers", "contacts",
+    "mean_overlap", "overlap_change", "mobilized", "slips_contacts", "slips_onsets",
+    "slips_new", "slips_moved", "slipped_fraction", "slip_distance", "friction_work",
+    "clusters", "largest_cluster", "relax_steps", "events", "linear_solves", "perturbation",
+    "force_tol", "converged", "unjammed", "ke", "ke_rot", "force_residual", "torque_residual",
+    "sliding_contacts", "worst_particle", "miss_cause", "top_wall_force", "snapshot",
+    "wall_time", "dynamics_time",
 ]
 # wall-clock seconds of the step, and of them inside the compiled timestep loops
 TIMING_COLUMNS = ("wall_time", "dynamics_time")
@@ -56,51 +59,121 @@ class RelaxResult:
     ke: float
     force_residual: float
     torque_residual: float
+    diagnosis: Diagnosis | None = None
 
 
-def apply_strain(state, walls: Walls, strain: float, mode: str, moving: str) -> None:
-    """Change the wall separation by the factor (1 - strain): compressive strain > 0.
+# why a relaxation did not settle, in the order `diagnose` tests them
+MISS_CAUSES = {
+    "spin": "the rotational kinetic energy dominates: spin is undamped (contacts without "
+            "tangential damping leave only friction to remove it); set relax.viscous_rotation",
+    "rattler": "the largest residual is on a rattler, which carries no load but rubs its "
+               "neighbours; damp its spin (relax.viscous_rotation) or loosen torque_tol",
+    "sliding": "contacts still slide at the Coulomb limit (a stick-slip limit cycle of the "
+               "damped oscillation); lower relax.dt_fraction or raise the contact damping",
+    "slow": "translational modes are still moving: raise relax.max_steps, or change "
+            "relax.viscous towards critical damping (viscous_schedule = 'critical')",
+}
 
-    ``moving = "top"`` keeps the bottom wall fixed, ``"both"`` keeps the centre fixed. In
-    ``affine`` mode the free particles' heights are mapped affinely into the new gap, which
-    spreads the step over all contacts instead of loading only the first layer.
-    """
-    h = walls.height
-    dh = -strain * h
-    if moving == "top":
-        d_bottom, d_top = 0.0, dh
+
+@dataclass
+class Diagnosis:
+    """The state a relaxation ended in, read at its last full check: enough to say why it
+    did not settle. Energies are per free particle in units of <F_c> a."""
+
+    ke: float
+    ke_rot: float
+    sliding: int  # contacts Coulomb-truncated at the last timestep
+    worst_tag: int  # free particle with the largest residual relative to its tolerance
+    worst_rattler: bool
+    worst_contacts: int
+    cause: str  # a key of MISS_CAUSES
+
+    def sentence(self) -> str:
+        where = (f"particle {self.worst_tag} ({self.worst_contacts} contacts"
+                 f"{', a rattler' if self.worst_rattler else ''})")
+        return (f"{self.cause}: translational KE {self.ke:.2g}, rotational KE "
+                f"{self.ke_rot:.2g} per particle, {self.sliding} contacts sliding, largest "
+                f"residual on {where}; {MISS_CAUSES[self.cause]}")
+
+
+def diagnose(sim: Simulation, con, contact_ft, cfg, unit: float, tol) -> Diagnosis:
+    st = sim.state
+    free = st.wall < 0
+    nfree = max(int(free.sum()), 1)
+    ke_t, ke_r = measure.kinetic_energy(st)
+    ke, ke_rot = ke_t / nfree / unit, ke_r / nfree / unit
+    coord = measure.coordination(st, con, cfg.slips.rattler_contacts)
+    rmean = float(np.mean(st.radius[free]))
+    rel = np.maximum(np.hypot(contact_ft[:, 0], contact_ft[:, 1]) / (unit * tol.force),
+                     np.abs(contact_ft[:, 2]) / (unit * rmean * tol.torque))
+    rel[~free] = -1.0
+    worst = int(np.argmax(rel))
+    ncon = int(np.count_nonzero(con.i == worst) + np.count_nonzero(con.j == worst))
+    sliding = int(np.count_nonzero(con.truncated))
+    if ke_rot > 10.0 * ke and ke_rot > tol.ke:
+        cause = "spin"
+    elif coord["rattler"][worst]:
+        cause = "rattler"
+    elif sliding:
+        cause = "sliding"
     else:
-        d_bottom, d_top = -0.5 * dh, 0.5 * dh
-    y0 = walls.y_bottom
-    free = state.wall < 0
-    if mode == "affine":
-        y = state.x[free, 1]
-        state.x[free, 1] = (y0 + d_bottom) + (y - y0) * ((h + dh) / h)
-    state.x[state.wall == TOP, 1] += d_top
-    state.x[state.wall == 0, 1] += d_bottom
-    walls.y_bottom += d_bottom
-    walls.y_top += d_top
+        cause = "slow"
+    return Diagnosis(ke, ke_rot, sliding, int(st.tag[worst]), bool(coord["rattler"][worst]),
+                     ncon, cause)
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Convergence criteria of a relaxation (see `relax`)."""
+
+    ke: float
+    force: float
+    torque: float
 
 
 def measure_packing(sim: Simulation, walls: Walls, cfg) -> dict:
-    """Static measurements of the current state (see `granslip.engine.measure`)."""
+    """Static measurements of the current state (see `granslip.engine.measure`) and the slip
+    measures of the step so far (`State.slip_counts`)."""
     st = sim.state
     con, contact_ft = measure.contacts_and_forces(sim)
     sigma = measure.stress_tensor(con, walls.area)
     p = measure.pressure(sigma)
     coord = measure.coordination(st, con, cfg.slips.rattler_contacts)
-    distinct, onsets = st.slip_counts()
+    slips = st.slip_counts(cfg.slips.moved_length)
+    bearing = coord["load_bearing"]
     return {
         "phi": measure.packing_fraction(st, walls.area), "pressure": p,
         "p_over_p0": p / sim.law.p0, "sxx": sigma[0, 0], "syy": sigma[1, 1],
         "sxy": 0.5 * (sigma[0, 1] + sigma[1, 0]), "z": coord["z"], "z_all": coord["z_all"],
         "rattlers": coord["rattlers"], "contacts": len(con),
+        "mean_overlap": float(con.overlap[bearing].mean()) if bearing.any() else 0.0,
         "mobilized": int(np.count_nonzero(con.mobilized(cfg.slips.mobilized_eps)
                                           & ~con.wall_contact)),
-        "slips_contacts": distinct, "slips_onsets": onsets,
+        "slips_contacts": slips["contacts"], "slips_onsets": slips["onsets"],
+        "slips_new": slips["new"], "slips_moved": slips["moved"],
+        "slipped_fraction": slips["contacts"] / len(con) if len(con) else 0.0,
+        "slip_distance": slips["slip_distance"], "friction_work": slips["friction_work"],
         # the push of the packing on the top wall, outward (+y): positive when compressed
         "top_wall_force": float(measure.wall_forces(st, contact_ft)[TOP][1]),
     }
+
+
+def affine_overlap_rate(sim: Simulation) -> float:
+    """d<delta>/d(strain) of the load-bearing contacts under an affine uniaxial strain
+    along y: each contact's overlap changes by strain * r_y^2 / r."""
+    con = measure.contacts(sim)
+    if not len(con):
+        return 1.0
+    r = np.linalg.norm(con.branch, axis=1)
+    return float(np.mean(con.branch[:, 1] ** 2 / r))
+
+
+def start_step(sim: Simulation, cfg) -> None:
+    """Reset the slip marks for a new step, remembering which contacts are mobilized in the
+    equilibrium it starts from (so that `slips_new` counts only contacts the step brought to
+    the Coulomb limit)."""
+    con = measure.contacts(sim)
+    sim.state.reset_slip_marks(con.pair[con.mobilized(cfg.slips.mobilized_eps)])
 
 
 class Relaxer:
@@ -166,7 +239,8 @@ class Relaxer:
 
 
 def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
-          relaxer: Relaxer | None = None, max_time: float | None = None) -> RelaxResult:
+          relaxer: Relaxer | None = None, max_time: float | None = None,
+          tolerances: Tolerances | None = None) -> RelaxResult:
     """Damped dynamics until static equilibrium (or the budget, or unjamming).
 
     Converged when, at a check, the translational kinetic energy per free particle is below
@@ -183,8 +257,10 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
     (`measure.step_residuals`, with <F_c> from the last full check); when it passes, or
     ``full_check_every`` timesteps after the last full check, a full check on a read-only
     evaluation decides (and tests unjamming, and refreshes the adaptive timestep).
+    ``tolerances`` replaces the config's (`RelaxStepper.tolerances`).
     """
     rc = cfg.relax
+    tol = tolerances or Tolerances(rc.ke_tol, rc.force_tol, rc.torque_tol)
     st = sim.state
     t_end = st.time + max_time if max_time is not None else math.inf
     relaxer = relaxer or Relaxer(sim, cfg)
@@ -204,8 +280,8 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
         ke_q, fmax_q, tmax_q = measure.step_residuals(
             st.v, st.omega, st.force_torque, st.mass, st.moment, st.wall, relaxer.damping,
             sim.dt)
-        quick = (ke_q / nfree / unit < rc.ke_tol and fmax_q / unit < rc.force_tol
-                 and tmax_q / (unit * rmean) < rc.torque_tol)
+        quick = (ke_q / nfree / unit < tol.ke and fmax_q / unit < tol.force
+                 and tmax_q / (unit * rmean) < tol.torque)
         out_of_time = st.time >= t_end
         if not (quick or since_full >= rc.full_check_every or out_of_time
                 or steps >= rc.max_steps):
@@ -218,17 +294,20 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
         fres, tres = measure.residuals(st, contact_ft, con)
         if len(con) == 0:
             fres = tres = 0.0
-        if ke < rc.ke_tol and fres < rc.force_tol and tres < rc.torque_tol:
-            return RelaxResult(steps, True, False, ke, fres, tres)
+        if ke < tol.ke and fres < tol.force and tres < tol.torque:
+            return RelaxResult(steps, True, False, ke, fres, tres,
+                               diagnose(sim, con, contact_ft, cfg, unit, tol))
         if p_unjam is not None:
             p = measure.pressure(measure.stress_tensor(con, walls.area))
             z = measure.coordination(st, con, cfg.slips.rattler_contacts)["z"]
             if p < p_unjam or z < cfg.protocol.z_floor:
-                return RelaxResult(steps, False, True, ke, fres, tres)
-        if out_of_time:
-            break
+                return RelaxResult(steps, False, True, ke, fres, tres,
+                                   diagnose(sim, con, contact_ft, cfg, unit, tol))
+        if out_of_time or steps >= rc.max_steps:
+            return RelaxResult(steps, False, False, ke, fres, tres,
+                               diagnose(sim, con, contact_ft, cfg, unit, tol))
         relaxer.refresh()
-    return RelaxResult(steps, False, False, ke, fres, tres)
+    raise AssertionError("unreachable: the last check always returns")
 
 
 def _force_unit(sim: Simulation, con) -> float:
@@ -244,25 +323,3 @@ def check_overlaps(sim: Simulation, max_overlap: float) -> None:
             f"an overlap of {worst:.3g} diameters exceeds integration.max_overlap = "
             f"{max_overlap:g}: the pressure is too high for this stiffness (lower "
             "protocol.p_max or raise contact.kn), or the strain step is too large")
-
-
-class Leg:
-    """Bookkeeping of one leg; `row()` turns a step's measurements into a table row."""
-
-    def __init__(self, seed, cycle, measured, direction, h0):
-        self.seed, self.cycle, self.measured, self.direction = seed, cycle, measured, direction
-        self.h0 = h0
-
-    def row(self, step, walls, meas, res: RelaxResult, snapshot, wall_time,
-            dynamics_time) -> dict:
-        row = {"seed": self.seed, "cycle": self.cycle, "measured": int(self.measured),
-               "direction": self.direction, "step": step,
-               "strain": 1.0 - walls.height / self.h0, "height": walls.height}
-        row.update(meas)
-        row.update({"relax_steps": res.steps, "converged": int(res.converged),
-                    "unjammed": int(res.unjammed), "ke": res.ke,
-                    "force_residual": res.force_residual,
-                    "torque_residual": res.torque_residual, "snapshot": snapshot,
-                    "wall_time": wall_time, "dynamics_time": dynamics_time})
-        return row
-

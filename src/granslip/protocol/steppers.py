@@ -1,0 +1,119 @@
+"""How a quasistatic step is applied and settled: one interface, ``advance(strain)``.
+
+* `RelaxStepper` (``protocol.stepper = "relax"``, the paper's method): strain the packing by
+  the step (walls, and with ``strain_mode = "affine"`` the free disks too), then relax to
+  static equilibrium with damped dynamics (or FIRE).
+* `granslip.protocol.event.EventStepper` (``"event"``): follow the linear response of the
+  static packing to the next contact event, and use damped dynamics only for what the linear
+  path cannot follow.
+
+Both leave the packing static at the new strain with the step's slips marked in the state.
+With ``relax.tolerance = "step"`` the relaxation's force and torque tolerances follow the
+step: ``step_tolerance`` times the largest net force the strain itself caused (over <F_c>),
+so that a tiny step is relaxed to well below its own perturbation instead of being accepted
+at once (and ``ke_tol`` with the square of that ratio).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from granslip.engine import measure
+from granslip.protocol.packing import BOTTOM, TOP, Walls
+from granslip.protocol.quasistatic import Relaxer, RelaxResult, Tolerances, relax
+
+
+@dataclass
+class StepOutcome:
+    """What settling one step took."""
+
+    relax: RelaxResult  # the (last) relaxation
+    strain: float  # the strain applied (compressive > 0)
+    perturbation: float  # largest net force right after the strain, over <F_c>
+    force_tol: float  # the force tolerance the settling used
+    timesteps: int  # every timestep of the step (relaxations and correctors)
+    events: int = 0  # contact events crossed (event stepper)
+    linear_solves: int = 0
+
+
+def strain_displacement(state, walls: Walls, strain: float, mode: str,
+                        moving: str) -> np.ndarray:
+    """The displacement (N, 2) that changes the wall gap by the factor (1 - strain)
+    (compressive strain > 0), and the walls' new heights, applied to ``walls``.
+
+    ``moving = "top"`` keeps the bottom wall fixed, ``"both"`` keeps the centre fixed. In
+    ``affine`` mode the free particles' heights are mapped affinely into the new gap, which
+    spreads the step over all contacts instead of loading only the first layer.
+    """
+    h = walls.height
+    dh = -strain * h
+    if moving == "top":
+        d_bottom, d_top = 0.0, dh
+    else:
+        d_bottom, d_top = -0.5 * dh, 0.5 * dh
+    du = np.zeros((state.n, 2))
+    if mode == "affine":
+        free = state.wall < 0
+        y = state.x[free, 1]
+        y0 = walls.y_bottom
+        du[free, 1] = (y0 + d_bottom) + (y - y0) * ((h + dh) / h) - y
+    du[state.wall == TOP, 1] = d_top
+    du[state.wall == BOTTOM, 1] = d_bottom
+    walls.y_bottom += d_bottom
+    walls.y_top += d_top
+    return du
+
+
+class RelaxStepper:
+    """Strain step, then relaxation (see the module docstring)."""
+
+    def __init__(self, sim, walls: Walls, cfg, relaxer: Relaxer | None = None):
+        self.sim = sim
+        self.walls = walls
+        self.cfg = cfg
+        self.relaxer = relaxer or Relaxer(sim, cfg)
+
+    def apply_strain(self, strain: float) -> None:
+        """Move walls (and disks) by the step; with ``protocol.affine_shear`` the move loads
+        the tangential springs as the same motion integrated in time would (the quasistatic
+        path), else it only moves positions (as LAMMPS ``fix deform ... remap x``)."""
+        pc = self.cfg.protocol
+        du = strain_displacement(self.sim.state, self.walls, strain, pc.strain_mode,
+                                 pc.moving_walls)
+        if pc.affine_shear:
+            self.sim.displace(du)
+        else:
+            self.sim.state.x += du
+
+    def tolerances(self) -> tuple[Tolerances, float]:
+        """The relaxation's tolerances for the state just strained, and the step's
+        perturbation (largest net force on a free particle over <F_c>)."""
+        rc = self.cfg.relax
+        con, contact_ft = measure.contacts_and_forces(self.sim)
+        perturbation = measure.residuals(self.sim.state, contact_ft, con)[0] if len(con) else 0.0
+        tol = Tolerances(rc.ke_tol, rc.force_tol, rc.torque_tol)
+        if rc.tolerance == "step" and perturbation > 0:
+            force = min(rc.force_tol, rc.step_tolerance * perturbation)
+            scale = force / rc.force_tol
+            tol = Tolerances(rc.ke_tol * scale * scale, force, rc.torque_tol * scale)
+        return tol, perturbation
+
+    def advance(self, strain: float, p_unjam: float | None,
+                max_time: float | None = None) -> StepOutcome:
+        self.apply_strain(strain)
+        tol, perturbation = self.tolerances()
+        res = relax(self.sim, self.walls, self.cfg, p_unjam, self.relaxer, max_time=max_time,
+                    tolerances=tol)
+        return StepOutcome(res, strain, perturbation, tol.force, res.steps)
+
+
+def make_stepper(sim, walls: Walls, cfg, relaxer: Relaxer | None = None):
+    """The stepper of ``protocol.stepper``."""
+    if cfg.protocol.stepper == "event":
+        from granslip.protocol.event import EventStepper
+
+        return EventStepper(sim, walls, cfg, relaxer)
+    return RelaxStepper(sim, walls, cfg, relaxer)
+
