@@ -75,7 +75,7 @@ def analysis(tiny_ensemble):
 def test_figures_have_their_content(analysis):
     figs = analysis.figures()
     assert set(figs) == {"hysteresis", "cumulative_slips", "slip_density", "isostaticity",
-                         "coulomb_pdf", "force_chains"}
+                         "coulomb_pdf", "force_chains", "quasistatic"}
     # hysteresis: one curve per leg (3 seeds x 2 cycles x 2 directions), two colours
     ax = figs["hysteresis"].axes[0]
     assert len(ax.lines) == 12
@@ -99,20 +99,47 @@ def test_figures_have_their_content(analysis):
     assert len(disks) == 1 and len(disks[0].get_paths()) == len(part["id"])
     assert len(lines) == 2
     assert sum(len(c.get_segments()) for c in lines) == len(con["id1"])
-    assert len(figs["isostaticity"].axes) == 3
+    assert len([a for a in figs["isostaticity"].axes if a.axison]) == 3
+    # how quasistatic: the slipped fraction of every measured decompression step, in [0, 1]
+    ax, ax2 = figs["quasistatic"].axes
+    points = np.concatenate([ln.get_ydata() for ln in ax.lines if ln.get_marker() == "."])
+    steps = sum(leg["steps"] for leg in analysis.legs)
+    assert len(points) == steps and np.all((points >= 0) & (points <= 1))
+    assert ax.get_xscale() == "log" and ax2.get_yscale() == "log"
 
 
 def test_report_is_self_contained(analysis, tmp_path):
     path = analysis.write(tmp_path / "report")
     text = path.read_text()
     assert "data:image/png;base64," in text and "src='http" not in text
-    assert text.count("<img") == 6
+    assert text.count("<img") == 7
     res = json.loads((tmp_path / "report" / "results.json").read_text())
     assert res["legs"] == 3 and res["N"] == 120
     assert res["theory"]["x"] == pytest.approx(2 / 3)
     assert res["fit"]["x_ci95_cov"][0] <= res["fit"]["x"] <= res["fit"]["x_ci95_cov"][1]
     for name in ("hysteresis", "force_chains"):
         assert (tmp_path / "report" / f"{name}.pdf").stat().st_size > 1000
+
+
+def test_one_leg_has_no_bootstrap_interval(tiny_run, tmp_path):
+    """With one measured leg there is nothing to resample: the interval is null with the
+    reason in results.json, and the report says so instead of printing [nan, nan]."""
+    a = Analysis([tiny_run], bootstrap=50).compute()
+    assert a.curve.n_legs == 1 and a.x_interval is None and a.amplitude_interval is None
+    a.write(tmp_path / "report")
+    res = json.loads((tmp_path / "report" / "results.json").read_text())
+    assert res["fit"]["x_ci95_bootstrap"] is None and res["fit"]["A_ci95_bootstrap"] is None
+    assert res["fit"]["bootstrap_note"] == "needs >= 2 legs (1 measured)"
+    html = (tmp_path / "report" / "report.html").read_text()
+    assert "needs &gt;= 2 legs" in html and "nan" not in html
+
+
+def test_report_warns_when_the_steps_are_not_quasistatic(analysis, tmp_path):
+    """The tiny preset's uniform steps slip most contacts at low pressure: the report says
+    so in plain words."""
+    assert analysis.results["quasistatic"]["max_slipped_fraction_in_fit_window"] > 0.1
+    html = analysis.write(tmp_path / "report").read_text()
+    assert "Not quasistatic" in html
 
 
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="headless Chromium not installed")

@@ -20,7 +20,8 @@ from granslip.engine.contact import ContactLaw
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    # unknown keys, and NaN or infinity anywhere (TOML writes them as nan, inf), are errors
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 class System(Strict):
@@ -285,6 +286,40 @@ class Config(Strict):
         return self.integration.dt or default_timestep(self.contact.law(),
                                                        self.integration.max_overlap)
 
+    # -- the Python API's constructors ------------------------------------------------------
+    @classmethod
+    def preset(cls, name: str) -> Config:
+        """A preset: ``quick``, ``paper-hertz`` or ``paper-hooke``."""
+        return preset(name)
+
+    @classmethod
+    def load(cls, path) -> Config:
+        """A TOML config file, validated."""
+        return load(path)
+
+    def with_changes(self, changes: dict) -> Config:
+        """A validated copy with ``changes`` applied: dotted keys as in a sweep file, e.g.
+        ``{"system.n": 1000, "protocol.p_max": 1.0}``; the original is unchanged. (Pydantic's
+        own ``model_copy(deep=True)`` followed by attribute assignment works too, validating
+        each field on assignment.)"""
+        data = self.model_dump(mode="json")
+        for dotted, value in changes.items():
+            node = data
+            keys = dotted.split(".")
+            for k in keys[:-1]:
+                if not isinstance(node.get(k), dict):
+                    raise ConfigError(f"'{dotted}': '{k}' is not a config section")
+                node = node[k]
+            if keys[-1] not in node:
+                raise ConfigError(f"'{dotted}': no such config key (granslip config --preset "
+                                  "quick prints every key)")
+            node[keys[-1]] = value
+        return from_dict(data, "with_changes")
+
+    def dump(self) -> str:
+        """The config as TOML (what a run directory's config.toml holds)."""
+        return dump(self)
+
 
 def contact_time(law: ContactLaw, overlap: float, mass: float = 1.0) -> float:
     """Duration pi / omega of a contact of two small disks (m_eff = mass/2, R_eff = 1/4) at
@@ -344,6 +379,10 @@ def load(path) -> Config:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    if not data:
+        raise ConfigError(f"{path}: the file sets nothing (every value would be a default, "
+                          "which is rarely what a run means); start from a full, commented "
+                          f"config: granslip config --preset quick > {path}")
     return from_dict(data, str(path))
 
 

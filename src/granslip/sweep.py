@@ -22,19 +22,19 @@ from __future__ import annotations
 
 import copy
 import itertools
-import multiprocessing
 import os
 import tomllib
 import traceback
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 from pydantic import Field
 
 from granslip import config as config_mod
+from granslip._workers import run_tasks
 from granslip.config import Strict
 from granslip.io.lammps import atomic_write_text
+from granslip.io.rundir import RunDir
 
 
 class SweepSpec(Strict):
@@ -101,16 +101,24 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[tuple[str, config_mod.Config
 
 
 def run_point(cfg_data: dict, point_dir: str) -> dict:
-    """Run one point (a task for a process pool or a Dask worker). Never raises."""
+    """Run one point (a task for a process pool or a Dask worker). Never raises.
+
+    A point folder that holds a run of this config is resumed (or skipped when done); one
+    that holds a run of another config, or anything that is not a run, is left untouched and
+    the point fails with the reason."""
     from granslip.protocol import experiment
 
     point = Path(point_dir)
-    if (point / "steps.csv").exists() and all(
-            (point / "seeds" / f"seed_{s}" / "done").exists() for s in cfg_data["seeds"]):
-        return {"point": point.name, "status": "skipped"}
+    rd = RunDir(point)
     try:
         cfg = config_mod.from_dict(cfg_data)
-        resume = (point / "config.toml").exists()
+        resume = rd.is_run()
+        if resume and config_mod.load(rd.config_path) != cfg:
+            raise FileExistsError(f"{point} holds a run of another config; move it away or "
+                                  "give the sweep another --out")
+        if resume and (point / "steps.csv").exists() and all(
+                (point / "seeds" / f"seed_{s}" / "done").exists() for s in cfg.seeds):
+            return {"point": point.name, "status": "skipped"}
         with open(os.devnull, "w") as devnull:
             experiment.run(None if resume else cfg, point, resume=resume, stream=devnull,
                            workers=1)
@@ -121,11 +129,27 @@ def run_point(cfg_data: dict, point_dir: str) -> dict:
                 "traceback": traceback.format_exc(limit=5)}
 
 
+def check_sweep_dir(out: Path) -> None:
+    """A sweep writes into a new or empty folder, or into a sweep folder (its points then
+    resume or are skipped); anything else is refused before anything is written."""
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise FileExistsError(f"{out} is a file, not a sweep directory; choose another --out")
+    entries = sorted(p.name for p in out.iterdir())
+    if entries and not ((out / "sweep.toml").exists() and (out / "points").is_dir()):
+        shown = ", ".join(entries[:3]) + (" ..." if len(entries) > 3 else "")
+        raise FileExistsError(f"{out} exists and is not a granslip sweep (it holds "
+                              f"{len(entries)} entries: {shown}); nothing was written. Choose "
+                              "a new or empty folder for --out")
+
+
 def run_sweep(spec_path, out, scheduler: str | None = None,
               workers: int | None = None) -> list[dict]:
     spec, base_dir = load_spec(spec_path)
     points = expand(spec, base_dir)
     out = Path(out)
+    check_sweep_dir(out)
     (out / "points").mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "sweep.toml", Path(spec_path).read_text())
     tasks = [(cfg.model_dump(mode="json"), str(out / "points" / name)) for name, cfg in points]
@@ -140,9 +164,7 @@ def run_sweep(spec_path, out, scheduler: str | None = None,
         if workers <= 1:
             results = [run_point(data, d) for data, d in tasks]
         else:
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-                results = list(pool.map(run_point, *zip(*tasks)))
+            results = run_tasks("granslip.sweep:run_point", tasks, workers)
     lines = [f"{r['point']}: {r['status']}" + (f" ({r['error']})" if "error" in r else "")
              for r in results]
     atomic_write_text(out / "status.txt", "\n".join(lines) + "\n")

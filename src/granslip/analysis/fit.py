@@ -32,7 +32,8 @@ class PowerLawFit:
     ``ci``: from the fit covariance, +-1.96 sigma. The points of a cumulative curve are
     strongly correlated, which this interval ignores, so it is too narrow (tested on
     synthetic data). ``boot_ci``: 2.5 and 97.5 percentiles over ``bootstrap`` resamplings
-    of the legs with replacement.
+    of the legs with replacement; None, with the reason in ``boot_note``, when there are
+    fewer than 2 legs to resample.
     """
 
     def __init__(self, window: tuple[float, float] = (0.0, 1.0), bootstrap: int = 200,
@@ -73,8 +74,11 @@ class PowerLawFit:
         self.a_err, self.x_err = float(err[0]), float(err[1])
         self.a_ci = (self.a - 1.96 * self.a_err, self.a + 1.96 * self.a_err)
         self.x_ci = (self.x - 1.96 * self.x_err, self.x + 1.96 * self.x_err)
-        self.a_boot_ci = self.x_boot_ci = (float("nan"), float("nan"))
-        if per_leg is not None and len(per_leg) > 1 and self.bootstrap > 0:
+        self.a_boot_ci = self.x_boot_ci = None
+        legs = 0 if per_leg is None else len(per_leg)
+        self.boot_note = (f"needs >= 2 legs ({legs} measured)" if legs < 2 else
+                          "bootstrap switched off" if self.bootstrap <= 0 else "")
+        if not self.boot_note:
             rng = np.random.default_rng(self.seed)
             samples = []
             for _ in range(self.bootstrap):
@@ -88,13 +92,21 @@ class PowerLawFit:
                 s = np.array(samples)
                 self.a_boot_ci = tuple(float(v) for v in np.percentile(s[:, 0], [2.5, 97.5]))
                 self.x_boot_ci = tuple(float(v) for v in np.percentile(s[:, 1], [2.5, 97.5]))
+            else:
+                self.boot_note = "no bootstrap resampling could be fitted"
         return self
 
     def predict(self, p):
         return model(np.asarray(p), self.a, self.x, self.p_max)
 
     def as_dict(self) -> dict:
-        return {"A": self.a, "x": self.x, "A_ci95_cov": list(self.a_ci),
-                "x_ci95_cov": list(self.x_ci), "A_ci95_bootstrap": list(self.a_boot_ci),
-                "x_ci95_bootstrap": list(self.x_boot_ci),
-                "window_p_over_pmax": list(self.window), "points": int(len(self.p))}
+        def interval(ci):
+            return None if ci is None else list(ci)
+
+        out = {"A": self.a, "x": self.x, "A_ci95_cov": list(self.a_ci),
+               "x_ci95_cov": list(self.x_ci), "A_ci95_bootstrap": interval(self.a_boot_ci),
+               "x_ci95_bootstrap": interval(self.x_boot_ci),
+               "window_p_over_pmax": list(self.window), "points": int(len(self.p))}
+        if self.boot_note:
+            out["bootstrap_note"] = self.boot_note
+        return out

@@ -1,16 +1,18 @@
 """From run directories to figures, ``results.json`` and one self-contained ``report.html``.
 
-Python API::
+Python API (freud style: ``compute()``, then read properties; ``plot_*(ax)`` draws a panel)::
 
-    from granslip.analysis.report import Analysis
+    from granslip import Analysis
     a = Analysis(["runs/quick"]).compute()
-    a.fit.x, a.fit.a, a.results          # then read what you need
+    a.x, a.x_interval, a.pressure, a.ns      # read-only
+    a.plot_cumulative(ax)
     a.write("runs/quick/report")
 """
 
 from __future__ import annotations
 
 import base64
+import copy
 import html
 import io
 import json
@@ -22,6 +24,7 @@ import numpy as np
 from granslip import __version__
 from granslip import config as config_mod
 from granslip.analysis import figures
+from granslip.analysis import quasistatic as qs
 from granslip.analysis.fit import PowerLawFit, theory_amplitude, theory_exponent
 from granslip.analysis.slips import SlipCurve, decompression_legs
 from granslip.io import lammps
@@ -36,8 +39,21 @@ PAPER = {
 }
 
 
+QUASISTATIC_WARNING = 0.10  # the report warns when a step slips more contacts than this
+
+
+def _frozen(a) -> np.ndarray:
+    a = np.array(a)
+    a.setflags(write=False)
+    return a
+
+
 class Analysis:
-    """Slip statistics, fit and figures of one or more runs of the same system."""
+    """Slip statistics, fit and figures of one or more runs of the same system.
+
+    ``compute()`` reads the run directories; then read the properties (arrays are read-only,
+    ``results`` is a copy) or draw any panel with its ``plot_*(ax)`` method.
+    """
 
     def __init__(self, run_dirs, window=(0.0, 1.0), bootstrap: int = 200,
                  count: str | None = None):
@@ -64,11 +80,14 @@ class Analysis:
         self.fit = PowerLawFit(self.window, self.bootstrap).compute(
             c.pressure, c.ns, c.p_max, spread=c.ns_spread, per_leg=c.per_leg)
         law = cfg.contact.law()
+        self.exponents = qs.exponents(legs, self.fit.x, self.count,
+                                      samples=min(self.bootstrap, 200))
+        self.max_slipped_fraction = qs.slipped_fraction_in_window(legs, self.window)
         self.x_theory = theory_exponent(law.alpha)
         self.fit_theory_x = _fit_fixed_x(c, self.x_theory)
         self.density = c.density()
         n = cfg.system.n
-        self.results = {
+        self._results = {
             "granslip_version": __version__,
             "runs": [str(d) for d in self.run_dirs],
             "N": n, "contact_model": cfg.contact.model, "mu": cfg.contact.xmu,
@@ -89,10 +108,25 @@ class Analysis:
                 "fit": "N_s/C = A [1 - (P/P_max)^x], unweighted least squares on the "
                        "leg-mean curve",
                 "P0": "pressure scale kn a^(alpha-1) with a = 1, i.e. P0 = kn",
+                "decompress_step": cfg.protocol.decompress_step,
                 "decompress_strain_step": cfg.protocol.decompress_strain_step,
+                "step_fraction": cfg.protocol.step_fraction,
+                "stepper": cfg.protocol.stepper,
+                "affine_shear": cfg.protocol.affine_shear,
                 "relaxation": cfg.relax.model_dump(),
+                "psi": "P = c (strain - strain_end)^psi per leg, fitted for P/Pmax in "
+                       f"{list(qs.WINDOW)}; gamma: the rate per unit strain of the slip "
+                       "count goes as P^gamma there; x = 1/psi + gamma ties them",
             },
-            "fit": {**self.fit.as_dict(), "A_over_C": self.fit.a / c.c},
+            "exponents": self.exponents,
+            "quasistatic": {
+                "max_slipped_fraction_in_fit_window": self.max_slipped_fraction,
+                "warning_above": QUASISTATIC_WARNING,
+                "warning": bool(self.max_slipped_fraction > QUASISTATIC_WARNING),
+            },
+            "turnarounds_above_tolerance": _turnarounds_above(self.tables, self.configs),
+            "fit": {**self.fit.as_dict(), "A_over_C": self.fit.a / c.c,
+                    "A_of_N_s": self.fit.a},
             "fit_at_theory_x": {"x": self.x_theory, "A": self.fit_theory_x.a,
                                 "A_over_C": self.fit_theory_x.a / c.c},
             "theory": {
@@ -104,32 +138,136 @@ class Analysis:
         }
         return self
 
+    # -- read-only results ---------------------------------------------------------------
+    @property
+    def results(self) -> dict:
+        """Everything ``results.json`` holds (a copy: changing it changes nothing here)."""
+        return copy.deepcopy(self._results)
+
+    @property
+    def pressure(self) -> np.ndarray:
+        """The pressure grid of the leg-averaged curve (u * mean Pmax)."""
+        return _frozen(self.curve.pressure)
+
+    @property
+    def ns(self) -> np.ndarray:
+        """N_s(P), slips from Pmax down to P, averaged over legs at equal P/Pmax."""
+        return _frozen(self.curve.ns)
+
+    @property
+    def ns_spread(self) -> np.ndarray:
+        return _frozen(self.curve.ns_spread)
+
+    @property
+    def ns_per_leg(self) -> np.ndarray:
+        return _frozen(self.curve.per_leg)
+
+    @property
+    def x(self) -> float:
+        """The fitted exponent of N_s = A [1 - (P/Pmax)^x] (the same for N_s/C)."""
+        return self.fit.x
+
+    @property
+    def x_interval(self) -> tuple[float, float] | None:
+        """95 % bootstrap interval of x over legs (None with fewer than 2 legs)."""
+        return self.fit.x_boot_ci
+
+    @property
+    def amplitude(self) -> float:
+        """A of N_s/C (the paper's amplitude)."""
+        return self.fit.a / self.curve.c
+
+    @property
+    def amplitude_interval(self) -> tuple[float, float] | None:
+        ci = self.fit.a_boot_ci
+        return None if ci is None else (ci[0] / self.curve.c, ci[1] / self.curve.c)
+
+    @property
+    def psi(self) -> float:
+        return self.exponents["psi"]
+
+    @property
+    def gamma(self) -> float:
+        return self.exponents["gamma"]
+
+    # -- panels -----------------------------------------------------------------------------
+    def plot_hysteresis(self, ax) -> None:
+        figures.draw_hysteresis(ax, _join(self.tables))
+
+    def plot_cumulative(self, ax) -> None:
+        figures.draw_cumulative(ax, self.curve, self.fit, self.fit_theory_x,
+                                f"{self.curve.c:.1f} steps per leg")
+
+    def plot_cumulative_per_leg(self, ax) -> None:
+        figures.draw_cumulative_per_leg(ax, self.curve)
+
+    def plot_density(self, ax) -> None:
+        figures.draw_density(ax, *self.density, self.fit.x, self.x_theory)
+
+    def plot_local_slope(self, ax) -> None:
+        centres, n, _ = self.density
+        figures.draw_local_slope(ax, centres, n, self.fit.x, self.x_theory)
+
+    def plot_coulomb_pdf(self, ax) -> None:
+        figures.draw_coulomb_pdf(ax, self._coulomb_samples())
+
+    def plot_force_chains(self, ax) -> None:
+        snaps = self.snapshots()
+        if not snaps:
+            raise ValueError("no contact snapshots in the measured legs (output.snapshot_every)")
+        p, part, con = snaps[len(snaps) // 2]
+        figures.draw_force_chains(ax, part, con,
+                                  f"P = {p:.3g} (decompression); red: slipped in this step")
+
+    def plot_mobilized(self, ax) -> None:
+        figures.draw_mobilized(ax, self.legs)
+
+    def plot_coordination(self, ax) -> None:
+        figures.draw_coordination(ax, self.legs)
+
+    def plot_isostaticity(self, ax) -> None:
+        figures.draw_isostaticity(ax, self.legs, self.cfg.system.n)
+
+    def plot_slipped_fraction(self, ax) -> None:
+        figures.draw_slipped_fraction(ax, self.legs, warn=QUASISTATIC_WARNING)
+
+    def plot_overlap_change(self, ax) -> None:
+        figures.draw_overlap_change(ax, self.legs)
+
     # -- figures ----------------------------------------------------------------------------
     def figures(self) -> dict[str, plt.Figure]:
-        table = _join(self.tables)
-        figs = {
-            "hysteresis": figures.hysteresis(table),
-            "cumulative_slips": figures.cumulative(self.curve, self.fit, self.fit_theory_x,
-                                                   f"{self.curve.c:.1f} steps per leg"),
-            "slip_density": figures.density(*self.density, self.fit.x, self.x_theory),
-            "isostaticity": figures.isostaticity(self.legs, self.cfg.system.n),
+        """The report's figures, each made of the panels above."""
+        layout = {
+            "hysteresis": [self.plot_hysteresis],
+            "cumulative_slips": [self.plot_cumulative, self.plot_cumulative_per_leg],
+            "slip_density": [self.plot_density, self.plot_local_slope],
+            "isostaticity": [self.plot_mobilized, self.plot_coordination,
+                             self.plot_isostaticity],
+            "quasistatic": [self.plot_slipped_fraction, self.plot_overlap_change],
         }
-        snaps = self.snapshots()
-        if snaps:
-            samples = []
-            for p, part, con in snaps:
-                free = con["truncated"] >= 0  # all contacts
-                wall_ids = set(part["id"][part["type"] >= 3].astype(int))
-                keep = free & ~np.isin(con["id1"].astype(int), list(wall_ids)) & ~np.isin(
-                    con["id2"].astype(int), list(wall_ids))
-                ft = np.hypot(con["ftx"][keep], con["fty"][keep])
-                fn = np.abs(con["fn"][keep])
-                samples.append((p, (ft - self.cfg.contact.xmu * fn) / max(fn.mean(), 1e-300)))
-            figs["coulomb_pdf"] = figures.coulomb_pdf(samples)
-            p, part, con = snaps[len(snaps) // 2]
-            figs["force_chains"] = figures.force_chains(
-                part, con, f"P = {p:.3g} (decompression); red: slipped in this step")
-        return figs
+        if self.snapshots():
+            layout["coulomb_pdf"] = [self.plot_coulomb_pdf]
+            layout["force_chains"] = [self.plot_force_chains]
+        out = {}
+        for name, panels in layout.items():
+            size = (5.0, 8.0) if name == "force_chains" else (4.6, 3.8)
+            fig, axes = figures.figure(len(panels), *size)
+            for panel, ax in zip(panels, axes):
+                panel(ax)
+            fig.tight_layout()
+            out[name] = fig
+        return out
+
+    def _coulomb_samples(self) -> list[tuple[float, np.ndarray]]:
+        samples = []
+        for p, part, con in self.snapshots():
+            wall_ids = part["id"][part["type"] >= 3].astype(int)
+            keep = ~np.isin(con["id1"].astype(int), wall_ids) & ~np.isin(
+                con["id2"].astype(int), wall_ids)
+            ft = np.hypot(con["ftx"][keep], con["fty"][keep])
+            fn = np.abs(con["fn"][keep])
+            samples.append((p, (ft - self.cfg.contact.xmu * fn) / max(fn.mean(), 1e-300)))
+        return samples
 
     def snapshots(self, targets=(0.9, 0.3, 0.05)) -> list[tuple[float, dict, dict]]:
         """Contact snapshots of the first measured decompression leg nearest to the target
@@ -170,26 +308,31 @@ class Analysis:
             fig.savefig(out / f"{name}.pdf")
             png[name] = base64.b64encode(buf.getvalue()).decode()
             plt.close(fig)
-        atomic_write_text(out / "results.json", json.dumps(self.results, indent=2,
+        atomic_write_text(out / "results.json", json.dumps(self._results, indent=2,
                                                            default=float) + "\n")
         atomic_write_text(out / "report.html", self._html(png))
         return out / "report.html"
 
     def _html(self, png: dict[str, str]) -> str:
-        r = self.results
+        r = self._results
         f = r["fit"]
         th = r["theory"]
         paper = r["paper"]
+        ex = r["exponents"]
 
         def ci(v):
+            if v is None:
+                return f.get("bootstrap_note", "needs >= 2 legs")
             return f"[{v[0]:.4g}, {v[1]:.4g}]"
+
+        def scaled(v, c):
+            return None if v is None else list(np.array(v) / c)
 
         rows = [
             ("exponent x", f"{f['x']:.3f}", ci(f["x_ci95_cov"]), ci(f["x_ci95_bootstrap"]),
              f"{th['x']:.3f}", f"{paper['x']}"),
-            ("amplitude A (N_s/C)", f"{f['A_over_C']:.4g}", ci(np.array(f["A_ci95_cov"]) /
-                                                              r["C"]),
-             ci(np.array(f["A_ci95_bootstrap"]) / r["C"]),
+            ("amplitude A (N_s/C)", f"{f['A_over_C']:.4g}", ci(scaled(f["A_ci95_cov"], r["C"])),
+             ci(scaled(f["A_ci95_bootstrap"], r["C"])),
              f"{th['A_with_P0_kn']:.4g} (P0 = kn); {th['A_with_P0_1']:.4g} (P0 = 1)",
              f"{paper['A']:g} (N = {paper['N']}, Pmax = {paper['p_max']})"),
         ]
@@ -208,12 +351,36 @@ class Analysis:
                             "the step's relaxation.",
             "isostaticity": "Mobilized fraction and Z against P, and Z against n_m with the "
                             "generalized isostaticity line Z = d + 1 + 2n_m/d.",
+            "quasistatic": "How quasistatic was this? Left: the fraction of the contacts "
+                           "that slipped in each step (near 1 the count saturates at the "
+                           "number of contacts); right: the measured relative change of the "
+                           "mean overlap of the load-bearing contacts in each step.",
         }
         imgs = "".join(
             f"<figure><img src='data:image/png;base64,{b64}' alt='{name}'>"
             f"<figcaption>{html.escape(captions.get(name, name))}</figcaption></figure>"
             for name, b64 in png.items())
         cfg_text = html.escape(config_mod.dump(self.cfg))
+        q = r["quasistatic"]
+        warning = (
+            f"<p style='background:#fde8e8;border:1px solid #c33;padding:8px'><b>Not "
+            f"quasistatic:</b> up to {100 * q['max_slipped_fraction_in_fit_window']:.0f} % of "
+            f"the contacts slipped in one step inside the fit window (more than "
+            f"{100 * q['warning_above']:.0f} %), so there the count saturates at the number "
+            "of contacts and measures the step, not the avalanches. Use smaller steps: "
+            "protocol.decompress_step = 'overlap' with a small step_fraction (see 'How "
+            "quasistatic was this?' below).</p>" if q["warning"] else "")
+        psi_ci = ex["psi_ci95_bootstrap"]
+        gamma_ci = ex["gamma_ci95_bootstrap"]
+        x_check = ex["x_from_psi_gamma"]
+        exps = (f"<p>Per leg P = c (ε − ε<sub>end</sub>)<sup>ψ</sup>: ψ = {ex['psi']:.3f} "
+                f"(95 %: {ci(psi_ci)}); the rate per unit strain of the slip count goes as "
+                f"P<sup>γ</sup> with γ = {ex['gamma']:.3f} (95 %: {ci(gamma_ci)}) "
+                f"(P/P<sub>max</sub> "
+                f"in {ex['window_p_over_pmax']}); 1/ψ + γ = "
+                f"{'n/a' if x_check is None else f'{x_check:.3f}'} against the fitted x = "
+                f"{f['x']:.3f}. With γ = 0 (as many slips per unit strain at every pressure) "
+                "x = 1/ψ: 2/3 for Hertz, 1 for Hooke.</p>")
         cost = "; ".join(
             f"{d}: {c['quasistatic_steps']} quasistatic steps × "
             f"{c['timesteps_per_quasistatic_step']:.0f} timesteps × "
@@ -228,11 +395,12 @@ img{{max-width:100%}}figure{{margin:1.5em 0}}pre{{background:#f4f4f4;padding:1em
 overflow:auto;font-size:80%}}</style></head><body>
 <h1>Frictional slips on decompression</h1>
 <p>N = {r['N']} disks, {r['contact_model']} contacts, μ = {r['mu']}, kn = {r['kn']:g}
-(P0 = {r['P0']:g}); {r['legs']} measured decompression legs; mean P<sub>max</sub> =
-{r['P_max']:.4g} (P<sub>max</sub>/P0 = {r['P_max_over_P0']:.3g}); C = {r['C']:.1f}
+(P0 = {r['P0']:g}); {figures.plural(r['legs'], 'measured decompression leg')};
+mean P<sub>max</sub> = {r['P_max']:.4g} (P<sub>max</sub>/P0 = {r['P_max_over_P0']:.3g}); C = {r['C']:.1f}
 steps per leg; {r['relaxations_not_converged']} relaxations missed their budget; {cost};
 slips counted as <b>{html.escape(r['definitions']['slip_count'])}</b>
 ({html.escape(r['definitions']['slip_count_meaning'])}). granslip {r['granslip_version']}.</p>
+{warning}
 <h2>Fit against theory</h2>
 <p>N_s/C = A [1 − (P/P<sub>max</sub>)<sup>x</sup>], fitted for P/P<sub>max</sub> in
 {r['fit']['window_p_over_pmax']}; intervals are 95%.</p>
@@ -241,7 +409,9 @@ slips counted as <b>{html.escape(r['definitions']['slip_count'])}</b>
 <th>CI (bootstrap over legs)</th>
 <th>theory</th><th>paper</th></tr>{table}</table>
 <p>With x fixed at the theory value {r['fit_at_theory_x']['x']:.3f}, the fitted amplitude is
-A/C = {r['fit_at_theory_x']['A_over_C']:.4g}.</p>
+A/C = {r['fit_at_theory_x']['A_over_C']:.4g}. The amplitude of N<sub>s</sub> itself is
+{f['A_of_N_s']:.4g} (in the quasistatic limit C, the number of steps, has no meaning).</p>
+{exps}
 {imgs}
 <h2>Configuration</h2><pre>{cfg_text}</pre>
 <p>Runs: {html.escape(', '.join(r['runs']))}</p>
@@ -272,6 +442,24 @@ def _cost(tables) -> dict:
             "seconds": float(wall.sum()), "dynamics_seconds": float(dyn.sum()),
             "microseconds_per_timestep": 1e6 * float(wall.sum()) / max(total, 1.0),
             "dynamics_microseconds_per_timestep": 1e6 * float(dyn.sum()) / max(total, 1.0)}
+    return out
+
+
+def _turnarounds_above(tables, configs) -> list[dict]:
+    """Compression legs that turned around above p_max (1 + p_max_tolerance)."""
+    out = []
+    for t, cfg in zip(tables, configs):
+        pc = cfg.protocol
+        if pc.p_max is None:
+            continue
+        comp = t["direction"] == "compress"
+        for seed, cycle in sorted({(int(s_), int(c)) for s_, c in zip(t["seed"][comp],
+                                                                     t["cycle"][comp])}):
+            m = comp & (t["seed"] == seed) & (t["cycle"] == cycle)
+            p_turn = float(t["pressure"][m][np.argmax(t["step"][m])])
+            if p_turn > pc.p_max * (1.0 + pc.p_max_tolerance):
+                out.append({"seed": seed, "cycle": cycle, "P_turn": p_turn,
+                            "p_max": pc.p_max})
     return out
 
 

@@ -16,12 +16,19 @@ from __future__ import annotations
 
 import numpy as np
 
-COUNT_COLUMNS = {"contacts": "slips_contacts", "onsets": "slips_onsets"}
+COUNT_COLUMNS = {"contacts": "slips_contacts", "onsets": "slips_onsets",
+                 "new": "slips_new", "moved": "slips_moved"}
+# every slip measure of a step, by name (`granslip.config.Slips`): the counts and the two
+# continuous measures
+MEASURE_COLUMNS = {**COUNT_COLUMNS, "slip_distance": "slip_distance",
+                   "friction_work": "friction_work"}
 
 
 def decompression_legs(table: dict, count: str = "contacts", run: str = "") -> list[dict]:
-    """Measured decompression legs of a per-step table, each with its turnaround pressure."""
-    col = COUNT_COLUMNS[count]
+    """Measured decompression legs of a per-step table, each with its turnaround pressure,
+    the slips of ``count`` (a key of `MEASURE_COLUMNS`), and every other measure in
+    ``measures`` (those a table of an older version lacks are left out)."""
+    col = MEASURE_COLUMNS[count]
     legs = []
     seeds = np.unique(table["seed"])
     for seed in seeds:
@@ -34,16 +41,20 @@ def decompression_legs(table: dict, count: str = "contacts", run: str = "") -> l
             order = np.argsort(table["step"][dec])
             p = table["pressure"][dec][order]
             s = table[col][dec][order]
-            legs.append({
+            leg = {
                 "run": run, "seed": int(seed), "cycle": int(cycle),
                 "p_max": float(table["pressure"][comp][np.argmax(table["step"][comp])]),
                 "pressure": p, "slips": s, "cumulative": np.cumsum(s),
-                "phi": table["phi"][dec][order], "z": table["z"][dec][order],
-                "mobilized": table["mobilized"][dec][order],
-                "contacts": table["contacts"][dec][order],
-                "rattlers": table["rattlers"][dec][order],
+                "measures": {name: table[c][dec][order] for name, c in MEASURE_COLUMNS.items()
+                             if c in table},
                 "steps": int(dec.sum()),
-            })
+            }
+            for key in ("phi", "z", "mobilized", "contacts", "rattlers", "strain",
+                        "strain_step", "mean_overlap", "overlap_change", "slipped_fraction",
+                        "wall_time", "relax_steps", "events", "linear_solves"):
+                if key in table:
+                    leg[key] = table[key][dec][order]
+            legs.append(leg)
     return legs
 
 

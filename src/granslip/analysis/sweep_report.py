@@ -123,7 +123,7 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
         sel = [(a.cfg.contact.xmu, a.fit.x, a.fit.x_boot_ci) for _, a, _ in points
                if a.cfg.contact.model == model]
         mu, x, ci = zip(*sel)
-        err = np.array([[xx - c[0], c[1] - xx] if np.all(np.isfinite(c)) else [0, 0]
+        err = np.array([[xx - c[0], c[1] - xx] if c is not None else [0, 0]
                         for xx, c in zip(x, ci)]).T
         ax.errorbar(mu, x, yerr=err, fmt="o", label=model)
         ax.axhline(theory_exponent(1.5 if model == "hertz" else 1.0), ls="--", color="0.5")
@@ -254,4 +254,6 @@ def _fmt(v) -> str:
         return f"{v:.4g}"
     if isinstance(v, list | tuple):
         return "[" + ", ".join(f"{float(x):.3g}" for x in v) + "]"
+    if v is None:
+        return "needs >= 2 legs"
     return str(v)

@@ -58,9 +58,9 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from granslip.engine.state import MOBILIZED0, SLIPPED, TOUCHING, TRUNCATED
+from granslip.engine.state import MOBILIZED0, SLIPPED, TOUCHED, TOUCHING, TRUNCATED
 
-MARKS = SLIPPED | MOBILIZED0  # per-step marks, kept until `State.reset_slip_marks`
+MARKS = SLIPPED | MOBILIZED0 | TOUCHED  # per-step marks, kept until `State.reset_slip_marks`
 
 HOOKE = 0
 HERTZ = 1
@@ -256,9 +256,9 @@ def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, slip, work, meff_p, 
             if truncated:
                 if not (fl & TRUNCATED):
                     onsets[p] += 1
-                flags[p] = fl | TOUCHING | TRUNCATED | SLIPPED
+                flags[p] = fl | TOUCHING | TRUNCATED | SLIPPED | TOUCHED
             else:
-                flags[p] = (fl & MARKS) | TOUCHING
+                flags[p] = (fl & MARKS) | TOUCHING | TOUCHED
         if record:
             rec[p, 0] = ccel * r
             rec[p, 1] = fs1

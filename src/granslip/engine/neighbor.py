@@ -20,9 +20,10 @@ import numpy as np
 from granslip.engine.state import (
     MOBILIZED0,
     SLIPPED,
+    TOUCHED,
     TOUCHING,
     ContactHistory,
-    LostSlips,
+    LostPairs,
     State,
 )
 
@@ -111,7 +112,7 @@ def _transfer_history(oi, oj, oshear, oflags, oonsets, oslip, owork, inv, row_st
     """Copy per-pair state from the old list to the new one; returns what was dropped."""
     lost_onsets = 0
     lost_touching = 0
-    dropped_slipped = np.zeros(oi.shape[0], np.bool_)
+    dropped = np.zeros(oi.shape[0], np.bool_)
     for p in range(oi.shape[0]):
         if oflags[p] == 0 and oonsets[p] == 0:
             continue
@@ -136,10 +137,10 @@ def _transfer_history(oi, oj, oshear, oflags, oonsets, oslip, owork, inv, row_st
         else:
             if oflags[p] & TOUCHING:
                 lost_touching += 1
-            if oflags[p] & SLIPPED:
-                dropped_slipped[p] = True
+            if oflags[p] & TOUCHED:
+                dropped[p] = True
             lost_onsets += oonsets[p]
-    return dropped_slipped, lost_onsets, lost_touching
+    return dropped, lost_onsets, lost_touching
 
 
 def rebuild(state: State, skin: float) -> None:
@@ -203,13 +204,14 @@ def rebuild(state: State, skin: float) -> None:
         raise NeighborError(f"{lost_touching} touching contacts vanished from the neighbor "
                             "list: particles moved more than the skin between checks")
     state.lost_onsets += int(lost_onsets)
-    # A pair that slipped, left the list and comes back is still the same contact for the
-    # slip counts of this step: remember it by its particle tags, with its slip measures.
+    # A pair that touched, left the list and comes back is still the same contact for the
+    # slip counts of this step: remember it by its particle tags, with its marks.
     lost = state.lost
     if dropped.any():
-        lost = LostSlips(
+        lost = LostPairs(
             np.concatenate([lost.keys, pair_keys(old_tag[old.i[dropped]],
                                                  old_tag[old.j[dropped]])]),
+            np.concatenate([lost.slipped, (old.flags[dropped] & SLIPPED) > 0]),
             np.concatenate([lost.slip, old.slip[dropped]]),
             np.concatenate([lost.work, old.work[dropped]]),
             np.concatenate([lost.mobilized, (old.flags[dropped] & MOBILIZED0) > 0]))
@@ -219,14 +221,14 @@ def rebuild(state: State, skin: float) -> None:
         if len(back):
             where = {int(k): n for n, k in enumerate(lost.keys)}
             src = np.array([where[int(k)] for k in keys[back]])
-            new.flags[back] |= SLIPPED | np.where(lost.mobilized[src], MOBILIZED0, 0).astype(
-                np.uint8)
+            new.flags[back] |= (TOUCHED | np.where(lost.slipped[src], SLIPPED, 0)
+                                | np.where(lost.mobilized[src], MOBILIZED0, 0)).astype(np.uint8)
             new.slip[back] += lost.slip[src]
             new.work[back] += lost.work[src]
             keep = np.ones(len(lost), bool)
             keep[src] = False
-            lost = LostSlips(lost.keys[keep], lost.slip[keep], lost.work[keep],
-                             lost.mobilized[keep])
+            lost = LostPairs(lost.keys[keep], lost.slipped[keep], lost.slip[keep],
+                             lost.work[keep], lost.mobilized[keep])
     state.lost = lost
     state.contacts = new
     state.x_build[:] = state.x

@@ -22,6 +22,7 @@ TOUCHING = np.uint8(1)  # the disks overlap at the last force evaluation
 TRUNCATED = np.uint8(2)  # Coulomb-truncated (|F_t| capped at mu F_n) at the last evaluation
 SLIPPED = np.uint8(4)  # truncated at least once since the last `State.reset_slip_marks()`
 MOBILIZED0 = np.uint8(8)  # mobilized in the equilibrium the current step started from
+TOUCHED = np.uint8(16)  # touching at some evaluation since the last reset
 
 DISK_INERTIA = 0.5  # I = m r^2 / 2, a disk (LAMMPS `fix nve/sphere disc`)
 SPHERE_INERTIA = 0.4  # I = 2/5 m r^2, LAMMPS' default even in 2D
@@ -122,9 +123,9 @@ class State:
         self.contacts = ContactHistory()
         self.step = 0
         self.time = 0.0
-        # slip marks of pairs that slipped and then left the neighbor list since the last
-        # reset (`LostSlips`), and the onsets of every pair that left
-        self.lost = LostSlips()
+        # marks of pairs that touched and then left the neighbor list since the last reset
+        # (`LostPairs`), and the onsets of every pair that left
+        self.lost = LostPairs()
         self.lost_onsets = 0
 
     # -- views ------------------------------------------------------------------------------
@@ -153,13 +154,14 @@ class State:
         (indices into the pair list) are the contacts mobilized in the equilibrium the step
         starts from: a slip of one of them is not a new slip (`slip_counts`)."""
         c = self.contacts
-        c.flags &= np.uint8(~(SLIPPED | MOBILIZED0) & 0xFF)
+        c.flags &= np.uint8(~(SLIPPED | MOBILIZED0 | TOUCHED) & 0xFF)
+        c.flags[(c.flags & TOUCHING) > 0] |= TOUCHED
         if mobilized_pairs is not None:
             c.flags[mobilized_pairs] |= MOBILIZED0
         c.onsets[:] = 0
         c.slip[:] = 0.0
         c.work[:] = 0.0
-        self.lost = LostSlips()
+        self.lost = LostPairs()
         self.lost_onsets = 0
 
     def slip_counts(self, moved_length: float = 0.0) -> dict:
@@ -168,15 +170,18 @@ class State:
         transitions), ``new`` (slipped contacts that were not mobilized when the step
         started), ``moved`` (contacts whose plastic slip exceeds ``moved_length``),
         ``slip_distance`` (total plastic slip) and ``friction_work`` (energy dissipated by
-        friction). Pairs that left the neighbor list after slipping are included."""
+        friction); and ``touched``, the distinct contacts that touched at some time (those
+        that could slip). Pairs that left the neighbor list are included."""
         c = self.contacts
         lost = self.lost
         slipped = (c.flags & SLIPPED) > 0
         new = slipped & ((c.flags & MOBILIZED0) == 0)
         return {
-            "contacts": int(np.count_nonzero(slipped)) + len(lost),
+            "touched": int(np.count_nonzero(c.flags & TOUCHED)) + len(lost),
+            "contacts": int(np.count_nonzero(slipped)) + int(np.count_nonzero(lost.slipped)),
             "onsets": int(c.onsets.sum()) + self.lost_onsets,
-            "new": int(np.count_nonzero(new)) + int(np.count_nonzero(~lost.mobilized)),
+            "new": int(np.count_nonzero(new))
+            + int(np.count_nonzero(lost.slipped & ~lost.mobilized)),
             "moved": int(np.count_nonzero(c.slip > moved_length))
             + int(np.count_nonzero(lost.slip > moved_length)),
             "slip_distance": float(c.slip.sum() + lost.slip.sum()),
@@ -191,8 +196,9 @@ class State:
                    c_onsets=c.onsets, c_row_start=c.row_start, c_slip=c.slip, c_work=c.work,
                    box_lo=self.box.lo, box_hi=self.box.hi,
                    box_periodic=np.array(self.box.periodic),
-                   lost_keys=self.lost.keys, lost_slip=self.lost.slip,
-                   lost_work=self.lost.work, lost_mobilized=self.lost.mobilized,
+                   lost_keys=self.lost.keys, lost_slipped=self.lost.slipped,
+                   lost_slip=self.lost.slip, lost_work=self.lost.work,
+                   lost_mobilized=self.lost.mobilized,
                    counters=np.array([self.step, self.lost_onsets], dtype=np.int64),
                    time=np.array([self.time]))
         return out
@@ -213,12 +219,13 @@ class State:
                                     np.array(a.get("c_work", np.zeros(npair))))
         s.step, s.lost_onsets = (int(c) for c in a["counters"])
         if "lost_keys" in a:
-            s.lost = LostSlips(np.array(a["lost_keys"]), np.array(a["lost_slip"]),
-                               np.array(a["lost_work"]), np.array(a["lost_mobilized"]))
+            s.lost = LostPairs(np.array(a["lost_keys"]), np.array(a["lost_slipped"]),
+                               np.array(a["lost_slip"]), np.array(a["lost_work"]),
+                               np.array(a["lost_mobilized"]))
         else:  # a granslip 0.1 checkpoint: slipped pairs that left, no slip measures yet
             keys = np.array(a["lost_slipped_keys"])
-            s.lost = LostSlips(keys, np.zeros(len(keys)), np.zeros(len(keys)),
-                               np.zeros(len(keys), bool))
+            s.lost = LostPairs(keys, np.ones(len(keys), bool), np.zeros(len(keys)),
+                               np.zeros(len(keys)), np.zeros(len(keys), bool))
         s.time = float(a["time"][0])
         return s
 
@@ -233,12 +240,14 @@ class State:
 
 
 @dataclass
-class LostSlips:
-    """Pairs that slipped since the last reset and then left the neighbor list: their keys
-    (`neighbor.pair_keys` of their tags), plastic slip, friction work, and whether they were
-    mobilized when the step started. A pair that comes back takes its marks back."""
+class LostPairs:
+    """Pairs that touched since the last reset and then left the neighbor list: their keys
+    (`neighbor.pair_keys` of their tags), whether they slipped, their plastic slip and
+    friction work, and whether they were mobilized when the step started. A pair that comes
+    back takes its marks back."""
 
     keys: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    slipped: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     slip: np.ndarray = field(default_factory=lambda: np.zeros(0))
     work: np.ndarray = field(default_factory=lambda: np.zeros(0))
     mobilized: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))

@@ -52,6 +52,33 @@ class RunDir:
     def config_path(self) -> Path:
         return self.path / "config.toml"
 
+    def is_run(self) -> bool:
+        """Whether the folder holds a granslip run (its config and provenance)."""
+        try:
+            return self.config_path.exists() and "granslip_version" in self.meta()
+        except (OSError, ValueError):
+            return False
+
+    def check_new(self) -> None:
+        """Refuse, before anything is written, a folder that already holds something: a
+        granslip run (resume it instead) or anything else (never written into). A missing or
+        empty folder is fine."""
+        if self.is_run():
+            raise FileExistsError(f"{self.path} already holds a run; resume it with "
+                                  f"'granslip run --resume {self.path}' or choose another "
+                                  "--out")
+        if self.path.exists():
+            if not self.path.is_dir():
+                raise FileExistsError(f"{self.path} is a file, not a run directory; choose "
+                                      "another --out")
+            entries = sorted(p.name for p in self.path.iterdir())
+            if entries:
+                shown = ", ".join(entries[:3]) + (" ..." if len(entries) > 3 else "")
+                raise FileExistsError(
+                    f"{self.path} exists and is not a granslip run (it holds {len(entries)} "
+                    f"entries: {shown}); nothing was written. Choose a new or empty folder "
+                    "for --out")
+
     def create(self, config_text: str, meta: dict) -> None:
         self.path.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.config_path, config_text)

@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import multiprocessing
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from granslip import config as config_mod
+from granslip._workers import run_tasks
 from granslip.engine import measure
 from granslip.engine.simulation import Simulation
 from granslip.engine.state import DISK_INERTIA, SPHERE_INERTIA, State
@@ -363,6 +362,59 @@ def _seed_worker(cfg_data: dict, seed: int, run_dir: str, show_progress: bool) -
     return str(run_seed(cfg, seed, run_dir, progress))
 
 
+# Memory of one packing, per particle (wall particles included), in bytes: the state's
+# arrays (128), their copy kept to undo an overshooting compression step, and per neighbor
+# pair (up to 4 per particle in a dense packing with the default skin) the contact history
+# and its transfer copy at a rebuild (2 x 61), the per-run pair constants (16), and the
+# transient arrays of a measurement (~150) and of a contact snapshot's text (~250), plus the
+# text of a particle snapshot (~250). Measured: 1.4 kB per particle at 2.2 pairs per particle
+# (tracemalloc, N = 4000 and 16000, loose packings); this model gives 1.7 kB there.
+BYTES_PER_PARTICLE = 2 * 128 + 4 * (2 * 61 + 16 + 150 + 250) + 250
+BYTES_PER_THREAD_PARTICLE = 24  # per-thread force buffers
+BYTES_FIXED = 300 * 2**20  # the interpreter, numpy, numba, matplotlib
+
+
+def memory_estimate(cfg) -> dict:
+    """Bytes one packing of ``cfg`` needs (see BYTES_PER_PARTICLE), as a dict with the
+    particle count."""
+    sc = cfg.system
+    scale = math.sqrt(sc.n / 4000.0)
+    spacing = sc.wall_spacing * sc.wall_diameter
+    walls = 2 * sc.box[0] * scale / spacing
+    if sc.side_walls == "particles":
+        walls += 2 * 1.2 * sc.box[1] * scale / spacing
+    particles = sc.n + int(walls)
+    per = BYTES_PER_PARTICLE + BYTES_PER_THREAD_PARTICLE * cfg.integration.threads
+    return {"particles": particles, "bytes": BYTES_FIXED + particles * per}
+
+
+def available_memory() -> int | None:
+    """Memory available to new work (Linux MemAvailable), or None where unknown."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(cfg, workers: int) -> None:
+    """Refuse, before anything is allocated or written, a run this machine cannot hold."""
+    est = memory_estimate(cfg)
+    need = est["bytes"] * workers
+    have = available_memory()
+    if have is not None and need > have:
+        raise MemoryError(
+            f"system.n = {cfg.system.n}: {workers} packing(s) of {est['particles']} particles "
+            f"need about {need / 2**30:.3g} GiB (state, neighbor list and contact history, "
+            f"measurement and snapshot buffers), but {have / 2**30:.3g} GiB are available; "
+            "lower system.n, or run fewer seeds at once (--workers)")
+
+
 def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = None) -> Path:
     """Run every seed of ``cfg`` into ``run_dir``; returns the joined table's path.
 
@@ -372,13 +424,13 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
     """
     rd = RunDir(run_dir)
     if resume:
-        if not rd.config_path.exists():
-            raise FileNotFoundError(f"{run_dir}: no config.toml, nothing to resume")
+        if not rd.is_run():
+            raise FileNotFoundError(f"{run_dir}: not a granslip run (no config.toml and "
+                                    "meta.json), nothing to resume")
         cfg = config_mod.load(rd.config_path)
     else:
-        if rd.config_path.exists():
-            raise FileExistsError(f"{run_dir} already holds a run; resume it with "
-                                  f"'granslip run --resume {run_dir}' or choose another --out")
+        check_memory(cfg, workers or min(len(cfg.seeds), os.cpu_count() or 1))
+        rd.check_new()
         law = cfg.contact.law()
         rd.create(config_mod.dump(cfg), {"seeds": cfg.seeds, "dt": cfg.dt, "p0": law.p0,
                                          "alpha": law.alpha,
@@ -395,12 +447,9 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
                  for k, seed in enumerate(cfg.seeds)]
     else:
         data = cfg.model_dump(mode="json")
-        ctx = multiprocessing.get_context("spawn")  # no fork of numba's thread pool
-        with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-            show = stream is None or stream is sys.stderr
-            futures = [pool.submit(_seed_worker, data, seed, str(run_dir), show)
-                       for seed in cfg.seeds]
-            paths = [f.result() for f in futures]
+        show = stream is None or stream is sys.stderr
+        paths = run_tasks("granslip.protocol.experiment:_seed_worker",
+                          [(data, seed, str(run_dir), show) for seed in cfg.seeds], workers)
     joined = join_tables(paths, rd.path / "steps.csv")
     join_tables([Path(p).with_name("clusters.csv") for p in paths], rd.path / "clusters.csv")
     progress.message(f"done in {_fmt_time(time.perf_counter() - t_start)} "

@@ -151,7 +151,8 @@ def measure_packing(sim: Simulation, walls: Walls, cfg) -> dict:
                                           & ~con.wall_contact)),
         "slips_contacts": slips["contacts"], "slips_onsets": slips["onsets"],
         "slips_new": slips["new"], "slips_moved": slips["moved"],
-        "slipped_fraction": slips["contacts"] / len(con) if len(con) else 0.0,
+        # over the contacts that touched at some time in the step (those that could slip)
+        "slipped_fraction": slips["contacts"] / slips["touched"] if slips["touched"] else 0.0,
         "slip_distance": slips["slip_distance"], "friction_work": slips["friction_work"],
         # the push of the packing on the top wall, outward (+y): positive when compressed
         "top_wall_force": float(measure.wall_forces(st, contact_ft)[TOP][1]),

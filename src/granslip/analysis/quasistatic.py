@@ -1,0 +1,135 @@
+r"""How quasistatic a decompression was, and what its slip count means in the limit.
+
+Per leg (`decompression_legs`):
+
+* the **pressure exponent** :math:`\psi` of
+  :math:`P = c\,(\varepsilon - \varepsilon_{\rm end})^\psi` (:math:`\varepsilon` the
+  compressive strain, which falls on decompression; the fit has c, :math:`\psi` and
+  :math:`\varepsilon_{\rm end}` free) over the fit window of P/Pmax;
+* the **rate per unit strain** of a slip measure, :math:`dN_s/d\varepsilon` per step (its slips
+  over its strain), against P: :math:`dN_s/d\varepsilon \propto P^\gamma`.
+
+They tie the fitted exponent x of :math:`N_s \propto P_{\max}^x - P^x` to the protocol:
+:math:`dN_s/d\ln P \propto P^x` and :math:`d\ln P/d\varepsilon = \psi/(\varepsilon -
+\varepsilon_{\rm end}) \propto P^{-1/\psi}` give :math:`x = 1/\psi + \gamma`. With
+:math:`\gamma = 0` (as many slips per unit strain at every pressure) x is 2/3 for Hertz
+(:math:`\psi = 3/2`) and 1 for Hooke: the theory's values, and what uniform strain steps that
+each trigger the same number of slips would give.
+
+Intervals are 95 % bootstrap over legs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import curve_fit
+
+WINDOW = (0.05, 0.9)  # the study's fit window of P / Pmax
+
+
+def _in_window(leg, window):
+    u = leg["pressure"] / leg["p_max"]
+    return (u > window[0]) & (u < window[1])
+
+
+def pressure_exponent(leg: dict, window=WINDOW) -> float:
+    """psi of one leg (NaN when the window holds fewer than 5 steps)."""
+    sel = _in_window(leg, window)
+    eps, p = leg["strain"][sel], leg["pressure"][sel]
+    if len(p) < 5:
+        return float("nan")
+    span = eps.max() - eps.min()
+
+    def f(e, logc, psi, e_end):
+        return logc + psi * np.log(np.maximum(e - e_end, 1e-300))
+
+    best = None
+    for guess in (0.05, 0.3, 1.0, 3.0):  # of (eps_min - eps_end) / span
+        try:
+            popt, _ = curve_fit(f, eps, np.log(p),
+                                p0=[np.log(p.max()), 1.5, eps.min() - guess * span],
+                                bounds=([-np.inf, 0.1, -np.inf], [np.inf, 10.0,
+                                                                  eps.min() - 1e-12]),
+                                maxfev=20000)
+        except (RuntimeError, ValueError):
+            continue
+        cost = float(np.sum((f(eps, *popt) - np.log(p)) ** 2))
+        if best is None or cost < best[0]:
+            best = (cost, popt)
+    return float(best[1][1]) if best else float("nan")
+
+
+def strain_rates(legs: list[dict], measure: str = "contacts", window=WINDOW):
+    """Per leg, the steps' rate per unit strain of ``measure`` and their pressures (the
+    geometric middle of the pressure interval each step crossed)."""
+    out = []
+    for leg in legs:
+        if "strain_step" not in leg:
+            continue
+        p_prev = np.concatenate([[leg["p_max"]], leg["pressure"][:-1]])
+        mid = np.sqrt(np.clip(p_prev, 1e-300, None) * np.clip(leg["pressure"], 1e-300, None))
+        sel = _in_window({"pressure": mid, "p_max": leg["p_max"]}, window)
+        rate = leg["measures"][measure][sel] / np.abs(leg["strain_step"][sel])
+        out.append((mid[sel], rate))
+    return out
+
+
+def rate_exponent(rates, bins: int = 8) -> float:
+    """gamma from the log-binned mean rate against P (least squares of the log)."""
+    p = np.concatenate([r[0] for r in rates]) if rates else np.zeros(0)
+    y = np.concatenate([r[1] for r in rates]) if rates else np.zeros(0)
+    ok = (p > 0) & (y > 0)
+    if ok.sum() < 4 or np.ptp(np.log(p[ok])) == 0:
+        return float("nan")
+    edges = np.geomspace(p[ok].min(), p[ok].max() * (1 + 1e-12), bins + 1)
+    idx = np.digitize(p[ok], edges) - 1
+    cx, cy = [], []
+    for b in range(bins):
+        m = idx == b
+        if m.sum():
+            cx.append(np.sqrt(edges[b] * edges[b + 1]))
+            cy.append(np.mean(y[ok][m]))
+    if len(cx) < 3:
+        return float("nan")
+    return float(np.polyfit(np.log(cx), np.log(cy), 1)[0])
+
+
+def bootstrap(legs: list[dict], stat, samples: int = 200, seed: int = 0):
+    """(value, 95 % interval or None) of ``stat(legs)``, resampling legs with replacement."""
+    value = stat(legs)
+    if len(legs) < 2:
+        return value, None
+    rng = np.random.default_rng(seed)
+    vals = [stat([legs[k] for k in rng.integers(0, len(legs), len(legs))])
+            for _ in range(samples)]
+    vals = np.array([v for v in vals if np.isfinite(v)])
+    if len(vals) < samples // 2:
+        return value, None
+    return value, [float(v) for v in np.percentile(vals, [2.5, 97.5])]
+
+
+def exponents(legs: list[dict], x: float, measure: str = "contacts",
+              samples: int = 200) -> dict:
+    """psi (mean over legs), gamma of ``measure``, and the check x = 1/psi + gamma."""
+    psi_legs = [pressure_exponent(leg) for leg in legs]
+
+    def mean_psi(sub):
+        vals = [pressure_exponent(leg) for leg in sub]
+        vals = [v for v in vals if np.isfinite(v)]
+        return float(np.mean(vals)) if vals else float("nan")
+
+    psi, psi_ci = bootstrap(legs, mean_psi, samples)
+    gamma, gamma_ci = bootstrap(legs, lambda sub: rate_exponent(strain_rates(sub, measure)),
+                                samples)
+    return {"psi": psi, "psi_ci95_bootstrap": psi_ci, "psi_per_leg": psi_legs,
+            "gamma": gamma, "gamma_ci95_bootstrap": gamma_ci, "measure": measure,
+            "x_from_psi_gamma": 1.0 / psi + gamma if np.isfinite(psi) and psi > 0 else None,
+            "x_fit": x, "window_p_over_pmax": list(WINDOW)}
+
+
+def slipped_fraction_in_window(legs: list[dict], window=WINDOW) -> float:
+    """The largest slipped fraction of a step (slipped contacts / contacts) in the window."""
+    vals = [leg["slipped_fraction"][_in_window(leg, window)] for leg in legs
+            if "slipped_fraction" in leg]
+    vals = [v for v in vals if len(v)]
+    return float(max(v.max() for v in vals)) if vals else float("nan")
