@@ -397,7 +397,8 @@ overflow:auto;font-size:80%}}</style></head><body>
 <p>N = {r['N']} disks, {r['contact_model']} contacts, μ = {r['mu']}, kn = {r['kn']:g}
 (P0 = {r['P0']:g}); {figures.plural(r['legs'], 'measured decompression leg')};
 mean P<sub>max</sub> = {r['P_max']:.4g} (P<sub>max</sub>/P0 = {r['P_max_over_P0']:.3g});
-C = {r['C']:.1f} steps per leg; {r['relaxations_not_converged']} relaxations missed their budget; {cost};
+C = {r['C']:.1f} steps per leg; {r['relaxations_not_converged']} relaxations missed their
+budget; {cost};
 slips counted as <b>{html.escape(r['definitions']['slip_count'])}</b>
 ({html.escape(r['definitions']['slip_count_meaning'])}). granslip {r['granslip_version']}.</p>
 {warning}
