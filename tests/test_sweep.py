@@ -97,3 +97,47 @@ def test_combined_report(local_sweep):
     av = res["avalanches"][0]
     assert av["clusters"] > 0 and "slope" in av["d_s"]
     assert path.read_text().count("<img") == 5
+
+
+def test_sweep_through_a_scheduler_and_workers_in_their_own_processes(sweep_file, local_sweep,
+                                                                      tmp_path):
+    """As on a cluster: `dask scheduler` and `dask worker` started as separate processes (on
+    loopback), and `granslip sweep --scheduler ADDRESS`: the same tables as the local run."""
+    import json
+    import shutil
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    dask = shutil.which("dask", path=str(Path(sys.executable).parent))
+    if dask is None:
+        pytest.skip("the dask command (distributed) is not installed")
+    out, _ = local_sweep
+    info = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", str(info)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.time() + 60
+        while not info.exists() and time.time() < deadline:
+            time.sleep(0.2)
+        address = json.loads(info.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        procs.append(subprocess.Popen(
+            [dask, "worker", "--scheduler-file", str(info), "--nworkers", "2", "--nthreads",
+             "1", "--no-dashboard", "--local-directory", str(tmp_path / "worker")],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        res = subprocess.run([sys.executable, "-m", "granslip.cli", "sweep", str(sweep_file),
+                              "--out", str(tmp_path / "cluster"), "--scheduler", address,
+                              "--no-report"], capture_output=True, text=True, timeout=600)
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+            p.wait(timeout=30)
+    assert res.returncode == 1  # the one point built to fail, failed
+    assert res.stdout.count(": done") == 6
+    for d in (out / "points").iterdir():
+        if (d / "steps.csv").exists():
+            assert deterministic_rows(d / "steps.csv") == deterministic_rows(
+                tmp_path / "cluster" / "points" / d.name / "steps.csv"), d.name
