@@ -176,6 +176,12 @@ class Protocol(Strict):
                                           "decompression step ('strain' mode)")
     step_fraction: float = Field(0.01, gt=0, lt=0.5, description="'overlap' and 'pressure' "
                                  "modes: the relative change of every step")
+    step_fraction_band: float = Field(
+        0.3, gt=0, le=1, description="'overlap', 'pressure': a step that changes its "
+        "quantity by more than (1 + band) step_fraction is undone and redone at half the "
+        "strain, at most jump_refinements times; one that still does holds an avalanche that "
+        "no smaller step splits and is kept, marked 'jump' in the step table")
+    jump_refinements: int = Field(0, ge=0, le=20)
     min_strain_step: float = Field(1e-9, gt=0, description="'overlap', 'pressure': bounds "
                                    "of a predicted step")
     max_strain_step: float = Field(1e-2, gt=0, lt=0.1)

@@ -58,9 +58,17 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from granslip.engine.state import MOBILIZED0, SLIPPED, TOUCHED, TOUCHING, TRUNCATED
+from granslip.engine.state import (
+    MOBILIZED0,
+    SLIPPED,
+    SLIPPED_BEFORE,
+    TOUCHED,
+    TOUCHING,
+    TRUNCATED,
+)
 
-MARKS = SLIPPED | MOBILIZED0 | TOUCHED  # per-step marks, kept until `State.reset_slip_marks`
+# per-step marks, kept until `State.reset_slip_marks`
+MARKS = SLIPPED | MOBILIZED0 | TOUCHED | SLIPPED_BEFORE
 
 HOOKE = 0
 HERTZ = 1

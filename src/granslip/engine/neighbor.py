@@ -20,6 +20,7 @@ import numpy as np
 from granslip.engine.state import (
     MOBILIZED0,
     SLIPPED,
+    SLIPPED_BEFORE,
     TOUCHED,
     TOUCHING,
     ContactHistory,
@@ -214,7 +215,8 @@ def rebuild(state: State, skin: float) -> None:
             np.concatenate([lost.slipped, (old.flags[dropped] & SLIPPED) > 0]),
             np.concatenate([lost.slip, old.slip[dropped]]),
             np.concatenate([lost.work, old.work[dropped]]),
-            np.concatenate([lost.mobilized, (old.flags[dropped] & MOBILIZED0) > 0]))
+            np.concatenate([lost.mobilized, (old.flags[dropped] & MOBILIZED0) > 0]),
+            np.concatenate([lost.before, (old.flags[dropped] & SLIPPED_BEFORE) > 0]))
     if len(lost):
         keys = pair_keys(state.tag[pi], state.tag[pj])
         back = np.flatnonzero(np.isin(keys, lost.keys))
@@ -222,13 +224,14 @@ def rebuild(state: State, skin: float) -> None:
             where = {int(k): n for n, k in enumerate(lost.keys)}
             src = np.array([where[int(k)] for k in keys[back]])
             new.flags[back] |= (TOUCHED | np.where(lost.slipped[src], SLIPPED, 0)
-                                | np.where(lost.mobilized[src], MOBILIZED0, 0)).astype(np.uint8)
+                                | np.where(lost.mobilized[src], MOBILIZED0, 0)
+                                | np.where(lost.before[src], SLIPPED_BEFORE, 0)).astype(np.uint8)
             new.slip[back] += lost.slip[src]
             new.work[back] += lost.work[src]
             keep = np.ones(len(lost), bool)
             keep[src] = False
             lost = LostPairs(lost.keys[keep], lost.slipped[keep], lost.slip[keep],
-                             lost.work[keep], lost.mobilized[keep])
+                             lost.work[keep], lost.mobilized[keep], lost.before[keep])
     state.lost = lost
     state.contacts = new
     state.x_build[:] = state.x

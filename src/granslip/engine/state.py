@@ -23,6 +23,7 @@ TRUNCATED = np.uint8(2)  # Coulomb-truncated (|F_t| capped at mu F_n) at the las
 SLIPPED = np.uint8(4)  # truncated at least once since the last `State.reset_slip_marks()`
 MOBILIZED0 = np.uint8(8)  # mobilized in the equilibrium the current step started from
 TOUCHED = np.uint8(16)  # touching at some evaluation since the last reset
+SLIPPED_BEFORE = np.uint8(32)  # slipped in the step before the current one
 
 DISK_INERTIA = 0.5  # I = m r^2 / 2, a disk (LAMMPS `fix nve/sphere disc`)
 SPHERE_INERTIA = 0.4  # I = 2/5 m r^2, LAMMPS' default even in 2D
@@ -154,7 +155,9 @@ class State:
         (indices into the pair list) are the contacts mobilized in the equilibrium the step
         starts from: a slip of one of them is not a new slip (`slip_counts`)."""
         c = self.contacts
-        c.flags &= np.uint8(~(SLIPPED | MOBILIZED0 | TOUCHED) & 0xFF)
+        before = (c.flags & SLIPPED) > 0
+        c.flags &= np.uint8(~(SLIPPED | MOBILIZED0 | TOUCHED | SLIPPED_BEFORE) & 0xFF)
+        c.flags[before] |= SLIPPED_BEFORE
         c.flags[(c.flags & TOUCHING) > 0] |= TOUCHED
         if mobilized_pairs is not None:
             c.flags[mobilized_pairs] |= MOBILIZED0
@@ -170,8 +173,10 @@ class State:
         transitions), ``new`` (slipped contacts that were not mobilized when the step
         started), ``moved`` (contacts whose plastic slip exceeds ``moved_length``),
         ``slip_distance`` (total plastic slip) and ``friction_work`` (energy dissipated by
-        friction); and ``touched``, the distinct contacts that touched at some time (those
-        that could slip). Pairs that left the neighbor list are included."""
+        friction); ``repeated``, the slipped contacts that had slipped in the previous step too
+        (a contact that slides on from step to step is repeated in every one); and
+        ``touched``, the distinct contacts that touched at some time (those that could slip).
+        Pairs that left the neighbor list are included."""
         c = self.contacts
         lost = self.lost
         slipped = (c.flags & SLIPPED) > 0
@@ -179,6 +184,8 @@ class State:
         return {
             "touched": int(np.count_nonzero(c.flags & TOUCHED)) + len(lost),
             "contacts": int(np.count_nonzero(slipped)) + int(np.count_nonzero(lost.slipped)),
+            "repeated": int(np.count_nonzero(slipped & ((c.flags & SLIPPED_BEFORE) > 0)))
+            + int(np.count_nonzero(lost.slipped & lost.before)),
             "onsets": int(c.onsets.sum()) + self.lost_onsets,
             "new": int(np.count_nonzero(new))
             + int(np.count_nonzero(lost.slipped & ~lost.mobilized)),
@@ -198,7 +205,7 @@ class State:
                    box_periodic=np.array(self.box.periodic),
                    lost_keys=self.lost.keys, lost_slipped=self.lost.slipped,
                    lost_slip=self.lost.slip, lost_work=self.lost.work,
-                   lost_mobilized=self.lost.mobilized,
+                   lost_mobilized=self.lost.mobilized, lost_before=self.lost.before,
                    counters=np.array([self.step, self.lost_onsets], dtype=np.int64),
                    time=np.array([self.time]))
         return out
@@ -221,11 +228,12 @@ class State:
         if "lost_keys" in a:
             s.lost = LostPairs(np.array(a["lost_keys"]), np.array(a["lost_slipped"]),
                                np.array(a["lost_slip"]), np.array(a["lost_work"]),
-                               np.array(a["lost_mobilized"]))
+                               np.array(a["lost_mobilized"]), np.array(a["lost_before"]))
         else:  # a granslip 0.1 checkpoint: slipped pairs that left, no slip measures yet
             keys = np.array(a["lost_slipped_keys"])
             s.lost = LostPairs(keys, np.ones(len(keys), bool), np.zeros(len(keys)),
-                               np.zeros(len(keys)), np.zeros(len(keys), bool))
+                               np.zeros(len(keys)), np.zeros(len(keys), bool),
+                               np.zeros(len(keys), bool))
         s.time = float(a["time"][0])
         return s
 
@@ -243,14 +251,15 @@ class State:
 class LostPairs:
     """Pairs that touched since the last reset and then left the neighbor list: their keys
     (`neighbor.pair_keys` of their tags), whether they slipped, their plastic slip and
-    friction work, and whether they were mobilized when the step started. A pair that comes
-    back takes its marks back."""
+    friction work, whether they were mobilized when the step started and whether they had
+    slipped in the step before. A pair that comes back takes its marks back."""
 
     keys: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     slipped: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     slip: np.ndarray = field(default_factory=lambda: np.zeros(0))
     work: np.ndarray = field(default_factory=lambda: np.zeros(0))
     mobilized: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    before: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
     def __len__(self) -> int:
         return len(self.keys)

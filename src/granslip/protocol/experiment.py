@@ -126,7 +126,6 @@ class SeedRun:
             self.sim.resume()
             cur.setdefault("jammed", cur["p_last"] >= pc.p_floor * (pc.p_max or 0))  # 0.1
             cur.setdefault("history", None)
-            cur.setdefault("overlap_last", None)
             self.table.truncate(cur["rows"])
             self.ctable.truncate(cur["cluster_rows"])
             self.rd.log(f"seed {self.seed}: resumed at cycle {cur['cycle']} "
@@ -139,8 +138,7 @@ class SeedRun:
             self.sim.setup()
             cur = {"cycle": 0, "direction": "compress", "step": 0, "rows": 0,
                    "cluster_rows": 0, "h0": self.walls.height, "p_turn": None, "p_last": 0.0,
-                   "jammed": False, "force_evaluations": 0, "history": None,
-                   "overlap_last": None}
+                   "jammed": False, "force_evaluations": 0, "history": None}
             lammps.write_data(self.sdir / "initial.data", self.state,
                               title=f"granslip seed {self.seed}")
             self.rd.log(f"seed {self.seed}: prepared {cfg.system.n} disks, "
@@ -224,47 +222,57 @@ class SeedRun:
                         "refinements): lower protocol.compress_strain_step")
 
     def _compression_step(self, strain, loose, p_floor):
-        """One compression step, refined (undone, halved) while it overshoots p_max."""
+        """One compression step, refined while it overshoots p_max."""
         pc = self.cfg.protocol
+
+        def accept(meas):
+            return pc.p_max is None or meas["pressure"] <= pc.p_max * (1.0 + pc.p_max_tolerance)
+
+        return self._refined_step(strain, p_floor, pc.loose_relax_time if loose else None,
+                                  accept, pc.max_refinements if pc.p_max is not None else 0)
+
+    def _refined_step(self, strain, p_unjam, max_time, accept, refinements: int):
+        """Apply and settle a step of ``strain``; while ``accept(measurements)`` is False,
+        undo it and redo it at half the strain, at most ``refinements`` times. Returns the
+        outcome (its timesteps include the undone attempts), the measurements, and whether
+        the last attempt was accepted; the table records the number of halvings."""
         saved = None
         timesteps = 0
-        for attempt in range(pc.max_refinements + 1):
-            if pc.p_max is not None and attempt < pc.max_refinements:
+        for attempt in range(refinements + 1):
+            if attempt < refinements:
                 saved = saved or (self.state.copy(), self.walls.to_array())
-            out = self._settle(strain, p_floor, pc.loose_relax_time if loose else None)
+            out = self._settle(strain, p_unjam, max_time, restart=attempt == 0)
             timesteps += out.timesteps
             meas = self._measure()
-            if (pc.p_max is None or meas["pressure"] <= pc.p_max * (1.0 + pc.p_max_tolerance)
-                    or attempt == pc.max_refinements):
+            accepted = accept(meas)
+            if accepted or attempt == refinements:
                 break
-            self.rd.log(f"seed {self.seed} cycle {self.cur['cycle']} compress step "
-                        f"{self.cur['step']}: a strain of {strain:.3g} overshot to P = "
-                        f"{meas['pressure']:.4g} (p_max {pc.p_max:g}); redone at half the "
-                        "strain")
             self.state.assign(saved[0])
             self.walls.assign(saved[1])
             strain *= 0.5
         out.timesteps = timesteps
+        meas["refinements"] = attempt
+        meas["jump"] = int(not accepted)
         return out, meas
 
     def _decompression_leg(self) -> None:
         """From the turnaround down to unjamming, in steps of the decompression policy."""
         pc, cur = self.cfg.protocol, self.cur
         if cur["history"] is None:
-            meas0 = self._measure()
-            cur["history"] = LegHistory(cur["p_turn"], affine_overlap_rate(self.sim),
-                                        [meas0["mean_overlap"]], [cur["p_turn"]]).to_json()
+            cur["history"] = LegHistory(cur["p_turn"],
+                                        affine_overlap_rate(self.sim, self.cfg)).to_json()
         history = LegHistory.from_json(cur["history"])
         policy = step_policy(pc, self.sim.law.alpha)
         p_unjam = pc.p_floor * cur["p_turn"]
         while True:
             strain = policy.next_strain(history)
-            out = self._settle(-strain, p_unjam)
-            meas = self._measure()
+            out, meas = self._refined_step(-strain, p_unjam, None,
+                                           lambda m: policy.accepts(history, m),
+                                           pc.jump_refinements)
             end = (out.relax.unjammed or meas["pressure"] < p_unjam or meas["z"] < pc.z_floor
                    or cur["step"] + 1 >= pc.max_steps_per_leg)
             self._record(out, meas, end)
-            history.record(strain, meas["mean_overlap"], meas["pressure"])
+            history.record(abs(out.strain), meas["overlap_change"], meas["pressure"])
             cur["history"] = history.to_json()
             if end:
                 break
@@ -272,16 +280,17 @@ class SeedRun:
         self._log_leg_end(out)
 
     # -- one step ---------------------------------------------------------------------------
-    def _settle(self, strain: float, p_unjam, max_time=None) -> StepOutcome:
-        self._t_step = time.perf_counter()
-        self._evals0 = self.sim.force_evaluations
-        self._dyn0 = self.sim.dynamics_seconds
-        start_step(self.sim, self.cfg)
+    def _settle(self, strain: float, p_unjam, max_time=None, restart=True) -> StepOutcome:
+        if restart:  # the step's clocks; a redone attempt keeps them
+            self._t_step = time.perf_counter()
+            self._evals0 = self.sim.force_evaluations
+            self._dyn0 = self.sim.dynamics_seconds
+        self._start = start_step(self.sim, self.cfg)
         return self.stepper.advance(strain, p_unjam, max_time)
 
     def _measure(self) -> dict:
         check_overlaps(self.sim, self.cfg.integration.max_overlap)
-        return measure_packing(self.sim, self.walls, self.cfg)
+        return measure_packing(self.sim, self.walls, self.cfg, getattr(self, "_start", None))
 
     def _record(self, out: StepOutcome, meas: dict, end: bool) -> None:
         """The step's row (and its slip clusters and snapshot)."""
@@ -294,15 +303,14 @@ class SeedRun:
             snap = f"c{cycle}_{direction}_{step:05d}"
             _write_snapshot(self.sdir / "snapshots" / snap, self.sim)
         res, d = out.relax, out.relax.diagnosis
-        last = cur["overlap_last"]
         row = {"seed": self.seed, "cycle": cycle,
                "measured": int(cycle >= cfg.protocol.discard_cycles),
                "direction": direction, "step": step,
                "strain": 1.0 - self.walls.height / cur["h0"], "strain_step": out.strain,
                "height": self.walls.height, **meas,
-               "overlap_change": (last - meas["mean_overlap"]) / last if last else 0.0,
                "clusters": len(clusters), "largest_cluster": int(clusters.size.max(initial=0)),
-               "relax_steps": out.timesteps, "events": out.events,
+               "relax_steps": out.timesteps, "refinements": meas["refinements"],
+               "jump": meas["jump"], "events": out.events,
                "linear_solves": out.linear_solves, "perturbation": out.perturbation,
                "force_tol": out.force_tol, "converged": int(res.converged),
                "unjammed": int(res.unjammed), "ke": res.ke, "ke_rot": d.ke_rot,
@@ -331,7 +339,6 @@ class SeedRun:
             leg_index = self.leg_offset + 2 * cycle + (direction == "decompress")
             self.progress.step(leg_index, row, p_target, rate)
         cur["p_last"] = meas["pressure"]
-        cur["overlap_last"] = meas["mean_overlap"]
         cur["step"] += 1
 
     def _log_leg_end(self, out: StepOutcome) -> None:

@@ -21,6 +21,7 @@ import numpy as np
 from granslip.engine import measure
 from granslip.engine.fire import Fire, adaptive_timestep
 from granslip.engine.integrate import NO_DAMPING
+from granslip.engine.neighbor import pair_keys
 from granslip.engine.simulation import Simulation
 from granslip.protocol.packing import TOP, Walls
 
@@ -31,8 +32,10 @@ COLUMNS = [
     "seed", "cycle", "measured", "direction", "step", "strain", "strain_step", "height", "phi",
     "pressure", "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "rattlers", "contacts",
     "mean_overlap", "overlap_change", "mobilized", "slips_contacts", "slips_onsets",
-    "slips_new", "slips_moved", "slipped_fraction", "slip_distance", "friction_work",
-    "clusters", "largest_cluster", "relax_steps", "events", "linear_solves", "perturbation",
+    "slips_new", "slips_moved", "slips_repeated", "slipped_fraction", "slip_distance",
+    "friction_work",
+    "clusters", "largest_cluster", "relax_steps", "refinements", "jump", "events",
+    "linear_solves", "perturbation",
     "force_tol", "converged", "unjammed", "ke", "ke_rot", "force_residual", "torque_residual",
     "sliding_contacts", "worst_particle", "miss_cause", "top_wall_force", "snapshot",
     "wall_time", "dynamics_time",
@@ -131,9 +134,37 @@ class Tolerances:
     torque: float
 
 
-def measure_packing(sim: Simulation, walls: Walls, cfg) -> dict:
-    """Static measurements of the current state (see `granslip.engine.measure`) and the slip
-    measures of the step so far (`State.slip_counts`)."""
+@dataclass(frozen=True)
+class StepStart:
+    """The load-bearing contacts of the equilibrium a step starts from (by pair key) and their
+    overlaps: what the step's overlap change is measured on."""
+
+    keys: np.ndarray
+    overlap: np.ndarray
+
+    def overlap_change(self, state) -> float:
+        """The relative fall of these contacts' total overlap, sum(d0 - d1) / sum(d0), with
+        d1 = 0 for a contact that opened. Measured on the same contacts, it does not jump
+        when a contact opens or forms (a mean over the current contacts does)."""
+        total = float(self.overlap.sum())
+        if not total:
+            return 0.0
+        c = state.contacts
+        now = np.zeros(len(self.keys))
+        keys = pair_keys(state.tag[c.i], state.tag[c.j])
+        order = np.argsort(keys)
+        pos = np.searchsorted(keys[order], self.keys)
+        pos = np.minimum(pos, len(keys) - 1)
+        found = (len(keys) > 0) & (keys[order][pos] == self.keys)
+        if len(keys):
+            now[found] = np.maximum(measure.pair_overlaps(state)[order][pos[found]], 0.0)
+        return (total - float(now.sum())) / total
+
+
+def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None = None) -> dict:
+    """Static measurements of the current state (see `granslip.engine.measure`), the slip
+    measures of the step so far (`State.slip_counts`) and, given the step's start, its
+    overlap change."""
     st = sim.state
     con, contact_ft = measure.contacts_and_forces(sim)
     sigma = measure.stress_tensor(con, walls.area)
@@ -147,10 +178,12 @@ def measure_packing(sim: Simulation, walls: Walls, cfg) -> dict:
         "sxy": 0.5 * (sigma[0, 1] + sigma[1, 0]), "z": coord["z"], "z_all": coord["z_all"],
         "rattlers": coord["rattlers"], "contacts": len(con),
         "mean_overlap": float(con.overlap[bearing].mean()) if bearing.any() else 0.0,
+        "overlap_change": start.overlap_change(st) if start is not None else 0.0,
         "mobilized": int(np.count_nonzero(con.mobilized(cfg.slips.mobilized_eps)
                                           & ~con.wall_contact)),
         "slips_contacts": slips["contacts"], "slips_onsets": slips["onsets"],
         "slips_new": slips["new"], "slips_moved": slips["moved"],
+        "slips_repeated": slips["repeated"],
         # over the contacts that touched at some time in the step (those that could slip)
         "slipped_fraction": slips["contacts"] / slips["touched"] if slips["touched"] else 0.0,
         "slip_distance": slips["slip_distance"], "friction_work": slips["friction_work"],
@@ -159,22 +192,27 @@ def measure_packing(sim: Simulation, walls: Walls, cfg) -> dict:
     }
 
 
-def affine_overlap_rate(sim: Simulation) -> float:
-    """d<delta>/d(strain) of the load-bearing contacts under an affine uniaxial strain
-    along y: each contact's overlap changes by strain * r_y^2 / r."""
+def affine_overlap_rate(sim: Simulation, cfg) -> float:
+    """The relative rate d ln(sum of overlaps)/d(strain) of the load-bearing contacts under an
+    affine uniaxial strain along y (each overlap changes by strain * r_y^2 / r)."""
     con = measure.contacts(sim)
-    if not len(con):
+    bearing = measure.coordination(sim.state, con, cfg.slips.rattler_contacts)["load_bearing"]
+    if not bearing.any():
         return 1.0
-    r = np.linalg.norm(con.branch, axis=1)
-    return float(np.mean(con.branch[:, 1] ** 2 / r))
+    branch = con.branch[bearing]
+    r = np.linalg.norm(branch, axis=1)
+    return float(np.sum(branch[:, 1] ** 2 / r) / np.sum(con.overlap[bearing]))
 
 
-def start_step(sim: Simulation, cfg) -> None:
+def start_step(sim: Simulation, cfg) -> StepStart:
     """Reset the slip marks for a new step, remembering which contacts are mobilized in the
     equilibrium it starts from (so that `slips_new` counts only contacts the step brought to
-    the Coulomb limit)."""
+    the Coulomb limit), and return the step's start (`StepStart`)."""
+    st = sim.state
     con = measure.contacts(sim)
-    sim.state.reset_slip_marks(con.pair[con.mobilized(cfg.slips.mobilized_eps)])
+    st.reset_slip_marks(con.pair[con.mobilized(cfg.slips.mobilized_eps)])
+    bearing = measure.coordination(st, con, cfg.slips.rattler_contacts)["load_bearing"]
+    return StepStart(pair_keys(con.tag_i[bearing], con.tag_j[bearing]), con.overlap[bearing])
 
 
 class Relaxer:

@@ -7,49 +7,67 @@ the same steps.
 * `UniformStrain` (``"strain"``, the paper's protocol): the same strain every step (times
   ``refine_factor`` below ``refine_below`` Pmax). A uniform step removes a growing fraction of
   every overlap as P falls, so at low pressure nearly every contact slides in every step.
-* `OverlapFraction` (``"overlap"``): the step that lowers the mean overlap of the load-bearing
-  contacts by the fraction :math:`\eta` (``step_fraction``), :math:`\Delta\varepsilon =
-  \eta\,\langle\delta\rangle / |d\langle\delta\rangle/d\varepsilon|`, with the rate measured
-  over the previous step (the first step: the affine estimate
-  :math:`d\langle\delta\rangle/d\varepsilon = \langle r_y^2/r\rangle` of the contacts). Every
-  step is then the same relative perturbation of the contact network, at every pressure.
+* `OverlapFraction` (``"overlap"``): the step that lowers the total overlap of the
+  load-bearing contacts it starts from by the fraction :math:`\eta` (``step_fraction``),
+  :math:`\Delta\varepsilon = \eta / r` with :math:`r` the relative overlap change per unit
+  strain measured over the previous steps (the median of the last three, so that one
+  rearrangement does not skew the next step; the first step: the affine estimate
+  :math:`\sum r_y^2/r \,/ \sum\delta` of the contacts). Measured on the step's own contacts,
+  the change does not jump when a weak contact opens. Every step is then the same relative
+  perturbation of the contact network, at every pressure.
 * `PressureFraction` (``"pressure"``): the same with :math:`\Delta P/P = \eta` (first step:
-  :math:`d\ln P/d\varepsilon \approx \alpha\, d\ln\langle\delta\rangle/d\varepsilon`, F_n ∝
-  δ^α).
+  :math:`d\ln P/d\varepsilon \approx \alpha\, d\ln\delta/d\varepsilon`, F_n ∝ δ^α).
 
-A predicted step is held within a factor 2 of the previous one (a noisy rate near a
-rearrangement must not produce a wild step) and within ``[min_strain_step, max_strain_step]``.
+A predicted step is held within a factor 2 of the previous one and within
+``[min_strain_step, max_strain_step]``. A step that changes its quantity by more than
+(1 + ``step_fraction_band``) :math:`\eta` is undone and redone at half the strain
+(`StepPolicy.accepts`), at most ``jump_refinements`` times; one that still does holds a
+discontinuity in strain (an avalanche that no smaller step splits) and is kept, marked as a
+jump in the step table.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
+
 
 @dataclass
 class LegHistory:
-    """What the step policies read: the leg's turnaround pressure, the affine overlap rate of
-    its first state, and per state (index 0: the turnaround) the mean overlap of the
-    load-bearing contacts, the pressure, and the strain of the step that led there. JSON-able,
-    so it travels in the checkpoint."""
+    """What the step policies read: the leg's turnaround pressure, the affine estimate of
+    the relative overlap rate of its first state, and per step the strain applied, the
+    measured relative overlap change of the contacts it started from (`StepStart`) and the
+    pressure reached. JSON-able, so it travels in the checkpoint."""
 
     p_turn: float
     affine_overlap_rate: float
-    mean_overlap: list[float] = field(default_factory=list)
-    pressure: list[float] = field(default_factory=list)
     strain_steps: list[float] = field(default_factory=list)
+    overlap_change: list[float] = field(default_factory=list)
+    pressure: list[float] = field(default_factory=list)
 
-    def record(self, strain_step: float, mean_overlap: float, pressure: float) -> None:
+    def record(self, strain_step: float, overlap_change: float, pressure: float) -> None:
         self.strain_steps.append(float(strain_step))
-        self.mean_overlap.append(float(mean_overlap))
+        self.overlap_change.append(float(overlap_change))
         self.pressure.append(float(pressure))
 
-    def last_rate(self, values: list[float]) -> float | None:
-        """-d(value)/d(strain) over the last step (decompression lowers it), or None."""
-        if len(values) < 2 or not self.strain_steps:
-            return None
-        rate = (values[-2] - values[-1]) / self.strain_steps[-1]
-        return rate if rate > 0 else None
+    @property
+    def p_last(self) -> float:
+        return self.pressure[-1] if self.pressure else self.p_turn
+
+    def pressure_change(self, p: float) -> float:
+        """Relative fall of the pressure from the last state to ``p``."""
+        return (self.p_last - p) / self.p_last if self.p_last else 0.0
+
+    def pressure_changes(self) -> list[float]:
+        before = [self.p_turn] + self.pressure[:-1]
+        return [(b - a) / b if b else 0.0 for b, a in zip(before, self.pressure)]
+
+    def rate(self, changes: list[float], last: int = 3) -> float | None:
+        """The relative change per unit strain: the median over the last ``last`` steps of
+        those that changed it the right way, or None."""
+        rates = [c / e for c, e in zip(changes[-last:], self.strain_steps[-last:]) if c > 0]
+        return float(np.median(rates)) if rates else None
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -68,25 +86,47 @@ class StepPolicy:
     def next_strain(self, history: LegHistory) -> float:
         raise NotImplementedError
 
+    def accepts(self, history: LegHistory, meas: dict) -> bool:
+        """Whether the step that reached ``meas`` stayed within the band (uniform strain
+        steps always do)."""
+        return True
+
     def _bounded(self, strain: float, history: LegHistory) -> float:
         if history.strain_steps:
             last = history.strain_steps[-1]
             strain = min(max(strain, 0.5 * last), 2.0 * last)
         return min(max(strain, self.pc.min_strain_step), self.pc.max_strain_step)
 
+    @property
+    def _limit(self) -> float:
+        return (1.0 + self.pc.step_fraction_band) * self.pc.step_fraction
+
 
 class UniformStrain(StepPolicy):
     def next_strain(self, history: LegHistory) -> float:
         step = self.pc.decompress_strain_step
-        if history.pressure and history.pressure[-1] < self.pc.refine_below * history.p_turn:
+        if history.p_last < self.pc.refine_below * history.p_turn:
             step *= self.pc.refine_factor
         return step
 
 
+def _drift(eta: float) -> float:
+    """The median of the last three rates is about two steps old, and on the way to
+    unjamming the relative rate grows by 1/(1 - eta) per step (overlap and pressure vanish
+    as powers of the strain left, so d ln/d strain = const / (strain left)): the correction
+    of a measured rate to the next step's."""
+    return 1.0 / (1.0 - eta) ** 2
+
+
 class OverlapFraction(StepPolicy):
     def next_strain(self, history: LegHistory) -> float:
-        rate = history.last_rate(history.mean_overlap) or history.affine_overlap_rate
-        return self._bounded(self.pc.step_fraction * history.mean_overlap[-1] / rate, history)
+        eta = self.pc.step_fraction
+        rate = history.rate(history.overlap_change)
+        rate = rate * _drift(eta) if rate else history.affine_overlap_rate
+        return self._bounded(eta / rate, history)
+
+    def accepts(self, history: LegHistory, meas: dict) -> bool:
+        return meas["overlap_change"] <= self._limit
 
 
 class PressureFraction(StepPolicy):
@@ -95,11 +135,14 @@ class PressureFraction(StepPolicy):
         self.alpha = alpha
 
     def next_strain(self, history: LegHistory) -> float:
-        rate = history.last_rate(history.pressure)
-        if rate is None:  # affine estimate: dlnP = alpha dln<delta>
-            rate = (self.alpha * history.affine_overlap_rate / history.mean_overlap[-1]
-                    * history.pressure[-1])
-        return self._bounded(self.pc.step_fraction * history.pressure[-1] / rate, history)
+        eta = self.pc.step_fraction
+        rate = history.rate(history.pressure_changes())
+        # first step: the affine estimate, dlnP = alpha dln(delta)
+        rate = rate * _drift(eta) if rate else self.alpha * history.affine_overlap_rate
+        return self._bounded(eta / rate, history)
+
+    def accepts(self, history: LegHistory, meas: dict) -> bool:
+        return history.pressure_change(meas["pressure"]) <= self._limit
 
 
 def step_policy(pc, alpha: float) -> StepPolicy:
