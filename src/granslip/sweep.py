@@ -10,6 +10,10 @@ A sweep file::
     [grid]                          # the cartesian product of these
     "system.n" = [250, 500, 1000]
     "protocol.p_max" = [1.0, 2.18]
+    law = [                         # a value may bundle several keys (and name itself)
+      { label = "hertz", "contact.model" = "hertz" },
+      { label = "hooke", "contact.model" = "hooke", "protocol.p_max" = 5.7 },
+    ]
     [[points]]                      # and/or explicit points
     "contact.model" = "hooke"
 
@@ -60,8 +64,23 @@ def _set(data: dict, dotted: str, value) -> None:
 def _label(over: dict) -> str:
     parts = []
     for k, v in over.items():
-        parts.append(f"{k.split('.')[-1]}={v}")
+        if isinstance(v, dict):
+            parts.append(str(v.get("label", ",".join(f"{kk.split('.')[-1]}={vv}"
+                                                      for kk, vv in v.items()))))
+        else:
+            parts.append(f"{k.split('.')[-1]}={v}")
     return ",".join(parts).replace("/", "_") or "base"
+
+
+def _apply(data: dict, over: dict) -> None:
+    """Overrides of a point: dotted keys, or bundles of them (a grid value that is a table)."""
+    for k, v in over.items():
+        if isinstance(v, dict):
+            for kk, vv in v.items():
+                if kk != "label":
+                    _set(data, kk, vv)
+        else:
+            _set(data, k, v)
 
 
 def load_spec(path) -> tuple[SweepSpec, Path]:
@@ -90,8 +109,7 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[tuple[str, config_mod.Config
     out = []
     for over in combos:
         data = copy.deepcopy(base)
-        for k, v in over.items():
-            _set(data, k, v)
+        _apply(data, over)
         name = _label(over)
         out.append((name, config_mod.from_dict(data, f"sweep point {name}")))
     names = [n for n, _ in out]
