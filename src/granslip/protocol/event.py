@@ -53,6 +53,7 @@ PAST = 1e-6  # move this fraction past a predicted event (and at least this frac
 REGULARIZATION = 1e-9  # of the mean diagonal stiffness, against exact singularity
 NEWTON = 4  # corrector iterations before a damped relaxation takes over
 NEWTON_MOVE = 0.02  # of the skin: a larger correction is not a correction
+TRUST = 0.05  # a predicted Coulomb event is trusted if the contact's overlap changes by less
 
 
 class TangentSolver:
@@ -188,15 +189,15 @@ class EventStepper:
                                        timesteps + out.timesteps, events + 1, solves)
             u, theta = self.solver.motion()
             speed = float(np.max(np.hypot(u[:, 0], u[:, 1]), initial=0.0))
-            lam_event = self._next_event(u)
+            lam_event, trusted = self._next_event(u)
             lam = min(target - done, max(lam_event * (1.0 + PAST), PAST * target),
                       0.25 * sim.skin / speed if speed > 0 else math.inf)
             sim.displace(u * lam, theta * lam)
             self._move_walls(lam)
             self.solver.travelled += lam
             done += lam
-            if lam >= lam_event:  # the statuses change: the next prediction needs a new system
-                events += 1
+            if lam >= lam_event:  # an event, or the edge of the trust region: re-linearize
+                events += int(trusted)
                 self.solver = None
             ok, con, contact_ft, fres, tres = self._correct(tol)
             res = self._static(tol, con, contact_ft, fres, tres)
@@ -249,10 +250,15 @@ class EventStepper:
             self.walls.y_top += 0.5 * lam
             self.walls.y_bottom -= 0.5 * lam
 
-    def _next_event(self, u) -> float:
-        """The load (wall displacement) at which the next contact event happens: a sticking
-        contact reaching the Coulomb limit, a contact opening, a gap closing. Forces and
-        overlaps are those of the factorized state: the prediction is linear."""
+    def _next_event(self, u) -> tuple[float, bool]:
+        """The load (wall displacement) at which the next contact event happens (a sticking
+        contact reaching the Coulomb limit, a contact opening, a gap closing), and whether
+        the linear prediction of it can be trusted. Forces and overlaps are those of the
+        factorized state. The mobilization of a contact is a nonlinear function of the load
+        (its overlap enters as a power), so a Coulomb event is trusted only within the load
+        over which the contact's overlap changes by less than TRUST; beyond it, the returned
+        load is that edge, where the packing is re-linearized and the event predicted again
+        (so the approach to each event converges)."""
         s = self.solver
         c, rates = s.contacts, s.rates()
         mu = self.sim.law.xmu
@@ -263,17 +269,24 @@ class EventStepper:
         # sticking there is neutral (sliding would unload it, sticking would load it), and
         # the kernel's cap decides during the move
         stick = ~s.sliding & (np.abs(c.ft) < mu * c.fn * (1.0 - self.cfg.slips.mobilized_eps))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            trust = TRUST * c.overlap / np.abs(rates["delta"])
+        edges = [math.inf]
         for sign in (1.0, -1.0):  # F_t + F_t' l = sign mu (F_n + F_n' l)
             den = ft_rate - sign * mu * fn_rate
             num = sign * mu * c.fn - c.ft
             with np.errstate(divide="ignore", invalid="ignore"):
                 l_ = num / den
             hit = stick & (sign * den > 0) & (l_ >= 0)
-            lam.append(float(l_[hit].min(initial=math.inf)))
+            near = hit & (l_ <= trust)
+            lam.append(float(l_[near].min(initial=math.inf)))
+            edges.append(float(trust[hit & ~near].min(initial=math.inf)))
         opening = rates["delta"] < 0
         lam.append(float((-c.overlap[opening] / rates["delta"][opening]).min(initial=math.inf)))
+        lam.append(self._gap_closing(u) + s.travelled)
         # measured from the factorized state, along which the load has travelled already
-        return min(max(min(lam) - s.travelled, 0.0), self._gap_closing(u))
+        event, edge = min(lam) - s.travelled, min(edges) - s.travelled
+        return (max(event, 0.0), True) if event <= edge else (max(edge, 0.0), False)
 
     def _gap_closing(self, u) -> float:
         """Load at which the first open neighbor pair closes (moving as ``u`` per unit)."""

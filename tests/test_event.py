@@ -1,0 +1,148 @@
+"""The event-driven stepper: the linear path is the quasistatic path to second order, its
+corrector lands on the relaxed equilibrium, and its first Coulomb event is where damped
+stepping with tiny steps first truncates that contact."""
+
+import numpy as np
+import pytest
+from conftest import tiny
+
+from granslip.engine import Box, Simulation, State, measure
+from granslip.engine.state import SLIPPED
+from granslip.protocol.event import EventStepper, TangentSolver
+from granslip.protocol.packing import BOTTOM, TOP, Walls, walled_packing
+from granslip.protocol.quasistatic import Tolerances, relax
+from granslip.protocol.steppers import RelaxStepper
+
+TIGHT = {"force_tol": 1e-8, "torque_tol": 1e-8, "ke_tol": 1e-20, "max_steps": 400_000}
+
+
+@pytest.fixture(scope="module")
+def static_packing():
+    """120 disks between walls, compressed to P > 0.5 and relaxed to 1e-8."""
+    cfg = tiny(protocol={"affine_shear": True, "stepper": "event"}, relax=TIGHT)
+    loose = tiny(protocol={"affine_shear": True})
+    st, walls = walled_packing(120, seed=5, phi_init=0.78)
+    sim = Simulation(st, cfg.contact.law(), cfg.dt, viscous=0.5)
+    while True:
+        res = RelaxStepper(sim, walls, loose).advance(2e-3, None).relax
+        if res.converged and measure.pressure(measure.stress_tensor(
+                measure.contacts(sim), walls.area)) > 0.5:
+            break
+    assert relax(sim, walls, cfg, None).converged
+    st.v[:] = 0.0
+    st.omega[:] = 0.0
+    return cfg, st.copy(), walls.to_array()
+
+
+def _sim(cfg, state, walls_array):
+    sim = Simulation(state.copy(), cfg.contact.law(), cfg.dt, viscous=0.5)
+    sim.resume()
+    return sim, Walls.from_array(walls_array)
+
+
+def test_linear_prediction_is_second_order_and_its_corrector_lands_on_the_relaxation(
+        static_packing, monkeypatch):
+    from granslip.protocol import event
+
+    monkeypatch.setattr(event, "TRUST", np.inf)  # the raw first event sets the scale
+    cfg, base, walls_array = static_packing
+    sim, walls = _sim(cfg, base, walls_array)
+    stepper = EventStepper(sim, walls, cfg)
+    stepper.solver = TangentSolver(sim, cfg, stepper.wall_motion())
+    u, theta = stepper.solver.motion()
+    first_event, trusted = stepper._next_event(u)
+    assert 0 < first_event < np.inf
+    errors = []
+    for lam in (0.8 * first_event, 0.4 * first_event, 0.2 * first_event):  # no event inside
+        pred_sim, w = _sim(cfg, base, walls_array)
+        pred_sim.displace(u * lam, theta * lam)
+        w.y_top += lam
+        predicted = pred_sim.state.copy()
+        sigma_pred = measure.stress_tensor(measure.contacts(pred_sim), w.area)
+        # the reference: the equilibrium at the same wall gap, by tight damped relaxation
+        ref_sim = Simulation(predicted.copy(), cfg.contact.law(), cfg.dt, viscous=0.5)
+        ref_sim.resume()
+        assert relax(ref_sim, w, cfg, None).converged
+        sigma_ref = measure.stress_tensor(measure.contacts(ref_sim), w.area)
+        o_ref, o_pred = np.argsort(ref_sim.state.tag), np.argsort(predicted.tag)
+        free = ref_sim.state.wall[o_ref] < 0
+        dx = np.abs(predicted.x[o_pred] - ref_sim.state.x[o_ref])[free].max()
+        errors.append((dx, np.abs(sigma_pred - sigma_ref).max() / np.abs(sigma_ref).max()))
+        # the corrector, at the relaxation's tolerance, lands on the same state
+        corr = EventStepper(pred_sim, w, cfg)
+        corr.solver = TangentSolver(pred_sim, cfg, corr.wall_motion())
+        ok, *_ = corr._correct(Tolerances(1e-20, 1e-8, 1e-8))
+        assert ok
+        sigma_corr = measure.stress_tensor(measure.contacts(pred_sim), w.area)
+        dx_corr = np.abs(pred_sim.state.x[np.argsort(pred_sim.state.tag)]
+                         - ref_sim.state.x[o_ref])[free].max()
+        assert np.abs(sigma_corr - sigma_ref).max() < 1e-7 * np.abs(sigma_ref).max()
+        assert dx_corr < 0.1 * dx or dx_corr < 1e-10
+    for (dx1, ds1), (dx2, ds2) in zip(errors, errors[1:]):  # halving the strain: error / 4
+        assert 3.0 < dx1 / dx2 < 5.5 and 3.0 < ds1 / ds2 < 5.5, errors
+    assert errors[0][0] < 1e-3 * np.abs(u).max() * 0.8 * first_event  # far below the move
+
+
+def hand_built_packing():
+    """One free disk in the groove of two fixed bottom disks, pressed by a top-wall disk
+    off its axis and sheared sideways, so that its contacts carry tangential forces."""
+    r = 0.5
+    x = np.array([[-0.52, 0.0], [0.52, 0.0], [0.0, 0.84], [0.15, 1.815]])
+    st = State(x, r, Box([-5, -5], [5, 5], (False, False)), wall=[BOTTOM, BOTTOM, -1, TOP])
+    cfg = tiny(contact={"xmu": 0.3}, protocol={"affine_shear": True, "stepper": "event"},
+               relax=TIGHT)
+    sim = Simulation(st, cfg.contact.law(), 2e-4, viscous=1.0)
+    sim.setup()
+    walls = Walls(10.0, 0.0, 1.815, 0.5, True)
+    sim.displace(np.array([[0, 0], [0, 0], [0, 0], [4e-3, -4e-3]]))  # press and shear
+    assert relax(sim, walls, cfg, None).converged
+    st.v[:] = 0.0
+    st.omega[:] = 0.0
+    return cfg, sim, walls
+
+
+def first_truncation(stepper, walls, step, limit):
+    """Wall displacement at which the stepper's path first truncates a contact."""
+    moved = 0.0
+    while moved < limit:
+        stepper.sim.state.reset_slip_marks()
+        stepper.advance(-step / walls.height, None)
+        moved += step
+        if np.any(stepper.sim.state.contacts.flags & SLIPPED):
+            return moved
+    raise AssertionError("no contact reached the Coulomb limit")
+
+
+def test_first_coulomb_event_is_where_tiny_damped_steps_first_truncate():
+    cfg, sim, walls = hand_built_packing()
+    base, walls_array = sim.state.copy(), walls.to_array()
+    con = measure.contacts(sim)
+    assert len(con) == 3 and not np.any(con.truncated)
+    stepper = EventStepper(sim, walls, cfg)
+    stepper.solver = TangentSolver(sim, cfg, stepper.wall_motion())
+    u, _ = stepper.solver.motion()
+    # every contact far from its limit, none near opening: decompression alone brings one
+    # to the Coulomb limit (the cap falls faster than the Mindlin spring unloads)
+    rates = stepper.solver.rates()
+    c = stepper.solver.contacts
+    opening = np.where(rates["delta"] < 0, -c.overlap / rates["delta"], np.inf).min()
+    assert np.all(np.abs(c.ft) < 0.3 * cfg.contact.xmu * c.fn)
+    # the event stepper in one step: it approaches the event in trusted predictions
+    stepper.advance(-0.9 * opening / walls.height, None)
+    assert np.any(sim.state.contacts.flags & SLIPPED)
+    # where is it? the event stepper's own path, in steps of 1 % of the opening load ...
+    step = 0.01 * opening
+    ev_sim, w1 = _sim(cfg, base, walls_array)
+    at_event = first_truncation(EventStepper(ev_sim, w1, cfg), w1, step, opening)
+    # ... and damped quasistatic stepping with the same tiny steps, springs loaded
+    ref, w2 = _sim(cfg, base, walls_array)
+    at_damped = first_truncation(RelaxStepper(ref, w2, cfg), w2, step, opening)
+    assert 0.2 * opening < at_event < 0.9 * opening
+    assert abs(at_event - at_damped) <= step
+    # within a step, the predicted event is where the contact reaches the cap
+    probe, w3 = _sim(cfg, base, walls_array)
+    ps = EventStepper(probe, w3, cfg)
+    ps.advance(-(at_event - step) / w3.height, None)
+    ps.solver = TangentSolver(probe, cfg, ps.wall_motion())
+    lam, trusted = ps._next_event(ps.solver.motion()[0])
+    assert trusted and 0 < lam <= step * (1 + 1e-6)
