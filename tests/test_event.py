@@ -13,7 +13,8 @@ from granslip.protocol.packing import BOTTOM, TOP, Walls, walled_packing
 from granslip.protocol.quasistatic import Tolerances, relax
 from granslip.protocol.steppers import RelaxStepper
 
-TIGHT = {"force_tol": 1e-8, "torque_tol": 1e-8, "ke_tol": 1e-20, "max_steps": 400_000}
+TIGHT = {"force_tol": 1e-11, "torque_tol": 1e-11, "ke_tol": 1e-26, "max_steps": 400_000,
+         "viscous_rotation": 0.5}
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +23,7 @@ def static_packing():
     cfg = tiny(protocol={"affine_shear": True, "stepper": "event"}, relax=TIGHT)
     loose = tiny(protocol={"affine_shear": True})
     st, walls = walled_packing(120, seed=5, phi_init=0.78)
-    sim = Simulation(st, cfg.contact.law(), cfg.dt, viscous=0.5)
+    sim = Simulation(st, cfg.contact.law(), cfg.dt, damping=cfg.relax.damping())
     while True:
         res = RelaxStepper(sim, walls, loose).advance(2e-3, None).relax
         if res.converged and measure.pressure(measure.stress_tensor(
@@ -35,7 +36,7 @@ def static_packing():
 
 
 def _sim(cfg, state, walls_array):
-    sim = Simulation(state.copy(), cfg.contact.law(), cfg.dt, viscous=0.5)
+    sim = Simulation(state.copy(), cfg.contact.law(), cfg.dt, damping=cfg.relax.damping())
     sim.resume()
     return sim, Walls.from_array(walls_array)
 
@@ -52,6 +53,9 @@ def test_linear_prediction_is_second_order_and_its_corrector_lands_on_the_relaxa
     u, theta = stepper.solver.motion()
     first_event, trusted = stepper._next_event(u)
     assert 0 < first_event < np.inf
+    # compare the particles the linear model moves (rattlers are held by it, not by the
+    # relaxation), by tag
+    moving_tags = np.sort(sim.state.tag[stepper.solver.moving])
     errors = []
     for lam in (0.8 * first_event, 0.4 * first_event, 0.2 * first_event):  # no event inside
         pred_sim, w = _sim(cfg, base, walls_array)
@@ -60,24 +64,26 @@ def test_linear_prediction_is_second_order_and_its_corrector_lands_on_the_relaxa
         predicted = pred_sim.state.copy()
         sigma_pred = measure.stress_tensor(measure.contacts(pred_sim), w.area)
         # the reference: the equilibrium at the same wall gap, by tight damped relaxation
-        ref_sim = Simulation(predicted.copy(), cfg.contact.law(), cfg.dt, viscous=0.5)
+        ref_sim = Simulation(predicted.copy(), cfg.contact.law(), cfg.dt,
+                             damping=cfg.relax.damping())
         ref_sim.resume()
         assert relax(ref_sim, w, cfg, None).converged
         sigma_ref = measure.stress_tensor(measure.contacts(ref_sim), w.area)
         o_ref, o_pred = np.argsort(ref_sim.state.tag), np.argsort(predicted.tag)
-        free = ref_sim.state.wall[o_ref] < 0
+        free = np.isin(ref_sim.state.tag[o_ref], moving_tags)
         dx = np.abs(predicted.x[o_pred] - ref_sim.state.x[o_ref])[free].max()
         errors.append((dx, np.abs(sigma_pred - sigma_ref).max() / np.abs(sigma_ref).max()))
-        # the corrector, at the relaxation's tolerance, lands on the same state
+        # the corrector, at the relaxation's tolerance, lands on the relaxed state
         corr = EventStepper(pred_sim, w, cfg)
         corr.solver = TangentSolver(pred_sim, cfg, corr.wall_motion())
-        ok, *_ = corr._correct(Tolerances(1e-20, 1e-8, 1e-8))
+        ok, *_ = corr._correct(Tolerances(1e-26, 1e-11, 1e-11))
         assert ok
         sigma_corr = measure.stress_tensor(measure.contacts(pred_sim), w.area)
         dx_corr = np.abs(pred_sim.state.x[np.argsort(pred_sim.state.tag)]
                          - ref_sim.state.x[o_ref])[free].max()
         assert np.abs(sigma_corr - sigma_ref).max() < 1e-7 * np.abs(sigma_ref).max()
-        assert dx_corr < 0.1 * dx or dx_corr < 1e-10
+        assert dx_corr < max(0.1 * dx, 1e-11)
+    print("prediction errors (position, stress) at 0.8, 0.4, 0.2 of the first event:", errors)
     for (dx1, ds1), (dx2, ds2) in zip(errors, errors[1:]):  # halving the strain: error / 4
         assert 3.0 < dx1 / dx2 < 5.5 and 3.0 < ds1 / ds2 < 5.5, errors
     assert errors[0][0] < 1e-3 * np.abs(u).max() * 0.8 * first_event  # far below the move

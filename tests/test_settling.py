@@ -42,7 +42,7 @@ def test_spin_left_undamped_is_named_as_the_cause(tmp_path):
 def test_rotational_damping_settles_every_relaxation(tmp_path):
     t = run(undamped_contacts(0.5, 100_000), tmp_path / "damped")
     assert np.count_nonzero(t["miss_cause"] != "") == 0
-    assert np.mean(t["relax_steps"]) < 2000
+    assert np.median(t["relax_steps"]) < 1000
     comp = t["direction"] == "compress"
     for cycle in (0, 1):
         p_turn = t["pressure"][comp & (t["cycle"] == cycle)][-1]

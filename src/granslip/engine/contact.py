@@ -164,182 +164,146 @@ class ContactLaw:
         return s + (" limit_damping" if self.limit_damping else "")
 
 
-@nb.njit(cache=True, error_model="numpy")
-def pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, slip, work, meff_p, reff_p, x, v,
-               omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
-               out):
-    """Evaluate pairs p0..p1-1, adding forces and torques into ``out`` (N, 3).
+@nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
+def pair_rows(r0, r1, jlo, jhi, row_start, pi, pj, shift, shear, flags, onsets, slip, work, pc,
+              x, v, omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode,
+              rec, out):
+    """Evaluate the pairs (i, j) of particles i = r0..r1-1 with jlo <= j < jhi (rows of the
+    CSR list: the pairs (i, j > i) of each i), adding forces and torques into ``out``
+    (N, 3); i's own force is summed in registers over its row and written once.
 
-    ``meff_p`` and ``reff_p`` are the pairs' effective masses and radii (`pair_constants`,
-    computed by the caller once per run of many timesteps).
-
-    ``rec`` (P, 3), if not empty, receives per pair the signed normal force ``c r`` and the
-    tangential force vector. Returns nothing; history arrays are updated per ``mode``.
+    ``pc`` holds the pairs' constants (`pair_constants`). ``rec`` (P, 3), if not empty,
+    receives per pair the signed normal force ``c r`` and the tangential force vector.
+    History arrays are updated per ``mode``. Multiply-adds are contracted (FMA): they round
+    once where LAMMPS rounds twice, a difference of an ulp.
     """
     record = rec.shape[0] > 0
-    for p in range(p0, p1):
-        i = pi[p]
-        j = pj[p]
-        delx = x[i, 0] - (x[j, 0] + shift[p, 0])
-        dely = x[i, 1] - (x[j, 1] + shift[p, 1])
-        rsq = delx * delx + dely * dely
+    step = mode == MODE_STEP
+    commit = mode != MODE_MEASURE
+    hertz = law == HERTZ
+    for i in range(r0, r1):
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        vi0 = v[i, 0]
+        vi1 = v[i, 1]
         radi = radius[i]
-        radj = radius[j]
-        radsum = radi + radj
-        if rsq >= radsum * radsum:
-            if mode != MODE_MEASURE and flags[p] & TOUCHING:
-                # a pair that opens loses its history (slip marks stay until reset)
-                shear[p, 0] = 0.0
-                shear[p, 1] = 0.0
-                flags[p] &= MARKS
-            if record:
-                rec[p, 0] = 0.0
-                rec[p, 1] = 0.0
-                rec[p, 2] = 0.0
-            continue
-        r = math.sqrt(rsq)
-        rinv = 1.0 / r
-        rsqinv = rinv * rinv
-        vr1 = v[i, 0] - v[j, 0]
-        vr2 = v[i, 1] - v[j, 1]
-        vnnr = vr1 * delx + vr2 * dely
-        vn1 = delx * vnnr * rsqinv
-        vn2 = dely * vnnr * rsqinv
-        vt1 = vr1 - vn1
-        vt2 = vr2 - vn2
-        wr3 = (radi * omega[i] + radj * omega[j]) * rinv
-        meff = meff_p[p]
-        damp = meff * gamman * vnnr * rsqinv
-        ccel = kn * (radsum - r) * rinv - damp
-        poly = 1.0
-        if law == HERTZ:
-            poly = math.sqrt((radsum - r) * reff_p[p])
-            ccel *= poly
-        if limit_damping and ccel < 0.0:
-            ccel = 0.0
-        vtr1 = vt1 + dely * wr3
-        vtr2 = vt2 - delx * wr3
-        s1 = shear[p, 0]
-        s2 = shear[p, 1]
-        if mode == MODE_STEP:
-            s1 += vtr1 * dt
-            s2 += vtr2 * dt
-        shrmag2 = s1 * s1 + s2 * s2  # LAMMPS' shrmag is only tested against zero
-        if mode == MODE_STEP:
-            rsht = (s1 * delx + s2 * dely) * rsqinv
-            s1 -= rsht * delx
-            s2 -= rsht * dely
-        if law == HERTZ:
+        wi = radi * omega[i]
+        fxi = 0.0
+        fyi = 0.0
+        tori = 0.0
+        for p in range(row_start[i], row_start[i + 1]):
+            j = pj[p]
+            if j < jlo or j >= jhi:
+                continue
+            delx = xi0 - (x[j, 0] + shift[p, 0])
+            dely = xi1 - (x[j, 1] + shift[p, 1])
+            rsq = delx * delx + dely * dely
+            radsum = pc[2, p]
+            if rsq >= radsum * radsum:
+                if commit and flags[p] & TOUCHING:
+                    # a pair that opens loses its history (slip marks stay until reset)
+                    shear[p, 0] = 0.0
+                    shear[p, 1] = 0.0
+                    flags[p] &= MARKS
+                if record:
+                    rec[p, 0] = 0.0
+                    rec[p, 1] = 0.0
+                    rec[p, 2] = 0.0
+                continue
+            r = math.sqrt(rsq)
+            rinv = 1.0 / r
+            rsqinv = rinv * rinv
+            vr1 = vi0 - v[j, 0]
+            vr2 = vi1 - v[j, 1]
+            vnnr = vr1 * delx + vr2 * dely
+            vn1 = delx * vnnr * rsqinv
+            vn2 = dely * vnnr * rsqinv
+            vt1 = vr1 - vn1
+            vt2 = vr2 - vn2
+            radj = radius[j]
+            wr3 = (wi + radj * omega[j]) * rinv
+            meff = pc[0, p]
+            damp = meff * gamman * vnnr * rsqinv
+            ccel = kn * (radsum - r) * rinv - damp
+            poly = 1.0
+            if hertz:
+                poly = math.sqrt((radsum - r) * pc[1, p])
+                ccel *= poly
+            if limit_damping and ccel < 0.0:
+                ccel = 0.0
+            vtr1 = vt1 + dely * wr3
+            vtr2 = vt2 - delx * wr3
+            s1 = shear[p, 0]
+            s2 = shear[p, 1]
+            if step:
+                s1 += vtr1 * dt
+                s2 += vtr2 * dt
+            shrmag2 = s1 * s1 + s2 * s2  # LAMMPS' shrmag is only tested against zero
+            if step:
+                rsht = (s1 * delx + s2 * dely) * rsqinv
+                s1 -= rsht * delx
+                s2 -= rsht * dely
             fs1 = -poly * (kt * s1 + meff * gammat * vtr1)
             fs2 = -poly * (kt * s2 + meff * gammat * vtr2)
-        else:
-            fs1 = -(kt * s1 + meff * gammat * vtr1)
-            fs2 = -(kt * s2 + meff * gammat * vtr2)
-        fs2sq = fs1 * fs1 + fs2 * fs2
-        fn = xmu * abs(ccel * r)
-        truncated = fs2sq > fn * fn  # |F_t| > mu |F_n|; the root only when truncating
-        if truncated:
-            fs = math.sqrt(fs2sq)
-            if shrmag2 != 0.0 and kt > 0.0:  # kt = 0 only with xmu = 0 (validated)
-                dv1 = meff * gammat * vtr1 / kt
-                dv2 = meff * gammat * vtr2 / kt
-                a1 = s1 + dv1
-                a2 = s2 + dv2
-                ratio = fn / fs
-                s1 = ratio * a1 - dv1
-                s2 = ratio * a2 - dv2
-                fs1 *= ratio
-                fs2 *= ratio
-                if mode != MODE_MEASURE:
-                    plastic = (1.0 - ratio) * math.sqrt(a1 * a1 + a2 * a2)
-                    slip[p] += plastic
-                    work[p] += fn * plastic
-            else:
-                fs1 = 0.0
-                fs2 = 0.0
-        if mode != MODE_MEASURE:
-            shear[p, 0] = s1
-            shear[p, 1] = s2
-            fl = flags[p]
+            fs2sq = fs1 * fs1 + fs2 * fs2
+            fn = xmu * abs(ccel * r)
+            truncated = fs2sq > fn * fn  # |F_t| > mu |F_n|; the root only when truncating
             if truncated:
-                if not (fl & TRUNCATED):
-                    onsets[p] += 1
-                flags[p] = fl | TOUCHING | TRUNCATED | SLIPPED | TOUCHED
-            else:
-                flags[p] = (fl & MARKS) | TOUCHING | TOUCHED
-        if record:
-            rec[p, 0] = ccel * r
-            rec[p, 1] = fs1
-            rec[p, 2] = fs2
-        fx = delx * ccel + fs1
-        fy = dely * ccel + fs2
-        tor3 = rinv * (delx * fs2 - dely * fs1)
-        out[i, 0] += fx
-        out[i, 1] += fy
-        out[i, 2] -= radi * tor3
-        out[j, 0] -= fx
-        out[j, 1] -= fy
-        out[j, 2] -= radj * tor3
-
-
-@nb.njit(cache=True, parallel=True)
-def _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, slip, work, meff,
-                          reff, x, v, omega, radius, law, kn, kt, gamman, gammat, xmu,
-                          limit_damping, dt, mode, rec, out):
-    # Each chunk of pairs writes into its own buffer. Pairs are sorted by i and j follows i
-    # within a few cell rows, so a chunk touches only a window [lo, hi) of particles: only
-    # that window is cleared and summed.
-    npair = pi.shape[0]
-    n = out.shape[0]
-    win = np.zeros((nchunk, 2), np.int64)
-    for t in nb.prange(nchunk):
-        p0 = (t * npair) // nchunk
-        p1 = ((t + 1) * npair) // nchunk
-        lo = n
-        hi = 0
-        if p1 > p0:
-            lo = pi[p0]
-            for p in range(p0, p1):
-                if pj[p] + 1 > hi:
-                    hi = pj[p] + 1
-        win[t, 0] = lo
-        win[t, 1] = hi
-        bt = buf[t]
-        for i in range(lo, hi):
-            bt[i, 0] = 0.0
-            bt[i, 1] = 0.0
-            bt[i, 2] = 0.0
-        pair_range(p0, p1, pi, pj, shift, shear, flags, onsets, slip, work, meff, reff, x, v,
-                   omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
-                   bt)
-    for i in nb.prange(n):
-        s0 = 0.0
-        s1 = 0.0
-        s2 = 0.0
-        for t in range(nchunk):
-            if win[t, 0] <= i < win[t, 1]:
-                s0 += buf[t, i, 0]
-                s1 += buf[t, i, 1]
-                s2 += buf[t, i, 2]
-        out[i, 0] = s0
-        out[i, 1] = s1
-        out[i, 2] = s2
+                fs = math.sqrt(fs2sq)
+                if shrmag2 != 0.0 and kt > 0.0:  # kt = 0 only with xmu = 0 (validated)
+                    dv1 = meff * gammat * vtr1 / kt
+                    dv2 = meff * gammat * vtr2 / kt
+                    a1 = s1 + dv1
+                    a2 = s2 + dv2
+                    ratio = fn / fs
+                    s1 = ratio * a1 - dv1
+                    s2 = ratio * a2 - dv2
+                    fs1 *= ratio
+                    fs2 *= ratio
+                    if commit:
+                        plastic = (1.0 - ratio) * math.sqrt(a1 * a1 + a2 * a2)
+                        slip[p] += plastic
+                        work[p] += fn * plastic
+                else:
+                    fs1 = 0.0
+                    fs2 = 0.0
+            if commit:
+                shear[p, 0] = s1
+                shear[p, 1] = s2
+                fl = flags[p]
+                if truncated:
+                    if not (fl & TRUNCATED):
+                        onsets[p] += 1
+                    flags[p] = fl | TOUCHING | TRUNCATED | SLIPPED | TOUCHED
+                else:
+                    flags[p] = (fl & MARKS) | TOUCHING | TOUCHED
+            if record:
+                rec[p, 0] = ccel * r
+                rec[p, 1] = fs1
+                rec[p, 2] = fs2
+            fx = delx * ccel + fs1
+            fy = dely * ccel + fs2
+            tor3 = rinv * (delx * fs2 - dely * fs1)
+            fxi += fx
+            fyi += fy
+            tori += tor3
+            out[j, 0] -= fx
+            out[j, 1] -= fy
+            out[j, 2] -= radj * tor3
+        out[i, 0] += fxi
+        out[i, 1] += fyi
+        out[i, 2] -= radi * tori
 
 
 @nb.njit(cache=True)
-def pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, slip, work, meff, reff, x, v,
-                omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
-                out):
-    """All pair forces into ``out`` (overwritten). ``nchunk`` > 1 uses per-thread buffers."""
-    if nchunk <= 1:
-        out[:, :] = 0.0
-        pair_range(0, pi.shape[0], pi, pj, shift, shear, flags, onsets, slip, work, meff, reff,
-                   x, v, omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt,
-                   mode, rec, out)
-    else:
-        _pair_forces_threaded(nchunk, buf, pi, pj, shift, shear, flags, onsets, slip, work,
-                              meff, reff, x, v, omega, radius, law, kn, kt, gamman, gammat,
-                              xmu, limit_damping, dt, mode, rec, out)
+def pair_forces(pi, pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, radius, law,
+                kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out, row_start):
+    """All pair forces into ``out`` (overwritten); see `pair_rows`."""
+    out[:, :] = 0.0
+    n = row_start.shape[0] - 1
+    pair_rows(0, n, 0, n, row_start, pi, pj, shift, shear, flags, onsets, slip, work, pc, x, v,
+              omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
+              out)
 
 
 EMPTY_REC = np.zeros((0, 3))
@@ -347,16 +311,16 @@ EMPTY_REC = np.zeros((0, 3))
 
 @nb.njit(cache=True)
 def pair_constants(pi, pj, radius, mass, wall, wall_takes_free_mass):
-    """Per pair the effective mass and the effective radius R_i R_j / (R_i + R_j), constant
-    while the pair list is, so the force kernel does no division for them.
+    """Per pair (rows of a (3, P) array) the effective mass, the effective radius
+    R_i R_j / (R_i + R_j) and the contact distance R_i + R_j: constant while the pair list
+    is, so the force kernel does no division for them.
 
     The effective mass is m_i m_j / (m_i + m_j); with ``wall_takes_free_mass`` a contact with
     a wall particle takes the free particle's mass instead, as LAMMPS' granular pair styles
     do for particles of a ``fix freeze`` group (without that fix, a wall group that is merely
     left out of the integrator enters with its own masses)."""
     n = pi.shape[0]
-    meff = np.empty(n)
-    reff = np.empty(n)
+    pc = np.empty((3, n))
     for p in range(n):
         i = pi[p]
         j = pj[p]
@@ -368,9 +332,10 @@ def pair_constants(pi, pj, radius, mass, wall, wall_takes_free_mass):
                 m = mj
             if wall[j] >= 0:
                 m = mi
-        meff[p] = m
-        reff[p] = radius[i] * radius[j] / (radius[i] + radius[j])
-    return meff, reff
+        pc[0, p] = m
+        pc[1, p] = radius[i] * radius[j] / (radius[i] + radius[j])
+        pc[2, p] = radius[i] + radius[j]
+    return pc
 
 
 @nb.njit(cache=True)

@@ -14,6 +14,9 @@ One timestep, in LAMMPS' order:
 
 2D is enforced by construction: positions and velocities have two components, spins one.
 The whole loop of many steps runs compiled; it leaves Python only for a neighbor rebuild.
+Inside it, step 4-5 of one step and step 1 of the next are one pass over the particles
+(`kick_kick_drift`): the same operations in the same order, so bit for bit the same numbers,
+with one sweep of the particle arrays less per timestep.
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from granslip.engine.contact import MODE_STEP, pair_forces
+from granslip.engine.contact import MODE_STEP, pair_rows
+from granslip.engine.parallel import barrier, grab
 
 # layout of the damping array the compiled loops take
 VISCOUS, VISCOUS_ROTATION, CUNDALL_LINEAR, CUNDALL_ANGULAR = 0, 1, 2, 3
@@ -135,21 +139,122 @@ NO_DAMPING = np.zeros(4)
 
 
 @nb.njit(cache=True)
-def run_verlet(nsteps, resume_at_force, dt, damping, half_skin_sq, x, v, omega, ft, radius,
-               mass, moment, wall, x_build, pi, pj, shift, shear, flags, onsets, slip, work,
-               meff, reff, law, kn, kt, gamman, gammat, xmu, limit_damping, nchunk, buf, rec):
-    """Run up to ``nsteps`` steps. Returns (steps completed, rebuild needed).
+def half_kicks(dt, mass, moment):
+    """dt/2m and dt/2I per particle (LAMMPS' dtfm, dtirotate): computed once per run."""
+    dtf = 0.5 * dt
+    return dtf / mass, dtf / moment
 
-    When a rebuild is needed, the step after the completed ones has done its drift (step 1)
-    and must be resumed at the force evaluation: call again with ``resume_at_force``.
+
+@nb.njit(cache=True)
+def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_build):
+    """Particles a..b-1: post-force damping and the closing half kick of one step, then the
+    opening half kick and drift of the next, in one pass; the forces are then cleared for
+    the next evaluation to add into. Returns the largest squared displacement since the
+    last neighbor build."""
+    gv = damping[VISCOUS]
+    gr = damping[VISCOUS_ROTATION]
+    gl = damping[CUNDALL_LINEAR]
+    ga = damping[CUNDALL_ANGULAR]
+    maxd2 = 0.0
+    for i in range(a, b):
+        if wall[i] < 0:
+            fx = ft[i, 0] - gv * v[i, 0]
+            fy = ft[i, 1] - gv * v[i, 1]
+            t = ft[i, 2] - gr * omega[i]
+            if gl > 0.0:
+                fx *= _cundall_factor(fx, v[i, 0], gl)
+                fy *= _cundall_factor(fy, v[i, 1], gl)
+            if ga > 0.0:
+                t *= _cundall_factor(t, omega[i], ga)
+            m = dtfm[i]
+            w = dtfi[i]
+            v[i, 0] += m * fx  # closing half kick of this step ...
+            v[i, 1] += m * fy
+            omega[i] += w * t
+            v[i, 0] += m * fx  # ... and opening half kick of the next, both with the damped
+            v[i, 1] += m * fy  # forces (as the unfused loop leaves them in ft)
+            omega[i] += w * t
+        ft[i, 0] = 0.0
+        ft[i, 1] = 0.0
+        ft[i, 2] = 0.0
+        x[i, 0] += dt * v[i, 0]
+        x[i, 1] += dt * v[i, 1]
+        d0 = x[i, 0] - x_build[i, 0]
+        d1 = x[i, 1] - x_build[i, 1]
+        d2 = d0 * d0 + d1 * d1
+        if d2 > maxd2:
+            maxd2 = d2
+    return maxd2
+
+
+@nb.njit(cache=True, parallel=True)
+def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, radius, mass,
+               moment, wall, x_build, pi, pj, shift, shear, flags, onsets, slip, work, pc,
+               law, kn, kt, gamman, gammat, xmu, limit_damping, row_start, strips, wrap_start,
+               rec, sync, counters, strip_d2, result):
+    """Up to ``nsteps`` timesteps from the force evaluation on (the caller has done the
+    first step's drift and cleared ``ft``), in one parallel region of ``nthreads``.
+
+    Each timestep: the pair forces of the even strips, then of the odd ones (a strip's
+    pairs write only its own particles and the next strip's, so strips of one colour never
+    write the same particle; the pairs across a periodic y boundary, strip 0 with the last
+    strip, go with the last strip), then the fused kick and drift of every strip's
+    particles, then the neighbor check. Threads take strips as they come (`parallel.grab`)
+    and meet at a barrier between phases; each particle sums its forces in the same order
+    whichever thread does a strip, so the numbers do not depend on the thread count.
+    ``result`` receives (steps completed, 1 if the step after them has drifted and needs a
+    neighbor rebuild before its force evaluation). After the last step the caller does the
+    closing half kick (`final_integrate`).
     """
-    for s in range(nsteps):
-        if not (s == 0 and resume_at_force):
-            maxd2 = initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build)
-            if maxd2 > half_skin_sq:
-                return s, True
-        pair_forces(nchunk, buf, pi, pj, shift, shear, flags, onsets, slip, work, meff, reff, x,
-                    v, omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt,
-                    MODE_STEP, rec, ft)
-        final_integrate(dt, damping, v, omega, ft, mass, moment, wall)
-    return nsteps, False
+    dtfm, dtfi = half_kicks(dt, mass, moment)
+    nstrips = strips.shape[0]
+    n = x.shape[0]
+    ntasks0 = (nstrips + 1) // 2
+    ntasks1 = nstrips // 2
+    for t in nb.prange(nthreads):
+        for s in range(nsteps):
+            while True:  # even strips
+                k = grab(counters, 0)
+                if k >= ntasks0:
+                    break
+                a, b = strips[2 * k, 0], strips[2 * k, 1]
+                jhi = wrap_start if (k == 0 and wrap_start >= 0) else n
+                pair_rows(a, b, 0, jhi, row_start, pi, pj, shift, shear, flags, onsets, slip,
+                          work, pc, x, v, omega, radius, law, kn, kt, gamman, gammat, xmu,
+                          limit_damping, dt, MODE_STEP, rec, ft)
+            barrier(sync, nthreads, counters, 2)
+            while True:  # odd strips (and strip 0's pairs across the periodic boundary)
+                k = grab(counters, 1)
+                if k >= ntasks1:
+                    break
+                st = 2 * k + 1
+                a, b = strips[st, 0], strips[st, 1]
+                pair_rows(a, b, 0, n, row_start, pi, pj, shift, shear, flags, onsets, slip,
+                          work, pc, x, v, omega, radius, law, kn, kt, gamman, gammat, xmu,
+                          limit_damping, dt, MODE_STEP, rec, ft)
+                if st == nstrips - 1 and wrap_start >= 0:
+                    pair_rows(strips[0, 0], strips[0, 1], wrap_start, n, row_start, pi, pj,
+                              shift, shear, flags, onsets, slip, work, pc, x, v, omega,
+                              radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt,
+                              MODE_STEP, rec, ft)
+            barrier(sync, nthreads, counters, 0)
+            if s == nsteps - 1:
+                if t == 0:
+                    result[0] = nsteps
+                    result[1] = 0
+                break
+            while True:  # kick, kick, drift
+                k = grab(counters, 2)
+                if k >= nstrips:
+                    break
+                strip_d2[k] = kick_kick_drift(strips[k, 0], strips[k, 1], dt, damping, x, v,
+                                              omega, ft, dtfm, dtfi, wall, x_build)
+            barrier(sync, nthreads, counters, 1)
+            worst = 0.0
+            for k in range(nstrips):
+                worst = max(worst, strip_d2[k])
+            if worst > half_skin_sq:
+                if t == 0:
+                    result[0] = s + 1
+                    result[1] = 1
+                break

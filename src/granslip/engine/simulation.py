@@ -24,7 +24,13 @@ from granslip.engine.contact import (
     pair_constants,
     pair_forces,
 )
-from granslip.engine.integrate import Damping, post_force, run_verlet
+from granslip.engine.integrate import (
+    Damping,
+    final_integrate,
+    initial_integrate,
+    post_force,
+    run_verlet,
+)
 from granslip.engine.state import State
 
 
@@ -68,15 +74,11 @@ class Simulation:
         self.dynamics_seconds = 0.0  # wall time inside the compiled timestep loops
         self.neighbor_builds = 0
         self._ready = False
-        self._buf = np.zeros((0, 0, 3))
 
     # -- set-up -----------------------------------------------------------------------------
     def rebuild(self) -> None:
         neighbor.rebuild(self.state, self.skin)
         self.neighbor_builds += 1
-        n = self.state.n
-        if self.threads > 1 and self._buf.shape[:2] != (self.threads, n):
-            self._buf = np.zeros((self.threads, n, 3))
 
     def setup(self) -> None:
         """Build the neighbor list and evaluate forces without advancing the history.
@@ -96,15 +98,17 @@ class Simulation:
         s = self.state
         if len(s.contacts.row_start) != s.n + 1:
             raise ValueError("resume: the state has no neighbor list; call setup() instead")
-        if self.threads > 1 and self._buf.shape[:2] != (self.threads, s.n):
-            self._buf = np.zeros((self.threads, s.n, 3))
         self._ready = True
 
-    def use_threads(self) -> None:
-        """Set numba's thread count for the kernels. This also starts numba's threading
-        layer, which compiled code loaded from the cache needs before its first call (the
-        force kernel contains a parallel region, even when it runs serially)."""
-        numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+    def use_threads(self) -> int:
+        """Set numba's thread count for the kernels and return it. This also starts numba's
+        threading layer, which compiled code loaded from the cache needs before its first
+        call (the timestep loop is a parallel region, even when it runs on one thread). The
+        region needs as many threads running at once as it is given, so never more than
+        numba has."""
+        threads = min(self.threads, numba.config.NUMBA_NUM_THREADS)
+        numba.set_num_threads(threads)
+        return threads
 
     @property
     def viscous(self) -> float:
@@ -116,34 +120,64 @@ class Simulation:
 
     # -- dynamics ---------------------------------------------------------------------------
     def run(self, nsteps: int) -> None:
-        """Advance ``nsteps`` timesteps."""
+        """Advance ``nsteps`` timesteps (`integrate.run_verlet`: one parallel region of
+        ``threads`` for all of them, left only for a neighbor rebuild)."""
         if not self._ready:
             self.setup()
         s = self.state
         law = self.law.kernel_args()
-        nchunk = self.threads
-        self.use_threads()
+        threads = self.use_threads()
         half_skin_sq = (0.5 * self.skin) ** 2
         damping = self.damping.array()
         left = int(nsteps)
-        resume = False
         t0 = time.perf_counter()
+        if left > 0 and initial_integrate(self.dt, s.x, s.v, s.omega, s.force_torque, s.mass,
+                                          s.moment, s.wall, s.x_build) > half_skin_sq:
+            self.rebuild()
+        sync = np.zeros(2, np.int64)
+        result = np.zeros(2, np.int64)
         while left > 0:
             c = s.contacts
-            done, resume = run_verlet(
-                left, resume, self.dt, damping, half_skin_sq, s.x, s.v, s.omega,
-                s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.i, c.j,
-                c.shift, c.shear, c.flags, c.onsets, c.slip, c.work, *self.pair_constants(), *law,
-                nchunk,
-                self._buf, EMPTY_REC)
+            strips, wrap_start = self.strips()
+            s.force_torque[:] = 0.0
+            counters = np.zeros(3, np.int64)
+            run_verlet(threads, left, self.dt, damping, half_skin_sq, s.x, s.v, s.omega,
+                       s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.i,
+                       c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
+                       self.pair_constants(), *law, c.row_start, strips, wrap_start,
+                       EMPTY_REC, sync, counters, np.zeros(len(strips)), result)
+            done = int(result[0])
             self.force_evaluations += done
             s.step += done
             left -= done
-            if resume:  # the next step has drifted; rebuild before its force evaluation
+            if result[1]:  # the next step has drifted; rebuild before its force evaluation
                 self.rebuild()
+        final_integrate(self.dt, damping, s.v, s.omega, s.force_torque, s.mass, s.moment,
+                        s.wall)
         self.dynamics_seconds += time.perf_counter() - t0
         s.time += nsteps * self.dt
 
+    def strips(self) -> tuple[np.ndarray, int]:
+        """The threaded kernel's decomposition of the current neighbor list: strips of whole
+        rows of cells, as particle index ranges (S, 2), and where the pairs across a periodic
+        y boundary begin (the last strip's first particle; -1 without). A strip's pairs
+        reach only the next row of cells, so their count is even where y is periodic (the
+        wrap pairs go with the last, odd, strip); a packing of fewer than 4 rows is one
+        strip."""
+        c = self.state.contacts
+        if getattr(self, "_strips_of", None) is c:
+            return self._strips
+        bands = np.asarray(c.band_start, np.int64)
+        periodic = self.state.box.periodic[1]
+        edges = bands
+        if len(edges) - 1 < 4:
+            edges = np.array([0, self.state.n], np.int64)
+        elif periodic and (len(edges) - 1) % 2:
+            edges = np.delete(edges, -2)  # the last two rows become one strip
+        strips = np.ascontiguousarray(np.column_stack([edges[:-1], edges[1:]]))
+        wrap = int(strips[-1, 0]) if periodic and len(strips) > 1 else -1
+        self._strips_of, self._strips = c, (strips, wrap)
+        return self._strips
     def displace(self, du: np.ndarray, dtheta: np.ndarray | None = None) -> None:
         """Move every particle by ``du`` (N, 2; walls too) and turn it by ``dtheta`` (N,), as
         if the motion had been integrated: each touching contact's shear spring is loaded by
@@ -167,10 +201,11 @@ class Simulation:
         self._evaluate(MODE_SETUP, EMPTY_REC, s.force_torque)
         post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall)
 
-    def pair_constants(self) -> tuple[np.ndarray, np.ndarray]:
-        """Effective mass and radius of each listed pair (`contact.pair_constants`), from the
-        particles as they are now: computed per call (O(pairs), far below the cost of the
-        steps it serves), so a caller may change masses or radii between runs."""
+    def pair_constants(self) -> np.ndarray:
+        """Effective mass, effective radius and contact distance of each listed pair
+        (`contact.pair_constants`), from the particles as they are now: computed per call
+        (O(pairs), far below the cost of the steps it serves), so a caller may change masses
+        or radii between runs."""
         s = self.state
         c = s.contacts
         return pair_constants(c.i, c.j, s.radius, s.mass, s.wall, self.wall_takes_free_mass)
@@ -179,9 +214,9 @@ class Simulation:
         s = self.state
         c = s.contacts
         self.use_threads()
-        pair_forces(self.threads, self._buf, c.i, c.j, c.shift, c.shear, c.flags, c.onsets,
-                    c.slip, c.work, *self.pair_constants(), s.x, s.v, s.omega, s.radius,
-                    *self.law.kernel_args(), self.dt, mode, rec, out)
+        pair_forces(c.i, c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
+                    self.pair_constants(), s.x, s.v, s.omega, s.radius, *self.law.kernel_args(),
+                    self.dt, mode, rec, out, c.row_start)
 
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:
         """Per pair (signed normal force, tangential force vector) and per particle contact

@@ -79,6 +79,9 @@ class ContactHistory:
     row_start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
     slip: np.ndarray = field(default_factory=lambda: np.zeros(0))
     work: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # where each row of cells begins in particle order (particles are sorted by cell at a
+    # build): what the threaded kernel cuts into strips
+    band_start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
 
     def __len__(self) -> int:
         return len(self.i)
@@ -201,6 +204,7 @@ class State:
         c = self.contacts
         out.update(c_i=c.i, c_j=c.j, c_shift=c.shift, c_shear=c.shear, c_flags=c.flags,
                    c_onsets=c.onsets, c_row_start=c.row_start, c_slip=c.slip, c_work=c.work,
+                   c_band_start=c.band_start,
                    box_lo=self.box.lo, box_hi=self.box.hi,
                    box_periodic=np.array(self.box.periodic),
                    lost_keys=self.lost.keys, lost_slipped=self.lost.slipped,
@@ -223,7 +227,9 @@ class State:
                                     np.array(a["c_flags"]), np.array(a["c_onsets"]),
                                     np.array(a["c_row_start"]),
                                     np.array(a.get("c_slip", np.zeros(npair))),
-                                    np.array(a.get("c_work", np.zeros(npair))))
+                                    np.array(a.get("c_work", np.zeros(npair))),
+                                    np.array(a.get("c_band_start",
+                                                   np.array([0, len(a["x"])], np.int64))))
         s.step, s.lost_onsets = (int(c) for c in a["counters"])
         if "lost_keys" in a:
             s.lost = LostPairs(np.array(a["lost_keys"]), np.array(a["lost_slipped"]),
