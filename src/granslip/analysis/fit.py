@@ -10,7 +10,7 @@ so x = 2/3 (Hertz) and 1 (Hooke), and :math:`A \approx N (P_{\max}/P_0)^x`.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import curve_fit
+from scipy.optimize import curve_fit, minimize_scalar
 
 
 def model(p, a, x, p_max):
@@ -41,6 +41,25 @@ class PowerLawFit:
         self.window = window
         self.bootstrap = bootstrap
         self.seed = seed
+
+    def _fit_profile(self, p, y) -> tuple[float, float]:
+        """Least squares by profiling: for a given x the best A is linear,
+        A = sum(y b) / sum(b^2) with b = 1 - (P/Pmax)^x, so only x is searched (bounded, as
+        `_fit`). The same minimum as `_fit` at a fraction of its cost: what the bootstrap
+        uses."""
+        u = p / self.p_max
+
+        def cost(x):
+            b = 1.0 - u**x
+            bb = float(np.dot(b, b))
+            a = float(np.dot(b, y)) / bb if bb > 0 else 0.0
+            return float(np.sum((y - a * b) ** 2)), a
+
+        res = minimize_scalar(lambda lx: cost(np.exp(lx))[0],
+                              bounds=(np.log(1e-3), np.log(20.0)), method="bounded",
+                              options={"xatol": 1e-6})
+        x = float(np.exp(res.x))
+        return max(cost(x)[1], 0.0), x
 
     def _fit(self, p, y, sigma=None):
         p_max = self.p_max
@@ -83,11 +102,7 @@ class PowerLawFit:
             samples = []
             for _ in range(self.bootstrap):
                 pick = rng.integers(0, len(per_leg), len(per_leg))
-                try:
-                    popt_b, _ = self._fit(self.p, per_leg[pick].mean(axis=0)[sel])
-                except RuntimeError:
-                    continue
-                samples.append(popt_b)
+                samples.append(self._fit_profile(self.p, per_leg[pick].mean(axis=0)[sel]))
             if samples:
                 s = np.array(samples)
                 self.a_boot_ci = tuple(float(v) for v in np.percentile(s[:, 0], [2.5, 97.5]))

@@ -110,15 +110,11 @@ def bootstrap(legs: list[dict], stat, samples: int = 200, seed: int = 0):
 
 def exponents(legs: list[dict], x: float, measure: str = "contacts",
               samples: int = 200) -> dict:
-    """psi (mean over legs), gamma of ``measure``, and the check x = 1/psi + gamma."""
+    """psi (mean over legs: fitted once per leg, the legs' values resampled), gamma of
+    ``measure``, and the check x = 1/psi + gamma."""
     psi_legs = [pressure_exponent(leg) for leg in legs]
-
-    def mean_psi(sub):
-        vals = [pressure_exponent(leg) for leg in sub]
-        vals = [v for v in vals if np.isfinite(v)]
-        return float(np.mean(vals)) if vals else float("nan")
-
-    psi, psi_ci = bootstrap(legs, mean_psi, samples)
+    finite = np.array([v for v in psi_legs if np.isfinite(v)])
+    psi, psi_ci = mean_interval(finite, samples) if len(finite) else (float("nan"), None)
     gamma, gamma_ci = bootstrap(legs, lambda sub: rate_exponent(strain_rates(sub, measure)),
                                 samples)
     return {"psi": psi, "psi_ci95_bootstrap": psi_ci, "psi_per_leg": psi_legs,
@@ -133,3 +129,100 @@ def slipped_fraction_in_window(legs: list[dict], window=WINDOW) -> float:
             if "slipped_fraction" in leg]
     vals = [v for v in vals if len(v)]
     return float(max(v.max() for v in vals)) if vals else float("nan")
+
+
+# -- the convergence study over a sweep ---------------------------------------------------------
+
+MEASURES = ("contacts", "onsets", "new", "moved", "repeated", "slip_distance", "friction_work")
+
+
+def leg_totals(legs: list[dict], measure: str, u: float | None = None) -> np.ndarray:
+    """Per leg, the measure summed from Pmax down to P = u Pmax (the end of the leg when u
+    is None)."""
+    out = []
+    for leg in legs:
+        values = leg["measures"][measure]
+        if u is None:
+            out.append(float(values.sum()))
+        else:
+            out.append(float(values[leg["pressure"] >= u * leg["p_max"]].sum()))
+    return np.array(out)
+
+
+def mean_interval(values: np.ndarray, samples: int = 1000, seed: int = 0):
+    """Mean over legs and its 95 % bootstrap interval (None with fewer than 2 legs)."""
+    mean = float(np.mean(values))
+    if len(values) < 2:
+        return mean, None
+    rng = np.random.default_rng(seed)
+    boots = values[rng.integers(0, len(values), (samples, len(values)))].mean(axis=1)
+    return mean, [float(v) for v in np.percentile(boots, [2.5, 97.5])]
+
+
+def separation(a, b) -> float | None:
+    """|a - b| in units of their combined half-width ((mean, interval) pairs): below 1 the
+    two are indistinguishable at 95 %."""
+    (ma, ia), (mb, ib) = a, b
+    if ia is None or ib is None:
+        return None
+    half = np.hypot(0.5 * (ia[1] - ia[0]), 0.5 * (ib[1] - ib[0]))
+    return float(abs(ma - mb) / half) if half > 0 else None
+
+
+def step_scaling(etas, values) -> float | None:
+    """The exponent beta of value ~ eta^beta over the points (least squares of the logs):
+    0 for a measure that has a limit, -1 for one that counts steps."""
+    etas, values = np.asarray(etas, float), np.asarray(values, float)
+    ok = (etas > 0) & (values > 0)
+    if ok.sum() < 2:
+        return None
+    return float(np.polyfit(np.log(etas[ok]), np.log(values[ok]), 1)[0])
+
+
+def rate_per_ln_overlap(legs: list[dict], measure: str, bins: int = 10):
+    """The measure per unit of ln(overlap) lost, against P: per step, the measure over the
+    step's relative overlap change, averaged in logarithmic bins of P (over all legs)."""
+    p = np.concatenate([leg["pressure"] for leg in legs])
+    rate = np.concatenate([leg["measures"][measure] / np.maximum(leg["overlap_change"], 1e-12)
+                           for leg in legs])
+    ok = (p > 0) & np.isfinite(rate) & (np.concatenate([leg["overlap_change"]
+                                                         for leg in legs]) > 0)
+    if ok.sum() < 3:
+        return np.zeros(0), np.zeros(0)
+    edges = np.geomspace(p[ok].min(), p[ok].max() * (1 + 1e-12), bins + 1)
+    idx = np.digitize(p[ok], edges) - 1
+    centres = np.sqrt(edges[1:] * edges[:-1])
+    means = np.array([rate[ok][idx == b].mean() if np.any(idx == b) else np.nan
+                      for b in range(bins)])
+    keep = np.isfinite(means)
+    return centres[keep], means[keep]
+
+
+def with_measure(legs: list[dict], measure: str) -> list[dict]:
+    """The legs with ``measure`` as their slips (cumulative recomputed)."""
+    out = []
+    for leg in legs:
+        s = leg["measures"][measure]
+        out.append({**leg, "slips": s, "cumulative": np.cumsum(s)})
+    return out
+
+
+def measure_fit(legs: list[dict], measure: str, bootstrap: int = 200) -> dict:
+    """x of the cumulative ``measure`` (N_s = A [1 - (P/Pmax)^x]) with its bootstrap
+    interval, and gamma of its rate per unit strain."""
+    from granslip.analysis.fit import PowerLawFit
+    from granslip.analysis.slips import SlipCurve
+
+    mlegs = with_measure(legs, measure)
+    curve = SlipCurve().compute(mlegs)
+    if not np.any(curve.ns > 0):
+        return {"x": None, "x_ci95_bootstrap": None}
+    fit = PowerLawFit(bootstrap=bootstrap).compute(curve.pressure, curve.ns, curve.p_max,
+                                                   per_leg=curve.per_leg)
+    gamma, gamma_ci = bootstrap_stat(mlegs, measure, bootstrap)
+    return {"x": fit.x, "x_ci95_bootstrap": fit.x_boot_ci, "A_of_N_s": fit.a,
+            "gamma": gamma, "gamma_ci95_bootstrap": gamma_ci}
+
+
+def bootstrap_stat(legs, measure, samples):
+    return bootstrap(legs, lambda sub: rate_exponent(strain_rates(sub, measure)), samples)

@@ -15,13 +15,20 @@ from __future__ import annotations
 
 import numpy as np
 
+MAX_FIT_POINTS = 20_000  # a random subset of this many for fits over more points
+
 
 def power_fit(xv, yv, bootstrap: int = 500, seed: int = 0) -> dict:
     """Least squares of log y on log x: slope, prefactor, 95% intervals (covariance and
-    bootstrap over points)."""
+    bootstrap over points). Over more than MAX_FIT_POINTS points (the clusters of a long
+    study) a fixed random subset of that many is fitted: the slope's interval is then
+    already far below the scatter of the points."""
     xv, yv = np.asarray(xv, float), np.asarray(yv, float)
     ok = (xv > 0) & (yv > 0)
     lx, ly = np.log(xv[ok]), np.log(yv[ok])
+    if len(lx) > MAX_FIT_POINTS:
+        keep = np.random.default_rng(seed).choice(len(lx), MAX_FIT_POINTS, replace=False)
+        lx, ly = lx[keep], ly[keep]
     if len(lx) < 2 or np.ptp(lx) == 0:
         return {"slope": float("nan"), "points": int(len(lx))}
     if len(lx) > 2:

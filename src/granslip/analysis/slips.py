@@ -20,7 +20,7 @@ COUNT_COLUMNS = {"contacts": "slips_contacts", "onsets": "slips_onsets",
                  "new": "slips_new", "moved": "slips_moved"}
 # every slip measure of a step, by name (`granslip.config.Slips`): the counts and the two
 # continuous measures
-MEASURE_COLUMNS = {**COUNT_COLUMNS, "slip_distance": "slip_distance",
+MEASURE_COLUMNS = {**COUNT_COLUMNS, "repeated": "slips_repeated", "slip_distance": "slip_distance",
                    "friction_work": "friction_work"}
 
 

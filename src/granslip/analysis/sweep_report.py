@@ -123,8 +123,8 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
         sel = [(a.cfg.contact.xmu, a.fit.x, a.fit.x_boot_ci) for _, a, _ in points
                if a.cfg.contact.model == model]
         mu, x, ci = zip(*sel)
-        err = np.array([[xx - c[0], c[1] - xx] if c is not None else [0, 0]
-                        for xx, c in zip(x, ci)]).T
+        err = np.array([[max(xx - c[0], 0.0), max(c[1] - xx, 0.0)] if c is not None
+                        else [0, 0] for xx, c in zip(x, ci)]).T
         ax.errorbar(mu, x, yerr=err, fmt="o", label=model)
         ax.axhline(theory_exponent(1.5 if model == "hertz" else 1.0), ls="--", color="0.5")
         st = [(a.cfg.protocol.decompress_strain_step, a.fit.x) for _, a, _ in points
@@ -184,8 +184,10 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
         c = np.array(h["counts"], float)
         ok = c > 0
         a1.loglog(np.sqrt(e[1:] * e[:-1])[ok], (c / np.diff(e))[ok], "o-", ms=3, label=name)
-        big = (cl["size"] >= 3) & (cl["rg"] > 0)
-        a2.loglog(cl["rg"][big], cl["size"][big], ".", ms=2, alpha=0.4)
+        big = np.flatnonzero((cl["size"] >= 3) & (cl["rg"] > 0))
+        if len(big) > 20_000:  # a random subset: the picture, not the fit (power_fit)
+            big = np.random.default_rng(0).choice(big, 20_000, replace=False)
+        a2.loglog(cl["rg"][big], cl["size"][big], ".", ms=2, alpha=0.4, rasterized=True)
         if "xi" in av:
             a3.loglog(av["xi_pressure"], av["xi"], "o-", ms=3,
                       label=f"{name}: zeta = {av['zeta']['zeta']:.2f}")
@@ -205,6 +207,11 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
     _legend(a3, 6)
     fig.tight_layout()
     figs["avalanches"] = fig
+
+    study = _quasistatic_study(points)
+    if study:
+        results["quasistatic"] = study["results"]
+        figs.update(study["figures"])
 
     pngs = {}
     for name, f in figs.items():
@@ -239,9 +246,161 @@ img{{max-width:100%}}pre{{background:#f4f4f4;padding:1em;font-size:75%;overflow:
 <th>x</th><th>x 95% (bootstrap)</th><th>x theory</th><th>A (of N_s/C)</th></tr>{table}</table>
 <h2>Scaling fits</h2><pre>{summary}</pre>
 <h2>Avalanches (d_s: theory 1; zeta: theory nu/psi)</h2><pre>{aval}</pre>
+{study["html"] if study else ""}
 {imgs}</body></html>
 """)
     return out / "report.html"
+
+
+def _quasistatic_study(points) -> dict | None:
+    """The quasistatic-limit study: points that differ in the decompression step only,
+    grouped by law, N, damping and stepper; every step fraction of a group on one figure,
+    and the convergence of each slip measure as the step shrinks."""
+    from granslip.analysis import figures as fg
+    from granslip.analysis import quasistatic as qs
+
+    if not any(a.cfg.protocol.decompress_step != "strain" for _, a, _ in points):
+        return None
+
+    def key(a):
+        c = a.cfg
+        return (c.contact.model, c.system.n, c.relax.viscous, c.protocol.stepper)
+
+    def eta(a):
+        if a.cfg.protocol.decompress_step == "overlap":
+            return a.cfg.protocol.step_fraction
+        changes = np.concatenate([leg["overlap_change"] for leg in a.legs])
+        return float(np.median(changes[changes > 0]))  # the uniform step's own
+
+    results, figs, parts = [], {}, []
+    for gk, grp in sorted(_groups(points, key).items(), key=lambda kv: str(kv[0])):
+        grp = sorted(grp, key=lambda item: -eta(item[1]))
+        rows = []
+        fig, axes = fg.figure(8, 4.6, 3.6)
+        cmap = plt.get_cmap("viridis")
+        for k, (name, a, _) in enumerate(grp):
+            legs = a.legs
+            e = eta(a)
+            uniform = a.cfg.protocol.decompress_step == "strain"
+            label = f"uniform ({e:.2g})" if uniform else f"eta = {e:g}"
+            colour = "tab:red" if uniform else cmap(k / max(len(grp) - 1, 1))
+            fg.draw_slipped_fraction(axes[0], legs, label=label, color=colour)
+            axes[1].plot(a.curve.pressure, a.curve.ns, color=colour, label=label)
+            for ax, measure in zip(axes[2:], ("contacts", "new", "moved", "repeated",
+                                              "slip_distance", "friction_work")):
+                pc, rate = qs.rate_per_ln_overlap(legs, measure)
+                ax.plot(pc, rate, "o-", ms=3, color=colour, label=label)
+                ax.set_title(f"{measure} per unit ln(overlap)", fontsize=9)
+            row = {"point": name, "eta": e, "uniform": uniform, "legs": len(legs),
+                   "steps_per_leg": float(np.mean([leg["steps"] for leg in legs])),
+                   "slipped_fraction_median": float(np.median(np.concatenate(
+                       [leg["slipped_fraction"][qs._in_window(leg, qs.WINDOW)]
+                        for leg in legs]))),
+                   "slipped_fraction_max": qs.slipped_fraction_in_window(legs),
+                   "cpu_seconds": float(sum(np.sum(t["wall_time"]) for t in a.tables)),
+                   "psi": a.exponents["psi"], "psi_ci95": a.exponents["psi_ci95_bootstrap"],
+                   "measures": {}}
+            for measure in qs.MEASURES:
+                half = qs.mean_interval(qs.leg_totals(legs, measure, 0.5))
+                end = qs.mean_interval(qs.leg_totals(legs, measure))
+                row["measures"][measure] = {"N_s_half": half, "N_s_end": end,
+                                            **qs.measure_fit(legs, measure, 100)}
+            rows.append(row)
+        for ax in axes[1:]:
+            fg.log_axis(ax, "xy" if ax is not axes[1] else "x")
+        axes[1].set_xlabel("pressure $P$")
+        axes[1].set_ylabel(r"$\mathcal{N}_s$ (contacts)")
+        for ax in axes[2:]:
+            ax.set_xlabel("pressure $P$")
+        _legend(axes[0], 6)
+        fig.suptitle(f"{gk[0]}, N = {gk[1]}, viscous = {gk[2]}, {gk[3]} stepper", fontsize=10)
+        fig.tight_layout()
+        fname = f"quasistatic_{gk[0]}_{gk[1]}_{gk[2]}_{gk[3]}"
+        figs[fname] = fig
+        steps = [r for r in rows if not r["uniform"]]
+        summary = {"group": list(gk), "rows": rows, "convergence": {}}
+        if len(steps) >= 2:
+            small, smaller = steps[-2], steps[-1]
+            for measure in qs.MEASURES:
+                ms, mt = small["measures"][measure], smaller["measures"][measure]
+                summary["convergence"][measure] = {
+                    "etas": [small["eta"], smaller["eta"]],
+                    "separation_half": qs.separation(ms["N_s_half"], mt["N_s_half"]),
+                    "separation_end": qs.separation(ms["N_s_end"], mt["N_s_end"]),
+                    "beta_end": qs.step_scaling([r["eta"] for r in steps],
+                                                [r["measures"][measure]["N_s_end"][0]
+                                                 for r in steps]),
+                }
+        results.append(summary)
+        parts.append(_study_html(summary))
+    html_text = ("<h2>The quasistatic limit</h2><p>Per point: legs, steps per leg, the slipped "
+                 "fraction per step for 0.05 &lt; P/Pmax &lt; 0.9 (median, max), N_s of each "
+                 "measure at P/Pmax = 0.5 and at the end with 95 % bootstrap intervals over "
+                 "legs, x of N_s(P), psi and gamma (x = 1/psi + gamma), CPU time. "
+                 "Convergence: the two smallest step fractions' N_s in units of their "
+                 "combined interval half-width (below 1: the same at 95 %), and beta of "
+                 "N_s(end) ~ eta^beta over the step fractions (0: a limit; -1: the measure "
+                 "counts steps).</p>" + "".join(parts))
+    return {"results": results, "figures": figs, "html": html_text}
+
+
+def _study_html(summary) -> str:
+    def ci(v):
+        return "n/a" if v is None else f"[{v[0]:.4g}, {v[1]:.4g}]"
+
+    head = ("<tr><th>point</th><th>eta</th><th>legs</th><th>steps/leg</th>"
+            "<th>slipped frac (med, max)</th><th>N_s(0.5)</th><th>N_s(end)</th><th>x</th>"
+            "<th>psi</th><th>gamma</th><th>CPU s</th></tr>")
+    body = ""
+    for r in summary["rows"]:
+        m = r["measures"]["contacts"]
+        body += (f"<tr><td>{html.escape(r['point'])}</td><td>{r['eta']:.3g}</td>"
+                 f"<td>{r['legs']}</td><td>{r['steps_per_leg']:.0f}</td>"
+                 f"<td>{r['slipped_fraction_median']:.3f}, {r['slipped_fraction_max']:.3f}</td>"
+                 f"<td>{m['N_s_half'][0]:.4g} {ci(m['N_s_half'][1])}</td>"
+                 f"<td>{m['N_s_end'][0]:.4g} {ci(m['N_s_end'][1])}</td>"
+                 f"<td>{_num(m['x'])} {ci(m['x_ci95_bootstrap'])}</td>"
+                 f"<td>{_num(r['psi'])} {ci(r['psi_ci95'])}</td>"
+                 f"<td>{_num(m['gamma'])} {ci(m['gamma_ci95_bootstrap'])}</td>"
+                 f"<td>{r['cpu_seconds']:.0f}</td></tr>")
+    conv = "".join(
+        f"<tr><td>{k}</td><td>{v['etas']}</td><td>{_num(v['separation_half'])}</td>"
+        f"<td>{_num(v['separation_end'])}</td><td>{_num(v['beta_end'])}</td></tr>"
+        for k, v in summary["convergence"].items())
+    g = summary["group"]
+    return (f"<h3>{html.escape(str(g[0]))}, N = {g[1]}, viscous = {g[2]}, {g[3]} "
+            f"stepper</h3><table>{head}{body}</table><table><tr><th>measure</th>"
+            f"<th>two smallest eta</th><th>separation at 0.5</th><th>at the end</th>"
+            f"<th>beta</th></tr>{conv}</table><p>{html.escape(_verdict(summary))}</p>")
+
+
+def _verdict(summary) -> str:
+    """What the convergence table says, in words."""
+    conv = summary["convergence"]
+    if not conv:
+        return "Fewer than two step fractions: no convergence to judge."
+    steps = [r for r in summary["rows"] if not r["uniform"]]
+    last = steps[-1]["measures"]
+    repeated = last["repeated"]["N_s_end"][0] / max(last["contacts"]["N_s_end"][0], 1e-300)
+    limit = [m for m, v in conv.items() if v["separation_end"] is not None
+             and v["separation_end"] < 2 and v["beta_end"] is not None
+             and abs(v["beta_end"]) < 0.2]
+    grows = [f"{m} (eta^{v['beta_end']:.2f})" for m, v in conv.items()
+             if v["beta_end"] is not None and v["beta_end"] < -0.5]
+    text = []
+    if limit:
+        text.append("Converged as eta -> 0 (the two smallest step fractions within 2 "
+                    "half-widths, |beta| < 0.2): " + ", ".join(limit) + ".")
+    if grows:
+        text.append("No limit: " + ", ".join(grows) + " keep growing as the step shrinks, "
+                    f"nearly as 1/eta; {100 * repeated:.0f} % of the contacts that slipped in "
+                    "a step at the smallest eta had slipped in the step before, so these "
+                    "counts count sliding that continues from step to step, not new events.")
+    return " ".join(text) or "No measure converged and none grows as 1/eta."
+
+
+def _num(v) -> str:
+    return "n/a" if v is None or (isinstance(v, float) and not np.isfinite(v)) else f"{v:.3g}"
 
 
 def _legend(ax, fontsize) -> None:

@@ -4,9 +4,12 @@ and a barrier that waits politely.
 Each thread of the region grabs tasks (strips of the packing) from an atomic counter, so a
 thread that another process delays just takes fewer of them, and meets the others at a
 barrier between the phases of a timestep. The barrier spins only briefly, then yields its
-core (``sched_yield``): when a core is busy with another process, a spinning thread would
-otherwise steal the time its partner needs, which is how spin-waiting OpenMP barriers
-become tens of times slower on a loaded machine. The intrinsics are LLVM's atomic
+core (``sched_yield``), so that a waiting thread never holds a core that its partner needs.
+That is not enough on a machine where another process holds a core: the scheduler then
+time-slices three threads on two cores, and whichever thread holds the last task of a
+phase keeps the others waiting a slice (measured: two threads then take twice one thread's
+time). `granslip.engine.simulation.Simulation` therefore chooses its thread count by the
+speed it measures (results do not depend on it). The intrinsics are LLVM's atomic
 instructions (sequentially consistent read-modify-write, acquire loads).
 """
 
@@ -18,7 +21,7 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-SPINS = 2000  # barrier polls before a thread yields its core
+SPINS = 2000  # barrier polls (about a microsecond) before a waiting thread yields its core
 
 
 @intrinsic

@@ -34,6 +34,37 @@ from granslip.engine.integrate import (
 from granslip.engine.state import State
 
 
+class ThreadChooser:
+    """Which thread count the next run uses: the faster per timestep, lately, of one thread
+    and ``threads`` (exponential averages of the measured time per timestep), with the
+    other count tried again every ``probe_every`` runs, so that a core that another process
+    took, or gave back, is noticed. Results are the same for every count."""
+
+    def __init__(self, threads: int, probe_every: int = 20, weight: float = 0.3):
+        self.counts = (1, threads) if threads > 1 else (1,)
+        self.seconds = {}
+        self.calls = 0
+        self.probe_every = probe_every
+        self.weight = weight
+
+    def choose(self) -> int:
+        if len(self.counts) == 1:
+            return 1
+        self.calls += 1
+        unknown = [n for n in self.counts if n not in self.seconds]
+        if unknown:
+            return unknown[-1]
+        best = min(self.counts, key=self.seconds.__getitem__)
+        if self.calls % self.probe_every == 0:
+            return next(n for n in self.counts if n != best)
+        return best
+
+    def record(self, threads: int, seconds_per_step: float) -> None:
+        old = self.seconds.get(threads)
+        self.seconds[threads] = seconds_per_step if old is None else (
+            (1 - self.weight) * old + self.weight * seconds_per_step)
+
+
 class Simulation:
     """Damped (or undamped) velocity-Verlet dynamics of a 2D frictional packing.
 
@@ -46,8 +77,10 @@ class Simulation:
     viscous : global viscous damping coefficient gamma_v (``fix viscous``): F -= gamma_v v.
     damping : all post-force damping (`Damping`: viscous, rotational, Cundall); ``viscous``
         is a shortcut for ``Damping(viscous=...)``.
-    threads : threads of the force loop (results agree to round-off across thread counts and
-        are bit-identical for a fixed count).
+    threads : threads of the timestep loop, at most (results are bit-identical for any
+        count). With more than one, each `run` is timed and the next one uses the count
+        that has been faster lately, one thread or all (`ThreadChooser`): on a machine where
+        another process holds a core, more threads are slower than one.
     wall_takes_free_mass : the effective mass of a contact with a wall particle is the free
         particle's mass (LAMMPS' rule for a ``fix freeze`` group; the default, as walls are
         immovable); False uses both masses, as LAMMPS does for a group that is only left out
@@ -69,6 +102,7 @@ class Simulation:
         self.skin = float(skin)
         self.damping = damping if damping is not None else Damping(viscous=float(viscous))
         self.threads = max(1, int(threads))
+        self.chooser = ThreadChooser(self.threads)
         self.wall_takes_free_mass = bool(wall_takes_free_mass)
         self.force_evaluations = 0
         self.dynamics_seconds = 0.0  # wall time inside the compiled timestep loops
@@ -100,13 +134,13 @@ class Simulation:
             raise ValueError("resume: the state has no neighbor list; call setup() instead")
         self._ready = True
 
-    def use_threads(self) -> int:
-        """Set numba's thread count for the kernels and return it. This also starts numba's
-        threading layer, which compiled code loaded from the cache needs before its first
-        call (the timestep loop is a parallel region, even when it runs on one thread). The
-        region needs as many threads running at once as it is given, so never more than
-        numba has."""
-        threads = min(self.threads, numba.config.NUMBA_NUM_THREADS)
+    def use_threads(self, threads: int | None = None) -> int:
+        """Set numba's thread count for the kernels (default: ``threads``) and return it.
+        This also starts numba's threading layer, which compiled code loaded from the cache
+        needs before its first call (the timestep loop is a parallel region, even when it
+        runs on one thread). The region needs as many threads running at once as it is
+        given, so never more than numba has."""
+        threads = min(threads or self.threads, numba.config.NUMBA_NUM_THREADS)
         numba.set_num_threads(threads)
         return threads
 
@@ -126,7 +160,7 @@ class Simulation:
             self.setup()
         s = self.state
         law = self.law.kernel_args()
-        threads = self.use_threads()
+        threads = self.use_threads(self.chooser.choose())
         half_skin_sq = (0.5 * self.skin) ** 2
         damping = self.damping.array()
         left = int(nsteps)
@@ -154,7 +188,9 @@ class Simulation:
                 self.rebuild()
         final_integrate(self.dt, damping, s.v, s.omega, s.force_torque, s.mass, s.moment,
                         s.wall)
-        self.dynamics_seconds += time.perf_counter() - t0
+        elapsed = time.perf_counter() - t0
+        self.chooser.record(threads, elapsed / max(int(nsteps), 1))
+        self.dynamics_seconds += elapsed
         s.time += nsteps * self.dt
 
     def strips(self) -> tuple[np.ndarray, int]:

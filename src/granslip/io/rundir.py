@@ -142,18 +142,24 @@ def _fmt(v):
 
 
 def read_table(path) -> dict[str, np.ndarray]:
-    """Read a per-step CSV into numpy columns (numbers where they parse)."""
-    with open(path) as fh:
-        rows = list(csv.DictReader(fh))
-    if not rows:
+    """Read a per-step CSV into numpy columns: float where every value parses as a number,
+    strings otherwise (empty cells stay empty strings)."""
+    import pandas as pd
+
+    try:
+        df = pd.read_csv(path, dtype=str, keep_default_na=False)
+    except pd.errors.EmptyDataError:
+        return {}
+    if df.empty:
         return {}
     out = {}
-    for k in rows[0]:
-        vals = [r[k] for r in rows]
-        try:
-            out[k] = np.array([float(v) for v in vals])
-        except ValueError:
-            out[k] = np.array(vals)
+    for k in df.columns:
+        vals = df[k].to_numpy()
+        numbers = pd.to_numeric(df[k], errors="coerce")
+        if numbers.notna().all():
+            out[k] = numbers.to_numpy(dtype=float)
+        else:
+            out[k] = vals.astype(str)
     return out
 
 
