@@ -73,3 +73,22 @@ def tiny_ensemble(tmp_path_factory):
     with open(os.devnull, "w") as devnull:
         experiment.run(tiny(seeds=[3, 4, 5]), out, stream=devnull)
     return out
+
+
+def compressed_walled_packing(cfg, p_min, n=120, seed=5, stepper_cfg=None):
+    """A walled packing compressed in 2e-3 steps until a relaxation converges above
+    ``p_min``: (simulation, walls). ``stepper_cfg`` is the config of the compression steps
+    (default ``cfg``)."""
+    from granslip.engine import Simulation, measure
+    from granslip.protocol.packing import walled_packing
+    from granslip.protocol.steppers import RelaxStepper
+
+    st, walls = walled_packing(n, seed=seed, phi_init=0.78)
+    sim = Simulation(st, cfg.contact.law(), cfg.dt, damping=cfg.relax.damping())
+    stepper = RelaxStepper(sim, walls, stepper_cfg or cfg)
+    for _ in range(200):
+        res = stepper.advance(2e-3, None).relax
+        p = measure.pressure(measure.stress_tensor(measure.contacts(sim), walls.area))
+        if res.converged and p > p_min:
+            return sim, walls
+    raise AssertionError(f"no static packing above P = {p_min}")

@@ -4,12 +4,12 @@ stepping with tiny steps first truncates that contact."""
 
 import numpy as np
 import pytest
-from conftest import tiny
+from conftest import compressed_walled_packing, tiny
 
 from granslip.engine import Box, Simulation, State, measure
 from granslip.engine.state import SLIPPED
 from granslip.protocol.event import EventStepper, TangentSolver
-from granslip.protocol.packing import BOTTOM, TOP, Walls, walled_packing
+from granslip.protocol.packing import BOTTOM, TOP, Walls
 from granslip.protocol.quasistatic import Tolerances, relax
 from granslip.protocol.steppers import RelaxStepper
 
@@ -21,14 +21,9 @@ TIGHT = {"force_tol": 1e-11, "torque_tol": 1e-11, "ke_tol": 1e-26, "max_steps": 
 def static_packing():
     """120 disks between walls, compressed to P > 0.5 and relaxed to 1e-8."""
     cfg = tiny(protocol={"affine_shear": True, "stepper": "event"}, relax=TIGHT)
-    loose = tiny(protocol={"affine_shear": True})
-    st, walls = walled_packing(120, seed=5, phi_init=0.78)
-    sim = Simulation(st, cfg.contact.law(), cfg.dt, damping=cfg.relax.damping())
-    while True:
-        res = RelaxStepper(sim, walls, loose).advance(2e-3, None).relax
-        if res.converged and measure.pressure(measure.stress_tensor(
-                measure.contacts(sim), walls.area)) > 0.5:
-            break
+    sim, walls = compressed_walled_packing(cfg, 0.5, stepper_cfg=tiny(
+        protocol={"affine_shear": True}))
+    st = sim.state
     assert relax(sim, walls, cfg, None).converged
     st.v[:] = 0.0
     st.omega[:] = 0.0

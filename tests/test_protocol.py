@@ -172,21 +172,14 @@ def test_parallel_seeds_give_the_same_tables(tmp_path):
 
 def test_walls_carry_the_stress():
     """In static equilibrium the top wall's reaction force over the width equals syy."""
-    from granslip.engine import Simulation, measure
-    from granslip.protocol.packing import TOP, walled_packing
-    from granslip.protocol.steppers import RelaxStepper
+    from conftest import compressed_walled_packing
 
-    cfg = tiny()
-    st, walls = walled_packing(120, seed=5, phi_init=0.78)
-    sim = Simulation(st, cfg.contact.law(), cfg.dt, viscous=0.5)
-    stepper = RelaxStepper(sim, walls, cfg)
-    for _ in range(200):
-        res = stepper.advance(2e-3, None).relax
-        con = measure.contacts(sim)
-        sigma = measure.stress_tensor(con, walls.area)
-        if res.converged and sigma[1, 1] > 0.3:
-            break
-    assert res.converged
+    from granslip.engine import measure
+    from granslip.protocol.packing import TOP
+
+    sim, walls = compressed_walled_packing(tiny(), 0.3)
+    st = sim.state
+    sigma = measure.stress_tensor(measure.contacts(sim), walls.area)
     _, ft = sim.contact_forces()
     f_top = measure.wall_forces(st, ft)[TOP][1]  # the packing pushes the top wall up
     x0, x1, _, _ = walls.region

@@ -5,12 +5,11 @@ import os
 
 import numpy as np
 import pytest
-from conftest import tiny
+from conftest import compressed_walled_packing, tiny
 
-from granslip.engine import Simulation, measure
+from granslip.engine import Simulation
 from granslip.io.rundir import read_table
 from granslip.protocol import experiment
-from granslip.protocol.packing import walled_packing
 from granslip.protocol.steppers import RelaxStepper
 
 ETA = 0.05
@@ -60,16 +59,8 @@ def test_uniform_steps_do_not_hold_a_fraction(tmp_path):
 
 @pytest.fixture(scope="module")
 def static_packing():
-    cfg = tiny()
-    st, walls = walled_packing(120, seed=5, phi_init=0.78)
-    sim = Simulation(st, cfg.contact.law(), cfg.dt, viscous=0.5)
-    stepper = RelaxStepper(sim, walls, cfg)
-    for _ in range(200):
-        res = stepper.advance(2e-3, None).relax
-        if res.converged and measure.pressure(measure.stress_tensor(
-                measure.contacts(sim), walls.area)) > 0.3:
-            return st.copy(), walls.to_array()
-    raise AssertionError("no static packing above P = 0.3")
+    sim, walls = compressed_walled_packing(tiny(), 0.3)
+    return sim.state.copy(), walls.to_array()
 
 
 @pytest.mark.parametrize("tolerance", ["fixed", "step"])

@@ -75,6 +75,16 @@ class Damping:
                          self.cundall_angular])
 
 
+@nb.njit(cache=True, inline="always")
+def _drift(i, dt, x, v, x_build):
+    """x += dt v for particle i; returns its squared displacement since the last build."""
+    x[i, 0] += dt * v[i, 0]
+    x[i, 1] += dt * v[i, 1]
+    d0 = x[i, 0] - x_build[i, 0]
+    d1 = x[i, 1] - x_build[i, 1]
+    return d0 * d0 + d1 * d1
+
+
 @nb.njit(cache=True)
 def initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build):
     """Step 1; returns the largest squared displacement since the last neighbor build."""
@@ -86,13 +96,7 @@ def initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build):
             v[i, 0] += dtfm * ft[i, 0]
             v[i, 1] += dtfm * ft[i, 1]
             omega[i] += (dtf / moment[i]) * ft[i, 2]
-        x[i, 0] += dt * v[i, 0]
-        x[i, 1] += dt * v[i, 1]
-        d0 = x[i, 0] - x_build[i, 0]
-        d1 = x[i, 1] - x_build[i, 1]
-        d2 = d0 * d0 + d1 * d1
-        if d2 > maxd2:
-            maxd2 = d2
+        maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2
 
 
@@ -177,13 +181,7 @@ def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_buil
         ft[i, 0] = 0.0
         ft[i, 1] = 0.0
         ft[i, 2] = 0.0
-        x[i, 0] += dt * v[i, 0]
-        x[i, 1] += dt * v[i, 1]
-        d0 = x[i, 0] - x_build[i, 0]
-        d1 = x[i, 1] - x_build[i, 1]
-        d2 = d0 * d0 + d1 * d1
-        if d2 > maxd2:
-            maxd2 = d2
+        maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2
 
 

@@ -80,7 +80,8 @@ class Simulation:
     threads : threads of the timestep loop, at most (results are bit-identical for any
         count). With more than one, each `run` is timed and the next one uses the count
         that has been faster lately, one thread or all (`ThreadChooser`): on a machine where
-        another process holds a core, more threads are slower than one.
+        another process holds a core, more threads are slower than one. ``adaptive_threads``
+        False always uses ``threads`` (benchmarks).
     wall_takes_free_mass : the effective mass of a contact with a wall particle is the free
         particle's mass (LAMMPS' rule for a ``fix freeze`` group; the default, as walls are
         immovable); False uses both masses, as LAMMPS does for a group that is only left out
@@ -89,7 +90,7 @@ class Simulation:
 
     def __init__(self, state: State, law: ContactLaw, dt: float, *, skin: float = 0.3,
                  viscous: float = 0.0, damping: Damping | None = None, threads: int = 1,
-                 wall_takes_free_mass: bool = True):
+                 wall_takes_free_mass: bool = True, adaptive_threads: bool = True):
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt: the timestep must be a positive number, got {dt}")
         if skin <= 0:
@@ -102,7 +103,8 @@ class Simulation:
         self.skin = float(skin)
         self.damping = damping if damping is not None else Damping(viscous=float(viscous))
         self.threads = max(1, int(threads))
-        self.chooser = ThreadChooser(self.threads)
+        self.chooser = ThreadChooser(self.threads if adaptive_threads else 1)
+        self.adaptive_threads = bool(adaptive_threads)
         self.wall_takes_free_mass = bool(wall_takes_free_mass)
         self.force_evaluations = 0
         self.dynamics_seconds = 0.0  # wall time inside the compiled timestep loops
@@ -160,7 +162,7 @@ class Simulation:
             self.setup()
         s = self.state
         law = self.law.kernel_args()
-        threads = self.use_threads(self.chooser.choose())
+        threads = self.use_threads(self.chooser.choose() if self.adaptive_threads else None)
         half_skin_sq = (0.5 * self.skin) ** 2
         damping = self.damping.array()
         left = int(nsteps)
