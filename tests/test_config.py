@@ -54,3 +54,16 @@ def test_invalid_toml_is_reported(tmp_path):
     p.write_text("[contact\nkn = 1")
     with pytest.raises(config.ConfigError, match="not valid TOML"):
         config.load(p)
+
+
+@pytest.mark.parametrize("name", config.PRESETS)
+def test_presets_show_every_key(name):
+    """`granslip config --preset` is the reference of the keys: each one is set, or shown
+    commented out, with a comment that says what it does."""
+    text = config.preset_text(name)
+    full = config.preset(name).model_dump()
+    for section, values in full.items():
+        if not isinstance(values, dict):
+            continue
+        for key in values:
+            assert f"\n{key} =" in text or f"\n# {key} =" in text, f"{section}.{key}"
