@@ -1,12 +1,16 @@
 """Engine speed: granslip vs LAMMPS on the same dense packings, in the same run.
 
     python benchmarks/engine.py [--sizes 1000 4000 16000 64000] [--steps 2000]
+    python benchmarks/engine.py --busy [--sizes 4000]
 
 For each N: a packing at phi = 0.85 (Z about 4), small random velocities, viscous damping;
-the same data file runs in granslip (1 and 2 threads) and LAMMPS (1 and 2 MPI ranks), best
-of three runs each.
-Prints particle-steps per second and the ratio to LAMMPS on one rank, and the bytes per
-particle of granslip's state (contact history included).
+the same data file runs in granslip (1 and 2 threads, the count forced) and LAMMPS (1 and 2
+MPI ranks), best of three runs each. Prints particle-steps per second, the ratios to LAMMPS,
+and the bytes per particle of granslip's state (contact history and slip measures included).
+
+``--busy`` runs a CPU-bound process on one core meanwhile and compares granslip on one
+thread, on two threads forced, and on two threads as a run chooses them (the default:
+`ThreadChooser`), over many short runs as a relaxation makes them.
 """
 
 from __future__ import annotations
@@ -37,14 +41,14 @@ def state_bytes(st) -> int:
     total = sum(getattr(st, a).nbytes for a in st.ARRAYS)
     c = st.contacts
     total += sum(a.nbytes for a in (c.i, c.j, c.shift, c.shear, c.flags, c.onsets,
-                                    c.row_start))
+                                    c.row_start, c.slip, c.work, c.band_start))
     return total
 
 
-def granslip_rate(datafile, pair, steps, threads):
+def granslip_rate(datafile, pair, steps, threads, adaptive=False):
     st = lammps.read_data(datafile, disc=True)
     sim = Simulation(st, ContactLaw.from_lammps(pair), DT, skin=SKIN, viscous=VISCOUS,
-                     threads=threads)
+                     threads=threads, adaptive_threads=adaptive)
     sim.run(50)  # compile (cached after the first call) and settle
     best = float("inf")
     for _ in range(REPEATS):
@@ -68,12 +72,49 @@ def best_lammps_rate(workdir, datafile, pair, steps, ranks):
     return max(lammps_rate(workdir, datafile, pair, steps, ranks) for _ in range(REPEATS))
 
 
+def busy(sizes, steps_at_4000) -> None:
+    """granslip with another process holding a core."""
+    import subprocess
+    import sys
+
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        print(f"{'N':>6} {'1 thread':>10} {'2 forced':>10} {'2 adaptive':>10}   (particle-steps/s, "
+              "another process holding a core)")
+        with tempfile.TemporaryDirectory() as tmp:
+            for n in sizes:
+                st = periodic_packing(n, 0.85, seed=1)
+                st.v[:] = np.random.default_rng(2).normal(0, 0.01, st.v.shape)
+                data = Path(tmp) / f"data{n}.lmp"
+                lammps.write_data(data, st)
+                rates = []
+                for threads, adaptive in ((1, False), (2, False), (2, True)):
+                    s2 = lammps.read_data(data, disc=True)
+                    sim = Simulation(s2, ContactLaw.from_lammps(PAIRS["hertz"]), DT,
+                                     skin=SKIN, viscous=VISCOUS, threads=threads,
+                                     adaptive_threads=adaptive)
+                    sim.run(50)
+                    chunk = 25  # a relaxation's runs between its checks
+                    calls = max(40, steps_at_4000 * 4000 // n // chunk)
+                    t0 = time.perf_counter()
+                    for _ in range(calls):
+                        sim.run(chunk)
+                    rates.append(s2.n * chunk * calls / (time.perf_counter() - t0))
+                print(f"{n:>6} {rates[0]:10.3g} {rates[1]:10.3g} {rates[2]:10.3g}", flush=True)
+    finally:
+        hog.kill()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 4000, 16000, 64000])
     ap.add_argument("--steps", type=int, default=2000, help="timesteps at N = 4000")
     ap.add_argument("--models", nargs="+", default=["hertz", "hooke"])
+    ap.add_argument("--busy", action="store_true", help="another process holds a core")
     args = ap.parse_args()
+    if args.busy:
+        busy(args.sizes, args.steps)
+        return
     have_lammps = lammps_ref.available()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -98,7 +139,7 @@ def print_row(r, header=False, flush=False):
     if header:
         print(f"{'N':>6} {'law':>5} {'steps':>6} {'gs 1thr':>9} {'gs 2thr':>9} "
               f"{'lmp 1rk':>9} {'lmp 2rk':>9} {'1thr/1rk':>8} {'2thr/1rk':>8} "
-              f"{'2thr/2rk':>8} {'B/part':>7}")
+              f"{'2thr/2rk':>8} {'B/part':>7}   (particle-steps/s)")
     n, model, steps, g1, g2, l1, l2, bpp = r
     print(f"{n:>6} {model:>5} {steps:>6} {g1:9.3g} {g2:9.3g} {l1:9.3g} {l2:9.3g} "
           f"{g1 / l1:8.2f} {g2 / l1:8.2f} {g2 / l2:8.2f} {bpp:7.0f}", flush=flush)

@@ -158,8 +158,9 @@ def check_sweep_dir(out: Path) -> None:
     if entries and not ((out / "sweep.toml").exists() and (out / "points").is_dir()):
         shown = ", ".join(entries[:3]) + (" ..." if len(entries) > 3 else "")
         raise FileExistsError(f"{out} exists and is not a granslip sweep (it holds "
-                              f"{len(entries)} entries: {shown}); nothing was written. Choose "
-                              "a new or empty folder for --out")
+                              f"{len(entries)} {'entry' if len(entries) == 1 else 'entries'}: "
+                              f"{shown}); nothing was written. Choose a new or empty folder "
+                              "for --out")
 
 
 def run_sweep(spec_path, out, scheduler: str | None = None,

@@ -76,8 +76,8 @@ class RunDir:
                 shown = ", ".join(entries[:3]) + (" ..." if len(entries) > 3 else "")
                 raise FileExistsError(
                     f"{self.path} exists and is not a granslip run (it holds {len(entries)} "
-                    f"entries: {shown}); nothing was written. Choose a new or empty folder "
-                    "for --out")
+                    f"{'entry' if len(entries) == 1 else 'entries'}: {shown}); nothing was "
+                    "written. Choose a new or empty folder for --out")
 
     def create(self, config_text: str, meta: dict) -> None:
         self.path.mkdir(parents=True, exist_ok=True)

@@ -416,7 +416,8 @@ def check_memory(cfg, workers: int) -> None:
     have = available_memory()
     if have is not None and need > have:
         raise MemoryError(
-            f"system.n = {cfg.system.n}: {workers} packing(s) of {est['particles']} particles "
+            f"system.n = {cfg.system.n}: {workers} "
+            f"{'packing' if workers == 1 else 'packings at once'} of {est['particles']} particles "
             f"need about {need / 2**30:.3g} GiB (state, neighbor list and contact history, "
             f"measurement and snapshot buffers), but {have / 2**30:.3g} GiB are available; "
             "lower system.n, or run fewer seeds at once (--workers)")
