@@ -70,7 +70,10 @@ class Integration(Strict):
                                "diameters) the timestep must resolve; larger overlaps stop "
                                "the run")
     skin: float = Field(0.3, gt=0, le=2.0, description="Verlet skin")
-    threads: int = Field(1, ge=1, le=256, description="threads of the force loop")
+    threads: int = Field(1, ge=1, le=256, description="threads of the timestep loop, at most: "
+                         "each run of it uses one thread or this many, whichever has been "
+                         "faster lately (another process holding a core makes more threads "
+                         "slower); the numbers are the same for every count")
 
 
 class Relax(Strict):

@@ -103,7 +103,7 @@ class Simulation:
         self.skin = float(skin)
         self.damping = damping if damping is not None else Damping(viscous=float(viscous))
         self.threads = max(1, int(threads))
-        self.chooser = ThreadChooser(self.threads if adaptive_threads else 1)
+        self.chooser = ThreadChooser(self.threads)
         self.adaptive_threads = bool(adaptive_threads)
         self.wall_takes_free_mass = bool(wall_takes_free_mass)
         self.force_evaluations = 0
