@@ -1,14 +1,15 @@
 """The two quasistatic steppers on the same packings: cost per unit strain, and slips.
 
-    python benchmarks/quasistatic.py [--sizes 500 2000] [--eta 0.001] [--steps 40]
+    python benchmarks/quasistatic.py [--sizes 500 2000] [--eta 0.001] [--steps 40] [--seeds 1]
 
-For each N: the quick preset's packing (Hertz, mu = 0.1) compressed to Pmax once with the
+For each N and seed: the quick preset's packing (Hertz, mu = 0.1) compressed to Pmax with the
 relax stepper, then from that same turnaround ``--steps`` decompression steps of the overlap
 policy at step fraction ``--eta`` with each stepper (the study's settings: springs loaded by
 every displacement, tolerances that follow the step). Prints, per unit of decompressive
 strain, the timesteps of damped dynamics (read-only force evaluations are not counted),
-the linear solves (factorizations), the wall time, and the slip measures of the window, and
-the ratio relax / event of the wall time.
+the linear solves (factorizations), the events, the wall time and the slip measures of the
+window, and the ratio relax / event of the wall time; with several seeds, the mean and the
+standard error over them.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ import os
 import tempfile
 import time
 
+import numpy as np
+
 from granslip import config
 from granslip.io.rundir import RunDir
 from granslip.protocol.experiment import SeedRun
@@ -26,14 +29,14 @@ from granslip.protocol.steppers import make_stepper
 from granslip.protocol.steps import LegHistory, step_policy
 
 
-def turnaround(n: int, eta: float, tmp: str):
+def turnaround(n: int, eta: float, tmp: str, seed: int = 1):
     cfg = config.preset("quick").with_changes({
         "system.n": n, "protocol.decompress_step": "overlap", "protocol.step_fraction": eta,
         "protocol.affine_shear": True, "relax.tolerance": "step", "protocol.cycles": 1,
         "protocol.discard_cycles": 0, "output.report": False, "output.snapshot_every": 0})
-    out = os.path.join(tmp, f"n{n}")
-    RunDir(out).create(cfg.dump(), {"seeds": [1]})
-    run = SeedRun(cfg, 1, out)
+    out = os.path.join(tmp, f"n{n}_s{seed}")
+    RunDir(out).create(cfg.dump(), {"seeds": [seed]})
+    run = SeedRun(cfg, seed, out)
     run._start()
     run._compression_leg()
     return cfg, run
@@ -80,23 +83,37 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[500, 2000])
     ap.add_argument("--eta", type=float, default=0.001)
     ap.add_argument("--steps", type=int, default=40)
+    ap.add_argument("--seeds", type=int, default=1, help="independent packings per N")
     args = ap.parse_args()
-    print(f"{'N':>5} {'stepper':>7} {'strain':>9} {'P end':>7} {'timesteps/e':>11} "
-          f"{'solves/e':>9} {'events/e':>9} {'wall s/e':>9} {'slips/e':>9} {'repeat':>6} "
-          f"{'slip/e':>8} {'work/e':>8} {'relax/event':>11}")
+    keys = ("timesteps", "linear_solves", "events", "wall", "contacts", "slip_distance",
+            "friction_work")
+    print(f"{'N':>5} {'stepper':>7} {'strain':>9} {'timesteps/e':>11} {'solves/e':>9} "
+          f"{'events/e':>9} {'wall s/e':>9} {'slips/e':>18} {'repeat':>6} {'slip/e':>16} "
+          f"{'work/e':>16} {'relax/event':>11}")
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
-            cfg, run = turnaround(n, args.eta, tmp)
-            rows = {name: decompress(cfg, run, name, args.steps) for name in ("relax", "event")}
-            for name, r in rows.items():
-                e = r["strain"]
-                ratio = rows["relax"]["wall"] / rows["event"]["wall"] if name == "event" else 1.0
-                print(f"{n:>5} {name:>7} {e:9.3g} {r['p_end']:7.3g} {r['timesteps'] / e:11.3g} "
-                      f"{r['linear_solves'] / e:9.3g} {r['events'] / e:9.3g} "
-                      f"{r['wall'] / e:9.3g} {r['contacts'] / e:9.3g} "
-                      f"{r['repeated'] / max(r['contacts'], 1):6.2f} "
-                      f"{r['slip_distance'] / e:8.3g} {r['friction_work'] / e:8.3g} "
-                      f"{ratio:11.2f}", flush=True)
+            per = {"relax": [], "event": []}
+            for seed in range(1, args.seeds + 1):
+                cfg, run = turnaround(n, args.eta, tmp, seed)
+                for name in per:
+                    per[name].append(decompress(cfg, run, name, args.steps))
+            means = {}
+            for name, rows in per.items():
+                rates = {k: np.array([r[k] / r["strain"] for r in rows]) for k in keys}
+                means[name] = {k: v.mean() for k, v in rates.items()}
+                err = {k: (v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0.0)
+                       for k, v in rates.items()}
+                m = means[name]
+                ratio = means["relax"]["wall"] / m["wall"] if name == "event" else 1.0
+                repeat = (np.sum([r["repeated"] for r in rows])
+                          / max(np.sum([r["contacts"] for r in rows]), 1))
+                strain = np.mean([r["strain"] for r in rows])
+                print(f"{n:>5} {name:>7} {strain:9.3g} {m['timesteps']:11.3g} "
+                      f"{m['linear_solves']:9.3g} {m['events']:9.3g} {m['wall']:9.3g} "
+                      f"{m['contacts']:9.3g}+-{err['contacts']:7.2g} {repeat:6.2f} "
+                      f"{m['slip_distance']:8.3g}+-{err['slip_distance']:6.2g} "
+                      f"{m['friction_work']:8.3g}+-{err['friction_work']:6.2g} "
+                      f"{ratio:11.3g}", flush=True)
 
 
 if __name__ == "__main__":
