@@ -418,7 +418,8 @@ def check_memory(cfg, workers: int) -> None:
         raise MemoryError(
             f"system.n = {cfg.system.n}: {workers} "
             f"{'packing' if workers == 1 else 'packings at once'} of {est['particles']} particles "
-            f"{'needs' if workers == 1 else 'need'} about {need / 2**30:.3g} GiB (state, neighbor list and contact history, "
+            f"{'needs' if workers == 1 else 'need'} about {need / 2**30:.3g} GiB (state, "
+            "neighbor list and contact history, "
             f"measurement and snapshot buffers), but {have / 2**30:.3g} GiB are available; "
             "lower system.n, or run fewer seeds at once (--workers)")
 
