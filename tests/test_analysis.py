@@ -1,6 +1,7 @@
 """Analysis: the fit recovers known parameters; figures carry the right content."""
 
 import json
+import re
 import shutil
 import subprocess
 
@@ -131,7 +132,8 @@ def test_one_leg_has_no_bootstrap_interval(tiny_run, tmp_path):
     assert res["fit"]["x_ci95_bootstrap"] is None and res["fit"]["A_ci95_bootstrap"] is None
     assert res["fit"]["bootstrap_note"] == "needs >= 2 legs (1 measured)"
     html = (tmp_path / "report" / "report.html").read_text()
-    assert "needs &gt;= 2 legs" in html and "nan" not in html
+    text = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]+", "", html)  # base64 may spell nan
+    assert "needs &gt;= 2 legs" in text and not re.search(r"\bnan\b", text)
 
 
 def test_report_warns_when_the_steps_are_not_quasistatic(analysis, tmp_path):
@@ -155,3 +157,35 @@ def test_report_renders_in_chromium(analysis, tmp_path):
     img = imread(shot)
     assert img.shape[0] >= 2000
     assert img[..., :3].std() > 0.05  # not a blank page
+
+
+def quasistatic_legs(x, psi, legs=6, steps=400, noise=0.05, seed=1):
+    """Decompression legs with P = c (eps - eps_end)^psi, steps of equal ln P (as the overlap
+    mode takes them), and per step a measure whose expected value is the increment of
+    A (Pmax^x - P^x), with 5 % multiplicative noise."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(legs):
+        p_max, c, eps_end = 2.0 * (1 + 0.02 * rng.normal()), 50.0, 0.01 * k
+        p_all = p_max * np.geomspace(1.0, 1e-3, steps + 1)
+        eps_all = eps_end + (p_all / c) ** (1 / psi)
+        rate = 1e3 * (p_all[:-1] ** x - p_all[1:] ** x)
+        measure = rate * (1 + noise * rng.normal(size=steps))
+        out.append({"p_max": p_max, "pressure": p_all[1:], "strain": eps_all[1:],
+                    "strain_step": np.diff(eps_all), "measures": {"work": measure}})
+    return out
+
+
+@pytest.mark.parametrize("x, psi", [(2 / 3, 1.5), (0.3, 1.5), (1.2, 1.0)])
+def test_psi_gamma_and_the_local_exponent_tie_as_the_theory_says(x, psi):
+    from granslip.analysis import quasistatic as qs
+
+    legs = quasistatic_legs(x, psi)
+    psis = [qs.pressure_exponent(leg) for leg in legs]
+    assert np.allclose(psis, psi, rtol=2e-3)
+    ex = qs.exponents(legs, x, "work")
+    lo, hi = ex["x_local_ci95_bootstrap"]
+    assert lo <= x <= hi and hi - lo < 0.05
+    lo, hi = ex["gamma_ci95_bootstrap"]
+    assert lo <= x - 1 / psi <= hi  # dN/d eps ~ P^(x - 1/psi)
+    assert ex["x_from_psi_gamma"] == pytest.approx(ex["x_local"], abs=0.02)

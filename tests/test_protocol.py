@@ -57,17 +57,20 @@ def _is_halving_of(steps, base):
 
 def test_jamming_is_crossed_in_loose_steps(reference):
     """Each compression leg takes loose steps (loose_strain_step, relaxations cut after
-    loose_relax_time and recorded as unjammed) until a step ends above the floor, whether its
-    relaxation converged or not (what the state shows), then regular steps; an overshooting
-    step is redone at half the strain, so the turnaround lands within p_max_tolerance."""
+    loose_relax_time and recorded as unjammed) until a relaxation reaches static equilibrium
+    above the floor, or ends above loose_exit * p_max without, then regular steps; an
+    overshooting step is redone at half the strain, so the turnaround lands within
+    p_max_tolerance."""
     cfg = tiny()
     pc = cfg.protocol
     t = read_table(reference / "steps.csv")
     for cycle in (0, 1):
         c = np.where((t["direction"] == "compress") & (t["cycle"] == cycle))[0]
-        above = t["pressure"][c] >= pc.p_floor * pc.p_max
-        first = int(np.argmax(above))
-        assert above.any() and first < len(c) - 1
+        p = t["pressure"][c]
+        ends = ((p >= pc.p_floor * pc.p_max) & (t["converged"][c] == 1)) | (
+            p >= pc.loose_exit * pc.p_max)
+        first = int(np.argmax(ends))
+        assert ends.any() and first < len(c) - 1
         loose, regular = c[: first + 1], c[first + 1:]
         assert _is_halving_of(t["strain_step"][loose], pc.loose_strain_step)
         assert np.all((t["converged"][loose] == 1) | (t["unjammed"][loose] == 1))
@@ -78,8 +81,8 @@ def test_jamming_is_crossed_in_loose_steps(reference):
 
 def test_compression_lands_on_its_target_for_any_tolerance(tmp_path):
     """Tight tolerances once left every loose relaxation unconverged, so the loose phase ran
-    on to 6x p_max. Now the loose phase ends on the state's pressure and overshooting steps
-    are refined."""
+    on to 6x p_max. Now the loose phase also ends on the state's pressure (loose_exit) and
+    overshooting steps are refined."""
     cfg = tiny(relax={"force_tol": 1e-6, "torque_tol": 1e-6, "ke_tol": 1e-15,
                       "max_steps": 20000}, protocol={"cycles": 1, "discard_cycles": 0})
     experiment.run(cfg, tmp_path / "tight", stream=open(os.devnull, "w"))

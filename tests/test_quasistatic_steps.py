@@ -50,11 +50,14 @@ def test_each_step_holds_its_fraction_down_to_unjamming(tmp_path, mode):
 
 def test_uniform_steps_do_not_hold_a_fraction(tmp_path):
     """The paper's uniform strain steps: the relative overlap change of a step grows more
-    than tenfold towards unjamming (what the overlap mode is there to prevent)."""
+    than tenfold towards unjamming (what the overlap mode is there to prevent), and it grows
+    all the way: the mean over each quarter of the leg exceeds the previous quarter's (single
+    steps fluctuate with the packing's rearrangements)."""
     t, dec, _ = decompression(tmp_path, "strain")
     change = t["overlap_change"][dec]
     assert change[-1] > 10 * change[0]
-    assert np.all(np.diff(change[:-1]) > -0.01)
+    quarters = [q.mean() for q in np.array_split(change, 4)]
+    assert np.all(np.diff(quarters) > 0)
 
 
 @pytest.fixture(scope="module")

@@ -198,6 +198,13 @@ class Protocol(Strict):
         "wait for, and at the jamming point P decays towards the floor for up to 50,000 "
         "timesteps per step (measured, N = 4000), so jamming is crossed in loose steps; "
         "such a step is recorded as unjammed, and a compression never turns around on one")
+    loose_exit: float = Field(
+        0.02, gt=0, le=1, description="the loose phase ends at the first relaxation that "
+        "reaches static equilibrium at P >= p_floor * p_max, or that ends at P >= "
+        "loose_exit * p_max without (tight tolerances may never let a loose relaxation "
+        "converge); near the jamming point P fluctuates about the floor, and a phase that "
+        "ended there would wait at jamming in regular steps (measured: 4-7x the first "
+        "compression's timesteps with loose_exit = p_floor, paper-hertz)")
     refine_below: float = Field(0.1, ge=0, le=1, description="below P = refine_below * "
                                 "Pmax the decompression step is multiplied by refine_factor")
     refine_factor: float = Field(

@@ -9,7 +9,12 @@ Per leg (`decompression_legs`):
 * the **rate per unit strain** of a slip measure, :math:`dN_s/d\varepsilon` per step (its slips
   over its strain), against P: :math:`dN_s/d\varepsilon \propto P^\gamma`.
 
-They tie the fitted exponent x of :math:`N_s \propto P_{\max}^x - P^x` to the protocol:
+* the **local exponent** :math:`x_{\rm loc}` of the rate per unit ln P,
+  :math:`dN_s/d\ln P \propto P^{x_{\rm loc}}` (what :math:`N_s \propto P_{\max}^x - P^x`
+  means locally: the fit of the whole cumulative curve weighs the steps near Pmax most, where
+  the rate bends, and equals :math:`x_{\rm loc}` only for a single power law).
+
+They tie the exponent x of :math:`N_s \propto P_{\max}^x - P^x` to the protocol:
 :math:`dN_s/d\ln P \propto P^x` and :math:`d\ln P/d\varepsilon = \psi/(\varepsilon -
 \varepsilon_{\rm end}) \propto P^{-1/\psi}` give :math:`x = 1/\psi + \gamma`. With
 :math:`\gamma = 0` (as many slips per unit strain at every pressure) x is 2/3 for Hertz
@@ -62,15 +67,30 @@ def pressure_exponent(leg: dict, window=WINDOW) -> float:
 def strain_rates(legs: list[dict], measure: str = "contacts", window=WINDOW):
     """Per leg, the steps' rate per unit strain of ``measure`` and their pressures (the
     geometric middle of the pressure interval each step crossed)."""
+    return _rates(legs, measure, window, per="strain")
+
+
+def ln_pressure_rates(legs: list[dict], measure: str = "contacts", window=WINDOW):
+    """Per leg, the steps' rate per unit of ln P lost (steps in which P fell) and their
+    pressures, as `strain_rates`."""
+    return _rates(legs, measure, window, per="ln_pressure")
+
+
+def _rates(legs, measure, window, per):
     out = []
     for leg in legs:
         if "strain_step" not in leg:
             continue
-        p_prev = np.concatenate([[leg["p_max"]], leg["pressure"][:-1]])
-        mid = np.sqrt(np.clip(p_prev, 1e-300, None) * np.clip(leg["pressure"], 1e-300, None))
+        p_prev = np.clip(np.concatenate([[leg["p_max"]], leg["pressure"][:-1]]), 1e-300, None)
+        p = np.clip(leg["pressure"], 1e-300, None)
+        mid = np.sqrt(p_prev * p)
         sel = _in_window({"pressure": mid, "p_max": leg["p_max"]}, window)
-        rate = leg["measures"][measure][sel] / np.abs(leg["strain_step"][sel])
-        out.append((mid[sel], rate))
+        if per == "strain":
+            denom = np.abs(leg["strain_step"])
+        else:
+            denom = np.log(p_prev) - np.log(p)
+            sel &= denom > 0
+        out.append((mid[sel], leg["measures"][measure][sel] / denom[sel]))
     return out
 
 
@@ -115,11 +135,12 @@ def exponents(legs: list[dict], x: float, measure: str = "contacts",
     psi_legs = [pressure_exponent(leg) for leg in legs]
     finite = np.array([v for v in psi_legs if np.isfinite(v)])
     psi, psi_ci = mean_interval(finite, samples) if len(finite) else (float("nan"), None)
-    gamma, gamma_ci = bootstrap(legs, lambda sub: rate_exponent(strain_rates(sub, measure)),
-                                samples)
+    gamma, gamma_ci = bootstrap_stat(legs, measure, samples)
+    x_local, x_local_ci = bootstrap_stat(legs, measure, samples, ln_pressure_rates)
     return {"psi": psi, "psi_ci95_bootstrap": psi_ci, "psi_per_leg": psi_legs,
             "gamma": gamma, "gamma_ci95_bootstrap": gamma_ci, "measure": measure,
             "x_from_psi_gamma": 1.0 / psi + gamma if np.isfinite(psi) and psi > 0 else None,
+            "x_local": x_local, "x_local_ci95_bootstrap": x_local_ci,
             "x_fit": x, "window_p_over_pmax": list(WINDOW)}
 
 
@@ -209,20 +230,25 @@ def with_measure(legs: list[dict], measure: str) -> list[dict]:
 
 def measure_fit(legs: list[dict], measure: str, bootstrap: int = 200) -> dict:
     """x of the cumulative ``measure`` (N_s = A [1 - (P/Pmax)^x]) with its bootstrap
-    interval, and gamma of its rate per unit strain."""
+    interval, gamma of its rate per unit strain and x_local of its rate per unit ln P."""
     from granslip.analysis.fit import PowerLawFit
     from granslip.analysis.slips import SlipCurve
 
     mlegs = with_measure(legs, measure)
     curve = SlipCurve().compute(mlegs)
     if not np.any(curve.ns > 0):
-        return {"x": None, "x_ci95_bootstrap": None}
+        return {"x": None, "x_ci95_bootstrap": None, "A_of_N_s": None, "gamma": None,
+                "gamma_ci95_bootstrap": None, "x_local": None, "x_local_ci95_bootstrap": None}
     fit = PowerLawFit(bootstrap=bootstrap).compute(curve.pressure, curve.ns, curve.p_max,
                                                    per_leg=curve.per_leg)
     gamma, gamma_ci = bootstrap_stat(mlegs, measure, bootstrap)
+    x_local, x_local_ci = bootstrap_stat(mlegs, measure, bootstrap, ln_pressure_rates)
     return {"x": fit.x, "x_ci95_bootstrap": fit.x_boot_ci, "A_of_N_s": fit.a,
-            "gamma": gamma, "gamma_ci95_bootstrap": gamma_ci}
+            "gamma": gamma, "gamma_ci95_bootstrap": gamma_ci,
+            "x_local": x_local, "x_local_ci95_bootstrap": x_local_ci}
 
 
-def bootstrap_stat(legs, measure, samples):
-    return bootstrap(legs, lambda sub: rate_exponent(strain_rates(sub, measure)), samples)
+def bootstrap_stat(legs, measure, samples, rates=strain_rates):
+    """The exponent of ``rates`` (per unit strain: gamma; per unit ln P: x_local) of
+    ``measure`` against P, with its bootstrap interval over legs."""
+    return bootstrap(legs, lambda sub: rate_exponent(rates(sub, measure)), samples)

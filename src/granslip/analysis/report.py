@@ -320,6 +320,9 @@ class Analysis:
         paper = r["paper"]
         ex = r["exponents"]
 
+        def num(v):
+            return "n/a" if v is None or not np.isfinite(v) else f"{v:.3f}"
+
         def ci(v):
             if v is None:
                 return f.get("bootstrap_note", "needs >= 2 legs")
@@ -373,14 +376,18 @@ class Analysis:
         psi_ci = ex["psi_ci95_bootstrap"]
         gamma_ci = ex["gamma_ci95_bootstrap"]
         x_check = ex["x_from_psi_gamma"]
-        exps = (f"<p>Per leg P = c (ε − ε<sub>end</sub>)<sup>ψ</sup>: ψ = {ex['psi']:.3f} "
+        exps = (f"<p>Per leg P = c (ε − ε<sub>end</sub>)<sup>ψ</sup>: ψ = {num(ex['psi'])} "
                 f"(95 %: {ci(psi_ci)}); the rate per unit strain of the slip count goes as "
-                f"P<sup>γ</sup> with γ = {ex['gamma']:.3f} (95 %: {ci(gamma_ci)}) "
+                f"P<sup>γ</sup> with γ = {num(ex['gamma'])} (95 %: {ci(gamma_ci)}) "
                 f"(P/P<sub>max</sub> "
                 f"in {ex['window_p_over_pmax']}); 1/ψ + γ = "
-                f"{'n/a' if x_check is None else f'{x_check:.3f}'} against the fitted x = "
-                f"{f['x']:.3f}. With γ = 0 (as many slips per unit strain at every pressure) "
-                "x = 1/ψ: 2/3 for Hertz, 1 for Hooke.</p>")
+                f"{num(x_check)} against the local "
+                f"exponent of dN<sub>s</sub>/dln P ∝ P<sup>x</sup> in the same window, "
+                f"x<sub>loc</sub> = {num(ex['x_local'])} (95 %: "
+                f"{ci(ex['x_local_ci95_bootstrap'])}), and the fitted x = {f['x']:.3f} (the "
+                "fit of the whole curve weighs the steps near Pmax most). With γ = 0 (as "
+                "many slips per unit strain at every pressure) x = 1/ψ: 2/3 for Hertz, 1 for "
+                "Hooke.</p>")
         cost = "; ".join(
             f"{d}: {c['quasistatic_steps']} quasistatic steps × "
             f"{c['timesteps_per_quasistatic_step']:.0f} timesteps × "

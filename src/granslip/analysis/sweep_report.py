@@ -336,7 +336,8 @@ def _quasistatic_study(points) -> dict | None:
     html_text = ("<h2>The quasistatic limit</h2><p>Per point: legs, steps per leg, the slipped "
                  "fraction per step for 0.05 &lt; P/Pmax &lt; 0.9 (median, max), N_s of each "
                  "measure at P/Pmax = 0.5 and at the end with 95 % bootstrap intervals over "
-                 "legs, x of N_s(P), psi and gamma (x = 1/psi + gamma), CPU time. "
+                 "legs, x of N_s(P), x_loc of dN_s/dln P ~ P^x_loc and psi and gamma "
+                 "(x_loc = 1/psi + gamma), CPU time. "
                  "Convergence: the two smallest step fractions' N_s in units of their "
                  "combined interval half-width (below 1: the same at 95 %), and beta of "
                  "N_s(end) ~ eta^beta over the step fractions (0: a limit; -1: the measure "
@@ -350,7 +351,7 @@ def _study_html(summary) -> str:
 
     head = ("<tr><th>point</th><th>eta</th><th>legs</th><th>steps/leg</th>"
             "<th>slipped frac (med, max)</th><th>N_s(0.5)</th><th>N_s(end)</th><th>x</th>"
-            "<th>psi</th><th>gamma</th><th>CPU s</th></tr>")
+            "<th>x_loc</th><th>psi</th><th>gamma</th><th>CPU s</th></tr>")
     body = ""
     for r in summary["rows"]:
         m = r["measures"]["contacts"]
@@ -360,6 +361,7 @@ def _study_html(summary) -> str:
                  f"<td>{m['N_s_half'][0]:.4g} {ci(m['N_s_half'][1])}</td>"
                  f"<td>{m['N_s_end'][0]:.4g} {ci(m['N_s_end'][1])}</td>"
                  f"<td>{_num(m['x'])} {ci(m['x_ci95_bootstrap'])}</td>"
+                 f"<td>{_num(m['x_local'])} {ci(m['x_local_ci95_bootstrap'])}</td>"
                  f"<td>{_num(r['psi'])} {ci(r['psi_ci95'])}</td>"
                  f"<td>{_num(m['gamma'])} {ci(m['gamma_ci95_bootstrap'])}</td>"
                  f"<td>{r['cpu_seconds']:.0f}</td></tr>")

@@ -37,32 +37,49 @@ from granslip.engine.state import State
 class ThreadChooser:
     """Which thread count the next run uses: the faster per timestep, lately, of one thread
     and ``threads`` (exponential averages of the measured time per timestep), with the
-    other count tried again every ``probe_every`` runs, so that a core that another process
-    took, or gave back, is noticed. Results are the same for every count."""
+    other count tried again after ``probe_every`` runs, so that a core that another process
+    took, or gave back, is noticed. A probe that loses doubles the wait before the next
+    (up to ``max_probe_every`` runs): on a busy machine a run at the slower count can cost
+    tens of runs at the faster one; a probe's time replaces its count's average, which is
+    stale by then. Results are the same for every count."""
 
-    def __init__(self, threads: int, probe_every: int = 20, weight: float = 0.3):
+    def __init__(self, threads: int, probe_every: int = 20, max_probe_every: int = 1280,
+                 weight: float = 0.3):
         self.counts = (1, threads) if threads > 1 else (1,)
         self.seconds = {}
-        self.calls = 0
         self.probe_every = probe_every
+        self.max_probe_every = max_probe_every
+        self.interval = probe_every
+        self.since_probe = 0
+        self.probing = None
         self.weight = weight
+
+    def best(self) -> int:
+        return min(self.counts, key=self.seconds.__getitem__)
 
     def choose(self) -> int:
         if len(self.counts) == 1:
             return 1
-        self.calls += 1
         unknown = [n for n in self.counts if n not in self.seconds]
         if unknown:
             return unknown[-1]
-        best = min(self.counts, key=self.seconds.__getitem__)
-        if self.calls % self.probe_every == 0:
-            return next(n for n in self.counts if n != best)
-        return best
+        self.since_probe += 1
+        if self.since_probe >= self.interval:
+            self.since_probe = 0
+            self.probing = next(n for n in self.counts if n != self.best())
+            return self.probing
+        return self.best()
 
     def record(self, threads: int, seconds_per_step: float) -> None:
         old = self.seconds.get(threads)
-        self.seconds[threads] = seconds_per_step if old is None else (
-            (1 - self.weight) * old + self.weight * seconds_per_step)
+        # a probe's time replaces the stale average of its count
+        self.seconds[threads] = seconds_per_step if old is None or threads == self.probing \
+            else (1 - self.weight) * old + self.weight * seconds_per_step
+        if threads == self.probing:
+            self.probing = None
+            won = self.best() == threads
+            self.interval = self.probe_every if won else min(2 * self.interval,
+                                                             self.max_probe_every)
 
 
 class Simulation:

@@ -188,9 +188,10 @@ class SeedRun:
 
     def _compression_leg(self) -> None:
         """From loose (or unjammed) to the first static state at or above p_max (or
-        strain_max). Loose steps cross jamming until a relaxation of the leg ends above the
-        floor (converged or not: what the state shows); a step that overshoots p_max by more
-        than p_max_tolerance is undone and redone at half the strain."""
+        strain_max). Loose steps cross jamming until a relaxation of the leg reaches static
+        equilibrium above the floor, or ends above ``loose_exit`` * p_max without (what the
+        state shows); a step that overshoots p_max by more than p_max_tolerance is undone and
+        redone at half the strain."""
         pc, cur = self.cfg.protocol, self.cur
         p_floor = pc.p_floor * pc.p_max if pc.p_max is not None else None
         while True:
@@ -207,7 +208,8 @@ class SeedRun:
                    or (pc.p_max is None and strain_total >= pc.strain_max)
                    or cur["step"] + 1 >= pc.max_steps_per_leg)
             self._record(out, meas, end)
-            if loose and p >= p_floor:
+            if loose and ((p >= p_floor and out.relax.converged)
+                          or p >= pc.loose_exit * pc.p_max):
                 cur["jammed"] = True
             if end:
                 break
