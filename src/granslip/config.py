@@ -203,7 +203,7 @@ class Protocol(Strict):
         "reaches static equilibrium at P >= p_floor * p_max, or that ends at P >= "
         "loose_exit * p_max without (tight tolerances may never let a loose relaxation "
         "converge); near the jamming point P fluctuates about the floor, and a phase that "
-        "ended there would wait at jamming in regular steps (measured: 4-7x the first "
+        "ended there would wait at jamming in regular steps (measured: 4.6-6x the first "
         "compression's timesteps with loose_exit = p_floor, paper-hertz)")
     refine_below: float = Field(0.1, ge=0, le=1, description="below P = refine_below * "
                                 "Pmax the decompression step is multiplied by refine_factor")
