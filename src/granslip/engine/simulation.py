@@ -127,6 +127,8 @@ class Simulation:
         self.dynamics_seconds = 0.0  # wall time inside the compiled timestep loops
         self.neighbor_builds = 0
         self._ready = False
+        self._strips_of = None  # the contact list `strips` was cut for, and its cut
+        self._strips = None
 
     # -- set-up -----------------------------------------------------------------------------
     def rebuild(self) -> None:
@@ -175,6 +177,8 @@ class Simulation:
     def run(self, nsteps: int) -> None:
         """Advance ``nsteps`` timesteps (`integrate.run_verlet`: one parallel region of
         ``threads`` for all of them, left only for a neighbor rebuild)."""
+        if nsteps <= 0:
+            return  # no half kick without a step to close
         if not self._ready:
             self.setup()
         s = self.state
@@ -184,7 +188,7 @@ class Simulation:
         damping = self.damping.array()
         left = int(nsteps)
         t0 = time.perf_counter()
-        if left > 0 and initial_integrate(self.dt, s.x, s.v, s.omega, s.force_torque, s.mass,
+        if initial_integrate(self.dt, s.x, s.v, s.omega, s.force_torque, s.mass,
                                           s.moment, s.wall, s.x_build) > half_skin_sq:
             self.rebuild()
         sync = np.zeros(2, np.int64)
@@ -208,7 +212,7 @@ class Simulation:
         final_integrate(self.dt, damping, s.v, s.omega, s.force_torque, s.mass, s.moment,
                         s.wall)
         elapsed = time.perf_counter() - t0
-        self.chooser.record(threads, elapsed / max(int(nsteps), 1))
+        self.chooser.record(threads, elapsed / nsteps)
         self.dynamics_seconds += elapsed
         s.time += nsteps * self.dt
 
@@ -220,11 +224,10 @@ class Simulation:
         wrap pairs go with the last, odd, strip); a packing of fewer than 4 rows is one
         strip."""
         c = self.state.contacts
-        if getattr(self, "_strips_of", None) is c:
+        if self._strips_of is c:
             return self._strips
-        bands = np.asarray(c.band_start, np.int64)
         periodic = self.state.box.periodic[1]
-        edges = bands
+        edges = np.asarray(c.band_start, np.int64)
         if len(edges) - 1 < 4:
             edges = np.array([0, self.state.n], np.int64)
         elif periodic and (len(edges) - 1) % 2:
@@ -233,6 +236,7 @@ class Simulation:
         wrap = int(strips[-1, 0]) if periodic and len(strips) > 1 else -1
         self._strips_of, self._strips = c, (strips, wrap)
         return self._strips
+
     def displace(self, du: np.ndarray, dtheta: np.ndarray | None = None) -> None:
         """Move every particle by ``du`` (N, 2; walls too) and turn it by ``dtheta`` (N,), as
         if the motion had been integrated: each touching contact's shear spring is loaded by
