@@ -44,9 +44,7 @@ def test_linear_prediction_is_second_order_and_its_corrector_lands_on_the_relaxa
     cfg, base, walls_array = static_packing
     sim, walls = _sim(cfg, base, walls_array)
     stepper = EventStepper(sim, walls, cfg)
-    stepper.solver = TangentSolver(sim, cfg, stepper.wall_motion())
-    u, theta = stepper.solver.motion()
-    first_event, trusted = stepper._next_event(u)
+    u, theta, first_event, _ = stepper.prediction(measure.contacts(sim))
     assert 0 < first_event < np.inf
     # compare the particles the linear model moves (rattlers are held by it, not by the
     # relaxation), by tag
@@ -121,11 +119,10 @@ def test_first_coulomb_event_is_where_tiny_damped_steps_first_truncate():
     assert len(con) == 3 and not np.any(con.truncated)
     stepper = EventStepper(sim, walls, cfg)
     stepper.solver = TangentSolver(sim, cfg, stepper.wall_motion())
-    u, _ = stepper.solver.motion()
     # every contact far from its limit, none near opening: decompression alone brings one
     # to the Coulomb limit (the cap falls faster than the Mindlin spring unloads)
-    rates = stepper.solver.rates()
-    c = stepper.solver.contacts
+    rates = stepper.solver.current(sim, con)[2]
+    c = stepper.solver.lin
     opening = np.where(rates["delta"] < 0, -c.overlap / rates["delta"], np.inf).min()
     assert np.all(np.abs(c.ft) < 0.3 * cfg.contact.xmu * c.fn)
     # the event stepper in one step: it approaches the event in trusted predictions
@@ -144,6 +141,6 @@ def test_first_coulomb_event_is_where_tiny_damped_steps_first_truncate():
     probe, w3 = _sim(cfg, base, walls_array)
     ps = EventStepper(probe, w3, cfg)
     ps.advance(-(at_event - step) / w3.height, None)
-    ps.solver = TangentSolver(probe, cfg, ps.wall_motion())
-    lam, trusted = ps._next_event(ps.solver.motion()[0])
-    assert trusted and 0 < lam <= step * (1 + 1e-6)
+    ps.solver = None
+    *_, lam, event = ps.prediction(measure.contacts(probe))
+    assert event is not None and event[0] == "coulomb" and 0 < lam <= step * (1 + 1e-6)

@@ -118,6 +118,7 @@ class TangentSystem:
     jff: sp.csc_matrix
     load: np.ndarray
     dof: np.ndarray  # per particle, the index of its first DOF, or -1 (wall, rattler)
+    blocks: np.ndarray  # (C, 6, 6) each contact's `contact_jacobians`
 
 
 def assemble(c: ContactRates, sliding, sigma, mu: float, moving: np.ndarray,
@@ -146,4 +147,4 @@ def assemble(c: ContactRates, sliding, sigma, mu: float, moving: np.ndarray,
     dforce = np.einsum("cij,cj->ci", jac, motion)
     load = np.zeros(ndof)
     np.add.at(load, gidx[gfree], dforce[gfree])
-    return TangentSystem(jff, load, dof)
+    return TangentSystem(jff, load, dof, jac)

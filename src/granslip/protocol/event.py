@@ -43,7 +43,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from granslip.engine import measure
-from granslip.engine.tangent import ContactRates, assemble, contact_rates
+from granslip.engine.neighbor import pair_keys
+from granslip.engine.tangent import ContactRates, assemble, contact_jacobians, contact_rates
 from granslip.protocol.packing import BOTTOM, TOP, Walls
 from granslip.protocol.quasistatic import Relaxer, RelaxResult, Tolerances, diagnose, relax
 from granslip.protocol.steppers import RelaxStepper, StepOutcome
@@ -51,55 +52,78 @@ from granslip.protocol.steppers import RelaxStepper, StepOutcome
 PAST = 1e-6  # move this fraction past a predicted event (and at least this fraction of the
 # step), so that it has happened
 REGULARIZATION = 1e-9  # of the mean diagonal stiffness, against exact singularity
-NEWTON = 4  # corrector iterations before a damped relaxation takes over
+NEWTON = 4  # corrector iterations before a fresh linearization (then a damped
+# relaxation) takes over
 NEWTON_MOVE = 0.02  # of the skin: a larger correction is not a correction
+MAX_RANK = 96  # of the Woodbury correction carried before a new factorization
+SPIN_ANCHOR = 1e-6  # torsional stiffness on every spin, of the mean k_t R^2
 TRUST = 0.05  # a predicted Coulomb event is trusted if the contact's overlap changes by less
 
 
 class TangentSolver:
-    """A factorized tangent system of the moving particles: the response to the wall load
-    per unit displacement, and Newton corrections of residual forces."""
+    """The factorized tangent system of the moving particles: their response to the wall load
+    per unit displacement, and Newton corrections of residual forces.
 
-    def __init__(self, sim, cfg, wall_motion: np.ndarray):
+    Every contact adds its 6x6 block (`tangent.contact_jacobians`) to J. An event changes
+    one block by a matrix of rank <= 2 (a status change only alters the F_t row, which acts
+    along one generalized direction: rank one; an opening removes, a closing adds a block),
+    so events do not need a new factorization: the changes are carried as a Woodbury
+    correction of the LU (one multi-right-hand-side triangular solve per batch of changes)
+    until their rank reaches ``MAX_RANK``. The stiffness of the blocks stays that of the
+    linearization point in between (Newton, on the kernel's forces, absorbs the drift). The
+    system keeps its particles by tag, so a neighbor rebuild that reorders them does not
+    invalidate it. Every spin is a degree of freedom, anchored by a tiny torsional stiffness;
+    the turn of a particle with no sticking contact (nothing resists or drives it) is set to
+    zero."""
+
+    def __init__(self, sim, cfg, wall_motion: np.ndarray, con=None):
         st = sim.state
-        con = measure.contacts(sim)
+        con = measure.contacts(sim) if con is None else con
         coord = measure.coordination(st, con, cfg.slips.rattler_contacts)
         self.moving = (st.wall < 0) & ~coord["rattler"]
+        self.wall_index = st.wall.copy()
         self.wall = wall_motion
-        self.contacts: ContactRates = contact_rates(sim, _subset(con, coord["load_bearing"]))
-        c = self.contacts
-        mu = sim.law.xmu
+        self.tag = st.tag.copy()
+        self.mu = sim.law.xmu
+        self.eps = cfg.slips.mobilized_eps
+        bearing = coord["load_bearing"]
+        self.excluded = np.sort(pair_keys(con.tag_i[~bearing], con.tag_j[~bearing]))
+        self.rattler_contacts = contact_rates(sim, _subset(con, ~bearing))
+        self.lin: ContactRates = contact_rates(sim, _subset(con, bearing))
+        c = self.lin
+        self.keys = pair_keys(st.tag[c.i], st.tag[c.j])
+        self.open = np.zeros(len(c.i), bool)  # listed contacts that have opened since
         self.sigma = np.sign(c.ft)
-        self.sliding = np.abs(c.ft) >= mu * c.fn * (1.0 - cfg.slips.mobilized_eps)
+        self.sliding = np.abs(c.ft) >= self.mu * c.fn * (1.0 - self.eps)
         self.factorizations = 0
-        self.travelled = 0.0  # load applied since the factorization
         self.ok = False
         for _ in range(20):  # statuses consistent with the response they give
-            if not self._factorize(mu, st.n):
+            if not self._factorize():
                 return
-            rates = self.rates()
-            elastic = -c.kt * (rates["xi"] - rates["psi"]) + c.ct * rates["delta"]
-            unloading = self.sliding & (self.sigma * elastic <= mu * c.dfn * rates["delta"])
+            unloading = self.unloading(c, self._rates(c, *self._motion_own()), slice(None))
             if not unloading.any():
                 break
             self.sliding &= ~unloading
         self.ok = True
 
-    def _factorize(self, mu, n) -> bool:
-        c = self.contacts
-        self.sysm = assemble(c, self.sliding, self.sigma, mu, self.moving, self.wall)
-        held = np.zeros(n, bool)
-        held[c.i[~self.sliding]] = True
-        held[c.j[~self.sliding]] = True
-        keep = np.ones(self.sysm.jff.shape[0], bool)
-        keep[self.sysm.dof[self.moving & ~held] + 2] = False  # spins nothing holds
-        self.idx = np.flatnonzero(keep)
-        jff = self.sysm.jff[self.idx][:, self.idx]
-        self.lu = None
+    # --- factorization and solves -------------------------------------------------------
+    def _factorize(self) -> bool:
+        c = self.lin
+        self.sysm = assemble(c, self.sliding, self.sigma, self.mu, self.moving, self.wall)
+        self.blocks = self.sysm.blocks
+        jff = self.sysm.jff
+        m = jff.shape[0]
         self.factorizations += 1
-        if jff.shape[0]:
+        self.z = np.zeros((m, 0))  # LU^-1 U of the Woodbury correction
+        self.vt = np.zeros((0, m))  # V^T
+        self.cap = np.zeros((0, 0))  # I + V^T LU^-1 U
+        self.lu = None
+        if m:
             scale = float(np.abs(jff.diagonal()).mean()) or 1.0
-            jff = jff - REGULARIZATION * scale * sp.identity(jff.shape[0], format="csc")
+            spins = np.zeros(m)
+            spins[2::3] = SPIN_ANCHOR * float(
+                np.mean(c.kt * (c.ri ** 2 + c.rj ** 2)) if len(c.i) else scale)
+            jff = jff - sp.diags(REGULARIZATION * scale + spins, format="csc")
             try:
                 self.lu = spla.splu(jff.tocsc())
             except RuntimeError:  # exactly singular
@@ -107,12 +131,88 @@ class TangentSolver:
         self.v = self._solve(-self.sysm.load)
         return bool(np.all(np.isfinite(self.v)))
 
-    def _solve(self, rhs: np.ndarray) -> np.ndarray:
-        out = np.zeros(len(rhs))
-        if self.lu is not None:
-            out[self.idx] = self.lu.solve(rhs[self.idx])
-        return out
+    @property
+    def rank(self) -> int:
+        return self.vt.shape[0]
 
+    def _solve(self, rhs: np.ndarray) -> np.ndarray:
+        """J^-1 rhs on the free DOF, Woodbury-corrected."""
+        if self.lu is None:
+            return np.zeros(len(rhs))
+        y = self.lu.solve(rhs)
+        if self.rank:
+            y -= self.z @ np.linalg.solve(self.cap, self.vt @ y)
+        return y
+
+    # --- changes of the contacts' blocks ------------------------------------------------
+    def _blocks(self, ks, sliding, sigma) -> np.ndarray:
+        return contact_jacobians(_subset(self.lin, ks), sliding, sigma, self.mu)
+
+    def _update(self, ks: np.ndarray, new: np.ndarray) -> bool:
+        """Replace the blocks of contacts ``ks`` by ``new`` (K, 6, 6): J, the wall load and
+        the response change; False where the accumulated rank would pass MAX_RANK (a new
+        factorization is due)."""
+        c, dof = self.lin, self.sysm.dof
+        m = len(self.sysm.load)
+        delta = new - self.blocks[ks]
+        self.blocks[ks] = new
+        # (K, 6) the free DOF of each block's coordinates, or -1
+        local = np.concatenate([np.where(self.moving[p, None], dof[p, None] + np.arange(3), -1)
+                                for p in (c.i[ks], c.j[ks])], axis=1)
+        free = local >= 0
+        # the prescribed (wall) coordinates' columns times their motion: the load
+        prescribed = np.zeros((len(ks), 6))
+        prescribed[:, 0:2] = self.wall[c.i[ks]]
+        prescribed[:, 3:5] = self.wall[c.j[ks]]
+        prescribed[free] = 0.0
+        dload = np.einsum("kab,kb->ka", delta, prescribed)
+        np.add.at(self.sysm.load, local[free], dload[free])
+        # the free-free part, factored (rank <= 2 per contact in practice)
+        delta = delta * (free[:, :, None] & free[:, None, :])
+        u_, s_, vt_ = np.linalg.svd(delta)
+        keep = s_ > 1e-12 * np.maximum(s_[:, :1], 1e-300)
+        kk, rr = np.nonzero(keep & (s_ > 0))
+        if len(kk):
+            if self.rank + len(kk) > MAX_RANK or self.lu is None:
+                return False
+            u_new = np.zeros((m, len(kk)))
+            vt_new = np.zeros((len(kk), m))
+            cols = np.arange(len(kk))
+            for a in range(6):  # scatter each block coordinate a into its DOF
+                on = free[kk, a]
+                u_new[local[kk[on], a], cols[on]] = u_[kk[on], a, rr[on]] * s_[kk[on], rr[on]]
+                vt_new[cols[on], local[kk[on], a]] = vt_[kk[on], rr[on], a]
+            z_new = self.lu.solve(u_new)
+            r = self.rank
+            cap = np.empty((r + len(kk),) * 2)
+            cap[:r, :r] = self.cap
+            cap[:r, r:] = self.vt @ z_new
+            cap[r:, :r] = vt_new @ self.z
+            cap[r:, r:] = np.eye(len(kk)) + vt_new @ z_new
+            self.z = np.concatenate([self.z, z_new], axis=1)
+            self.vt = np.concatenate([self.vt, vt_new])
+            self.cap = cap
+        self.v = self._solve(-self.sysm.load)
+        return bool(np.all(np.isfinite(self.v)))
+
+    def set_status(self, ks, sliding, sigma) -> bool:
+        """Contacts ``ks`` (system indices) sticking or sliding in direction ``sigma``."""
+        ks = np.atleast_1d(np.asarray(ks, np.int64))
+        if not len(ks):
+            return True
+        sliding = np.broadcast_to(np.asarray(sliding, bool), ks.shape).copy()
+        sigma = np.broadcast_to(np.asarray(sigma, float), ks.shape).copy()
+        self.sliding[ks] = sliding
+        self.sigma[ks] = sigma
+        return self._update(ks, self._blocks(ks, sliding, sigma))
+
+    def unloading(self, c: ContactRates, rates: dict, act) -> np.ndarray:
+        """Of the contacts ``act`` (``c`` their state, ``rates`` their rates), the sliding ones
+        whose slip the response reverses (back to sticking)."""
+        elastic = -c.kt * (rates["xi"] - rates["psi"]) + c.ct * rates["delta"]
+        return self.sliding[act] & (self.sigma[act] * elastic <= self.mu * c.dfn * rates["delta"])
+
+    # --- motion, in the particle order of the state now ---------------------------------
     def _displacements(self, q, wall):
         n = len(self.moving)
         u = np.where(self.moving[:, None], 0.0, wall)
@@ -120,30 +220,126 @@ class TangentSolver:
         idx = self.sysm.dof[self.moving]
         u[self.moving, 0] = q[idx]
         u[self.moving, 1] = q[idx + 1]
-        theta[self.moving] = q[idx + 2]
+        held = np.zeros(n, bool)  # spins some sticking contact holds
+        stick = ~self.sliding & ~self.open
+        held[self.lin.i[stick]] = True
+        held[self.lin.j[stick]] = True
+        theta[self.moving] = np.where(held[self.moving], q[idx + 2], 0.0)
         return u, theta
 
-    def motion(self):
-        """Displacement (N, 2) and turn (N,) of every particle per unit load."""
-        return self._displacements(self.v, self.wall)
+    def _motion_own(self):
+        u, theta = self._displacements(self.v, self.wall)
+        return self._follow(u), theta
 
-    def rates(self) -> dict:
-        """Per contact, the rates of overlap, tangential displacement and rolling term per
-        unit load."""
-        c = self.contacts
-        u, theta = self.motion()
+    def _follow(self, u: np.ndarray) -> np.ndarray:
+        """``u`` with each rattler moved so that its contacts' forces stay as they are
+        (to first order, one pass: a rattler's rattler partners count as held): the linear
+        model holds the rattlers, but the motion of their partners would load them."""
+        c = self.rattler_contacts
+        if not len(c.i):
+            return u
+        n = len(self.moving)
+        k = (c.dfn[:, None, None] * np.einsum("ci,cj->cij", c.n, c.n)
+             + c.kt[:, None, None] * np.einsum("ci,cj->cij", c.t, c.t))
+        stiffness = np.zeros((n, 2, 2))
+        pull = np.zeros((n, 2))
+        rattler = (self.wall_index < 0) & ~self.moving
+        for me, other in ((c.i, c.j), (c.i, c.j)[::-1]):
+            mine = rattler[me]
+            np.add.at(stiffness, me[mine], k[mine])
+            np.add.at(pull, me[mine], np.einsum("cab,cb->ca", k[mine], u[other[mine]]))
+        sel = np.flatnonzero(rattler & (np.trace(stiffness, axis1=1, axis2=2) > 0))
+        u = u.copy()
+        u[sel] = np.linalg.solve(stiffness[sel], pull[sel, :, None])[:, :, 0]
+        return u
+
+    def _order(self, state) -> np.ndarray:
+        """For each particle of ``state`` now, its index in this system."""
+        return _positions(self.tag)[state.tag]
+
+    def moving_now(self, state) -> np.ndarray:
+        return self.moving[self._order(state)]
+
+    def motion(self, state):
+        """Displacement (N, 2) and turn (N,) of every particle of ``state`` per unit load."""
+        u, theta = self._motion_own()
+        order = self._order(state)
+        return u[order], theta[order]
+
+    @staticmethod
+    def _rates(c: ContactRates, u, theta) -> dict:
         du = u[c.i] - u[c.j]
         return {"delta": -np.einsum("ij,ij->i", c.n, du),
                 "xi": np.einsum("ij,ij->i", c.t, du),
                 "psi": c.ri * theta[c.i] + c.rj * theta[c.j]}
 
-    def correction(self, contact_ft):
-        """The Newton step dq = -J^-1 F on the moving particles' net forces and torques."""
+    def current(self, sim, con):
+        """This system's touching contacts as they are in ``con`` (the state now): their
+        system indices ``act``, their `ContactRates` and rates of overlap, tangential
+        displacement and rolling term per unit load; ``aligned`` is left holding their
+        indices in ``con``. Contacts that opened since are removed from J, new ones between
+        moving particles or walls added (sticking, with their stiffness now). None where a
+        new factorization is due (a rattler touched, or the rank is spent)."""
+        st = sim.state
+        keys = pair_keys(con.tag_i, con.tag_j)
+        order = np.argsort(keys)
+        sorted_keys = keys[order]
+        pos = np.searchsorted(sorted_keys, self.keys)
+        touching = (pos < len(keys)) & (sorted_keys[np.minimum(pos, len(keys) - 1)] == self.keys)
+        opened = np.flatnonzero(~touching & ~self.open)
+        if len(opened):
+            self.open[opened] = True
+            self.sliding[opened] = False
+            if not self._update(opened, np.zeros((len(opened), 6, 6))):
+                return None
+        closing = order[~(_member(sorted_keys, np.sort(self.keys))
+                          | _member(sorted_keys, self.excluded))]
+        reclosed = np.flatnonzero(touching & self.open)
+        if len(closing) or len(reclosed):
+            moving = self.moving_now(st)
+            new = _subset(con, closing)
+            if np.any(((st.wall[new.i] < 0) & ~moving[new.i])
+                      | ((st.wall[new.j] < 0) & ~moving[new.j])):
+                return None  # a rattler touched: it may carry load now
+            fresh = contact_rates(sim, _subset(con, np.concatenate(
+                [order[pos[reclosed]], closing])))
+            where = self._order(st)  # current -> system particle index
+            fresh.i, fresh.j = where[fresh.i], where[fresh.j]
+            nre = len(reclosed)
+            for f in fields(fresh):
+                arr = getattr(self.lin, f.name)
+                val = getattr(fresh, f.name)
+                arr[reclosed] = val[:nre]
+                setattr(self.lin, f.name, np.concatenate([arr, val[nre:]]))
+            added = np.arange(len(self.keys), len(self.keys) + len(closing))
+            self.keys = np.concatenate([self.keys, keys[closing]])
+            self.open = np.concatenate([self.open, np.zeros(len(closing), bool)])
+            self.open[reclosed] = False
+            self.sliding = np.concatenate([self.sliding, np.zeros(len(closing), bool)])
+            self.sigma = np.concatenate([self.sigma, np.zeros(len(closing))])
+            self.blocks = np.concatenate([self.blocks, np.zeros((len(closing), 6, 6))])
+            ks = np.concatenate([reclosed, added])
+            self.sliding[ks] = False
+            self.sigma[ks] = np.sign(self.lin.ft[ks])
+            if not self._update(ks, self._blocks(ks, self.sliding[ks], self.sigma[ks])):
+                return None
+            pos = np.searchsorted(sorted_keys, self.keys)
+        act = np.flatnonzero(~self.open)
+        self.aligned = order[pos[act]]
+        cur = contact_rates(sim, _subset(con, self.aligned))
+        return act, cur, self._rates(cur, *self.motion(st))
+
+    def correction(self, state, contact_ft):
+        """The Newton step dq = -J^-1 F on the moving particles' net forces and torques
+        (``contact_ft`` and the result in the order of ``state``)."""
         dof, m = self.sysm.dof, self.moving
+        own = contact_ft[_positions(state.tag)[self.tag]]
         rhs = np.zeros(self.sysm.jff.shape[0])
         for k in range(3):
-            rhs[dof[m] + k] = -contact_ft[m, k]
-        return self._displacements(self._solve(rhs), np.zeros_like(self.wall))
+            rhs[dof[m] + k] = -own[m, k]
+        u, theta = self._displacements(self._solve(rhs), np.zeros_like(self.wall))
+        order = self._order(state)
+        return u[order], theta[order]
 
 
 class EventStepper:
@@ -154,6 +350,7 @@ class EventStepper:
         self.relaxer = relaxer or Relaxer(sim, cfg)
         self.relax_stepper = RelaxStepper(sim, walls, cfg, self.relaxer)
         self.solver: TangentSolver | None = None
+        self.factorizations = 0  # over the stepper's life
 
     def wall_motion(self) -> np.ndarray:
         """Displacement of every particle per unit increase of the wall gap."""
@@ -163,6 +360,39 @@ class EventStepper:
         motion[st.wall == TOP, 1] = top
         motion[st.wall == BOTTOM, 1] = bottom
         return motion
+
+    def _new_solver(self, con) -> TangentSolver | None:
+        solver = TangentSolver(self.sim, self.cfg, self.wall_motion(), con)
+        self.factorizations += solver.factorizations
+        self.solver = solver if solver.ok else None
+        return self.solver
+
+    def _current(self, con):
+        """`TangentSolver.current` of the solver in hand, or of a new one where that is due;
+        None for a mechanism."""
+        for _ in range(2):
+            if self.solver is None and self._new_solver(con) is None:
+                return None
+            now = self.solver.current(self.sim, con)
+            if now is not None:
+                return now
+            self.solver = None
+        return None
+
+    def prediction(self, con):
+        """From the state now (its touching contacts ``con``): the motion per unit load
+        (displacements, turns), the load to the next event and the event (`_next_event`),
+        with statuses consistent with the response; None for a mechanism."""
+        for _ in range(2):
+            now = self._current(con)
+            if now is None:
+                return None
+            rates = self._consistent(*now)
+            if rates is not None:
+                u, theta = self.solver.motion(self.sim.state)
+                return (u, theta, *self._next_event(now[0], now[1], rates, u))
+            self.solver = None
+        return None
 
     def advance(self, strain: float, p_unjam, max_time=None) -> StepOutcome:
         if strain > 0:  # compression: the relax stepper's business
@@ -174,33 +404,33 @@ class EventStepper:
         tol = Tolerances(rc.ke_tol, rc.force_tol, rc.torque_tol)
         target = -strain * walls.height  # the gap's increase over the step
         done = 0.0
-        events = timesteps = solves = 0
+        events = timesteps = 0
+        solves0 = self.factorizations
         st.v[:] = 0.0
         st.omega[:] = 0.0
+        con, contact_ft = measure.contacts_and_forces(sim)
         res = None
         while done < target * (1.0 - 1e-12):
-            if self.solver is None:
-                self.solver = TangentSolver(sim, cfg, self.wall_motion())
-                solves += self.solver.factorizations
-                if not self.solver.ok:  # a mechanism: damped dynamics take the rest
-                    self.solver = None
-                    out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam)
-                    return StepOutcome(out.relax, strain, out.perturbation, tol.force,
-                                       timesteps + out.timesteps, events + 1, solves)
-            u, theta = self.solver.motion()
+            prediction = self.prediction(con)
+            if prediction is None:  # a mechanism: damped dynamics take the rest
+                out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam)
+                return StepOutcome(out.relax, strain, out.perturbation, tol.force,
+                                   timesteps + out.timesteps, events + 1,
+                                   self.factorizations - solves0)
+            u, theta, lam_event, event = prediction
             speed = float(np.max(np.hypot(u[:, 0], u[:, 1]), initial=0.0))
-            lam_event, trusted = self._next_event(u)
             lam = min(target - done, max(lam_event * (1.0 + PAST), PAST * target),
                       0.25 * sim.skin / speed if speed > 0 else math.inf)
             sim.displace(u * lam, theta * lam)
             self._move_walls(lam)
-            self.solver.travelled += lam
             done += lam
-            if lam >= lam_event:  # an event, or the edge of the trust region: re-linearize
-                events += int(trusted)
-                self.solver = None
+            if lam >= lam_event and event is not None:
+                events += 1
+                if event[0] == "coulomb" and not self.solver.set_status(event[1], True,
+                                                                        event[2]):
+                    self.solver = None
+                # an opening or closing is taken up by the next `TangentSolver.current`
             ok, con, contact_ft, fres, tres = self._correct(tol)
-            res = self._static(tol, con, contact_ft, fres, tres)
             if not ok:
                 res = relax(sim, walls, cfg, p_unjam, self.relaxer, tolerances=tol)
                 timesteps += res.steps
@@ -209,33 +439,109 @@ class EventStepper:
                 self.solver = None
                 if res.unjammed:
                     break
-        return StepOutcome(res, strain, 0.0, tol.force, timesteps, events, solves)
+                con, contact_ft = measure.contacts_and_forces(sim)
+                continue
+            res = self._static(tol, con, contact_ft, fres, tres)
+        return StepOutcome(res, strain, 0.0, tol.force, timesteps, events,
+                           self.factorizations - solves0)
+
+    def _consistent(self, act, c: ContactRates, rates: dict) -> dict | None:
+        """Make the statuses consistent with the response they give (sliding contacts it
+        unloads stick again; sticking ones at the cap that it loads further slide); the
+        rates of the consistent response, or None where a new factorization is due."""
+        s = self.solver
+        for _ in range(20):
+            back = act[s.unloading(c, rates, act)]
+            fwd = np.flatnonzero(self._overloading(act, c, rates))
+            if not len(back) and not len(fwd):
+                return rates
+            if not (s.set_status(back, False, s.sigma[back])
+                    and s.set_status(act[fwd], True, np.sign(c.ft[fwd]))):
+                return None
+            rates = s._rates(c, *s.motion(self.sim.state))
+        return None
+
+    def _overloading(self, act, c, rates) -> np.ndarray:
+        """Of the contacts ``act``, the sticking ones at the cap the response loads beyond it."""
+        mu = self.sim.law.xmu
+        at_cap = np.abs(c.ft) >= mu * c.fn * (1.0 - self.cfg.slips.mobilized_eps)
+        ft_rate = -c.kt * (rates["xi"] - rates["psi"]) + c.ct * rates["delta"]
+        return (~self.solver.sliding[act] & at_cap
+                & (np.sign(c.ft) * ft_rate > mu * c.dfn * rates["delta"]))
+
+    def _kernel_statuses(self, con) -> bool:
+        """Take the statuses the kernel's Coulomb cap gave the last move, so that Newton
+        iterates on the branch of the piecewise-linear response the packing is on: a
+        sticking contact the cap truncated slides (in the direction of F_t), a sliding one
+        that fell below the cap (beyond ``mobilized_eps``) sticks. False where a new
+        factorization is due."""
+        s = self.solver
+        now = s.current(self.sim, con)
+        if now is None:
+            return False
+        act, c, _ = now
+        truncated = con.truncated[s.aligned]
+        below = np.abs(c.ft) < self.sim.law.xmu * c.fn * (1.0 - self.cfg.slips.mobilized_eps)
+        slide = np.flatnonzero(truncated & ~s.sliding[act])
+        stick = act[below & s.sliding[act]]
+        return (s.set_status(act[slide], True, np.sign(c.ft[slide]))
+                and s.set_status(stick, False, s.sigma[stick]))
 
     def _correct(self, tol):
         """Newton iterations on the residual forces of the moving particles (each applied
-        with `Simulation.displace`), with the last factorization in hand (so its stiffness
-        may be a step old: the iteration then converges linearly, not quadratically).
-        Returns whether the residual reached the tolerance, and the last evaluation."""
+        with `Simulation.displace`) on the statuses the kernel gave, with the factorization
+        in hand (its stiffness may be some events old: the iteration then converges
+        linearly, not quadratically), rattlers pushed towards zero force alongside
+        (`_rattler_moves`); where that does not converge, once more with a fresh
+        linearization. Returns whether the residual reached the tolerance, and the last
+        evaluation."""
         sim = self.sim
-        solver = self.solver
-        for it in range(NEWTON + 1):
+        fresh = self.solver is None
+        it = 0
+        while True:
             con, contact_ft = measure.contacts_and_forces(sim)
             fres, tres = measure.residuals(sim.state, contact_ft, con)
-            ok = fres <= tol.force and tres <= tol.torque
-            if ok or it == NEWTON:
-                return ok, con, contact_ft, fres, tres
-            if solver is None:
-                solver = self.solver = TangentSolver(sim, self.cfg, self.wall_motion())
-                if not solver.ok:
-                    self.solver = None
+            if fres <= tol.force and tres <= tol.torque:
+                return True, con, contact_ft, fres, tres
+            du = None
+            if self.solver is not None and not self._kernel_statuses(con):
+                self.solver = None
+            if it < NEWTON and self.solver is not None:
+                du, dth = self.solver.correction(sim.state, contact_ft)
+                if np.max(np.abs(du), initial=0.0) > NEWTON_MOVE * sim.skin:
+                    du = None  # a near-floppy mode amplifies the residual
+                else:
+                    du += self._rattler_moves(con, contact_ft)
+            if du is None:
+                if fresh or self._new_solver(con) is None:
+                    # the linear model does not describe the packing here: damped dynamics do
                     return False, con, contact_ft, fres, tres
-            du, dth = solver.correction(contact_ft)
-            if np.max(np.abs(du), initial=0.0) > NEWTON_MOVE * sim.skin:
-                # a near-floppy mode amplifies the residual: the linear model does not
-                # describe the packing there, damped dynamics do
-                return False, con, contact_ft, fres, tres
+                fresh, it = True, 0
+                continue
             sim.displace(du, dth)
-        raise AssertionError("unreachable")
+            it += 1
+
+    def _rattler_moves(self, con, contact_ft) -> np.ndarray:
+        """Displacements (N, 2) that take the rattlers' contacts towards zero force: the
+        linear model holds them (they carry no load and their stiffness is singular), but a
+        neighbor's motion loads them; a Newton step on each rattler alone, with its contacts'
+        normal and tangential stiffness (for Hertz the overlap falls by 2/3 per step, so a
+        contact that should open approaches zero force without overshooting)."""
+        st = self.sim.state
+        du = np.zeros((st.n, 2))
+        rattler = (st.wall < 0) & ~self.solver.moving_now(st)
+        touch = rattler[con.i] | rattler[con.j]
+        if not touch.any():
+            return du
+        c = contact_rates(self.sim, _subset(con, touch))
+        k = (c.dfn[:, None, None] * np.einsum("ci,cj->cij", c.n, c.n)
+             + c.kt[:, None, None] * np.einsum("ci,cj->cij", c.t, c.t))
+        stiffness = np.zeros((st.n, 2, 2))
+        np.add.at(stiffness, c.i, k)
+        np.add.at(stiffness, c.j, k)
+        sel = np.flatnonzero(rattler & (np.trace(stiffness, axis1=1, axis2=2) > 0))
+        du[sel] = np.linalg.solve(stiffness[sel], contact_ft[sel, :2, None])[:, :, 0]
+        return du
 
     def _static(self, tol, con, contact_ft, fres, tres) -> RelaxResult:
         """The result of a step that needed no relaxation: static within tolerance."""
@@ -250,43 +556,45 @@ class EventStepper:
             self.walls.y_top += 0.5 * lam
             self.walls.y_bottom -= 0.5 * lam
 
-    def _next_event(self, u) -> tuple[float, bool]:
-        """The load (wall displacement) at which the next contact event happens (a sticking
-        contact reaching the Coulomb limit, a contact opening, a gap closing), and whether
-        the linear prediction of it can be trusted. Forces and overlaps are those of the
-        factorized state. The mobilization of a contact is a nonlinear function of the load
-        (its overlap enters as a power), so a Coulomb event is trusted only within the load
-        over which the contact's overlap changes by less than TRUST; beyond it, the returned
-        load is that edge, where the packing is re-linearized and the event predicted again
-        (so the approach to each event converges)."""
-        s = self.solver
-        c, rates = s.contacts, s.rates()
+    def _next_event(self, act, c: ContactRates, rates: dict, u) -> tuple[float, tuple | None]:
+        """The load (wall displacement) from the state now to the next contact event along
+        the linear path, and the event: ``("coulomb", k, sign)`` (sticking contact k, a
+        system index, reaching F_t = sign mu F_n), ``("contact",)`` (one opening or a gap
+        closing), or None where the load returned is the edge of the trust region. The
+        mobilization of a contact is a nonlinear function of the load (its overlap enters
+        as a power), so a Coulomb event is trusted only within the load over which the
+        contact's overlap changes by less than TRUST; beyond it, the packing is moved to
+        that edge and the event predicted again from there (so the approach to each event
+        converges)."""
         mu = self.sim.law.xmu
         fn_rate = c.dfn * rates["delta"]
         ft_rate = -c.kt * (rates["xi"] - rates["psi"]) + c.ct * rates["delta"]
-        lam = [math.inf]
-        # a contact already at the cap cannot reach it: one the status iteration set
-        # sticking there is neutral (sliding would unload it, sticking would load it), and
-        # the kernel's cap decides during the move
-        stick = ~s.sliding & (np.abs(c.ft) < mu * c.fn * (1.0 - self.cfg.slips.mobilized_eps))
+        # a contact already at the cap cannot reach it: one set sticking there is neutral
+        # (sliding would unload it, sticking would load it), and the kernel's cap decides
+        stick = ~self.solver.sliding[act] & (
+            np.abs(c.ft) < mu * c.fn * (1.0 - self.cfg.slips.mobilized_eps))
         with np.errstate(divide="ignore", invalid="ignore"):
             trust = TRUST * c.overlap / np.abs(rates["delta"])
-        edges = [math.inf]
+        best: tuple[float, tuple | None] = (math.inf, None)
+        edge = math.inf
         for sign in (1.0, -1.0):  # F_t + F_t' l = sign mu (F_n + F_n' l)
             den = ft_rate - sign * mu * fn_rate
             num = sign * mu * c.fn - c.ft
             with np.errstate(divide="ignore", invalid="ignore"):
-                l_ = num / den
-            hit = stick & (sign * den > 0) & (l_ >= 0)
-            near = hit & (l_ <= trust)
-            lam.append(float(l_[near].min(initial=math.inf)))
-            edges.append(float(trust[hit & ~near].min(initial=math.inf)))
+                load = num / den
+            hit = stick & (sign * den > 0) & (load >= 0)
+            near = np.flatnonzero(hit & (load <= trust))
+            if len(near):
+                k = int(near[np.argmin(load[near])])
+                if load[k] < best[0]:
+                    best = (float(load[k]), ("coulomb", int(act[k]), sign))
+            edge = min(edge, float(trust[hit & (load > trust)].min(initial=math.inf)))
         opening = rates["delta"] < 0
-        lam.append(float((-c.overlap[opening] / rates["delta"][opening]).min(initial=math.inf)))
-        lam.append(self._gap_closing(u) + s.travelled)
-        # measured from the factorized state, along which the load has travelled already
-        event, edge = min(lam) - s.travelled, min(edges) - s.travelled
-        return (max(event, 0.0), True) if event <= edge else (max(edge, 0.0), False)
+        first_open = float((-c.overlap[opening] / rates["delta"][opening]).min(initial=math.inf))
+        contact = min(first_open, self._gap_closing(u))
+        if contact < best[0]:
+            best = (contact, ("contact",))
+        return best if best[0] <= edge else (edge, None)
 
     def _gap_closing(self, u) -> float:
         """Load at which the first open neighbor pair closes (moving as ``u`` per unit)."""
@@ -300,5 +608,20 @@ class EventStepper:
         return float((gap[closing] / -rate[closing]).min(initial=math.inf))
 
 
-def _subset(con, mask):
-    return type(con)(**{f.name: getattr(con, f.name)[mask] for f in fields(con)})
+def _subset(con, select):
+    return type(con)(**{f.name: getattr(con, f.name)[select] for f in fields(con)})
+
+
+def _member(keys: np.ndarray, sorted_set: np.ndarray) -> np.ndarray:
+    """Whether each of ``keys`` is in ``sorted_set``."""
+    if not len(sorted_set):
+        return np.zeros(len(keys), bool)
+    pos = np.minimum(np.searchsorted(sorted_set, keys), len(sorted_set) - 1)
+    return sorted_set[pos] == keys
+
+
+def _positions(tags: np.ndarray) -> np.ndarray:
+    """Indexed by tag, the position of each tag in ``tags``."""
+    where = np.full(int(tags.max()) + 1, -1, np.int64)
+    where[tags] = np.arange(len(tags))
+    return where
