@@ -144,3 +144,74 @@ def test_first_coulomb_event_is_where_tiny_damped_steps_first_truncate():
     ps.solver = None
     *_, lam, event = ps.prediction(measure.contacts(probe))
     assert event is not None and event[0] == "coulomb" and 0 < lam <= step * (1 + 1e-6)
+
+
+def _by_tag(state, values):
+    return values[np.argsort(state.tag)]
+
+
+def test_events_update_the_factorization_as_a_fresh_one_would(static_packing):
+    """Status changes and an opening, carried as low-rank (Woodbury) updates of the LU, give
+    the response of the tangent system assembled and factorized afresh with them."""
+    import copy
+
+    from granslip.protocol.event import _subset
+
+    cfg, base, walls_array = static_packing
+    sim, walls = _sim(cfg, base, walls_array)
+    stepper = EventStepper(sim, walls, cfg)
+    con = measure.contacts(sim)
+    solver = TangentSolver(sim, cfg, stepper.wall_motion(), con)
+    lin, moving = solver.lin, solver.moving
+    wall_contact = ~moving[lin.i] | ~moving[lin.j]
+    rng = np.random.default_rng(3)
+    sticking = np.flatnonzero(~solver.sliding & ~wall_contact)
+    ks = np.concatenate([rng.choice(sticking, 6, replace=False),
+                         np.flatnonzero(~solver.sliding & wall_contact)[:2]])
+    before = solver.motion(sim.state)[0]
+    assert solver.set_status(ks, True, np.sign(lin.ft[ks]))
+    # an opening: the contact drops out of the evaluation the solver is shown
+    gone = int(rng.choice(np.setdiff1d(sticking, ks)))
+    keep = np.ones(len(con), bool)
+    keep[_con_index(con, solver.keys[gone])] = False
+    assert solver.current(sim, _subset(con, keep)) is not None
+    assert solver.open[gone] and solver.rank >= len(ks)
+    updated = solver.motion(sim.state)[0]
+    # the reference: the same statuses, the opened contact left out, factorized afresh
+    ref = copy.copy(solver)
+    alive = ~solver.open
+    ref.lin = _subset(solver.lin, alive)
+    ref.sliding, ref.sigma = solver.sliding[alive].copy(), solver.sigma[alive].copy()
+    ref.open = np.zeros(int(alive.sum()), bool)
+    assert ref._factorize()
+    fresh = ref.motion(sim.state)[0]
+    scale = np.abs(fresh).max()
+    assert np.abs(updated - before).max() > 1e-3 * scale  # the events changed the response
+    assert np.abs(updated - fresh).max() < 1e-7 * scale
+
+
+def _con_index(con, key):
+    from granslip.engine.neighbor import pair_keys
+
+    return np.flatnonzero(pair_keys(con.tag_i, con.tag_j) == key)
+
+
+def test_the_system_keeps_its_particles_by_tag(static_packing):
+    """A neighbor rebuild reorders the particles (cell sort); the factorized system, reused
+    across rebuilds, moves each particle by its tag, not by its position in the arrays."""
+    from types import SimpleNamespace
+
+    cfg, base, walls_array = static_packing
+    sim, walls = _sim(cfg, base, walls_array)
+    solver = TangentSolver(sim, cfg, EventStepper(sim, walls, cfg).wall_motion())
+    u0, th0 = (_by_tag(sim.state, a) for a in solver.motion(sim.state))
+    con, contact_ft = measure.contacts_and_forces(sim)
+    du0 = _by_tag(sim.state, solver.correction(sim.state, contact_ft)[0])
+    perm = np.random.default_rng(0).permutation(sim.state.n)
+    shuffled = SimpleNamespace(tag=sim.state.tag[perm])
+    u1, th1 = (_by_tag(shuffled, a) for a in solver.motion(shuffled))
+    du1 = _by_tag(shuffled, solver.correction(shuffled, contact_ft[perm])[0])
+    assert np.abs(u0).max() > 0 and np.abs(du0).max() > 0
+    np.testing.assert_array_equal(u0, u1)
+    np.testing.assert_array_equal(th0, th1)
+    np.testing.assert_array_equal(du0, du1)

@@ -5,32 +5,34 @@ Between two events a static frictional packing responds linearly to a small boun
 (McNamara & Herrmann's quasi-rigidity; the contact status, sticking or sliding, fixed by
 Coulomb's law). For every decompression step (its size chosen by the step policy):
 
-1. velocities are zeroed (the path is quasistatic) and the contacts classified: sliding when
-   at the Coulomb limit (within ``mobilized_eps``), in the direction of their tangential
-   force; rattlers (`measure.coordination`) are held, and a particle's spin is dropped as a
-   degree of freedom when none of its contacts sticks (nothing resists or drives it);
-2. the tangent stiffness (`granslip.engine.tangent`, the kernel linearized) of the free
-   degrees of freedom is factorized (sparse LU) and the response to a unit displacement of
-   the moving wall(s) solved; sliding contacts whose slip would reverse (they unload back to
-   sticking) are switched and the system solved again until the statuses are consistent;
-3. the next event along the linear path is predicted: a sticking contact reaching
+1. velocities are zeroed (the path is quasistatic); a tangent system (`TangentSolver`: the
+   kernel linearized by `granslip.engine.tangent`, factorized by sparse LU) gives the
+   response of the load-bearing disks (x, y, spin) to a unit displacement of the moving
+   wall(s). Contacts are sticking or sliding (at the Coulomb limit, within
+   ``mobilized_eps``, in the direction of their tangential force); sliding contacts the
+   response unloads stick again, sticking ones at the cap it loads further slide, until the
+   statuses are consistent. Rattlers are held by the system and follow their partners so
+   that their contact forces stay as they are;
+2. the next event along the linear path is predicted: a sticking contact reaching
    :math:`|F_t| = \mu F_n`, a contact opening, a gap closing. The packing is moved there
    (just past it), or to the end of the step, or by at most a quarter of the skin, with
    `Simulation.displace`, which loads the shear springs as the kernel integrates a motion and
-   lets the kernel truncate the sliding ones, so their slips are counted exactly;
-4. forces are continuous at an event (a contact reaches the cap, or opens or closes at zero
-   force), so the statuses change in the next prediction. After every move, Newton
-   iterations with the factorization in hand remove what the linear path left (the Hertz
-   stiffness changes with the overlap); where they do not bring the residual below the
-   relaxation tolerance (an event started an avalanche, which the linear path cannot
-   follow), the ordinary damped relaxation resolves it, and its slips are counted as in the
-   `relax` stepper.
+   lets the kernel truncate the sliding ones, so their slips are counted exactly. A Coulomb
+   event is trusted only where the contact's overlap changes by less than TRUST on the way;
+   farther, the packing moves to that edge and predicts again;
+3. forces are continuous at an event (a contact reaches the cap, or opens or closes at zero
+   force), so the event only changes the system: the contact's 6x6 block, a change of rank
+   <= 2 that is carried as a Woodbury update of the LU instead of a new factorization;
+4. Newton iterations remove what the linear path left (the Hertz stiffness changes with the
+   overlap), on the statuses the kernel's cap gave the move and with rattlers pushed towards
+   zero force; where they do not bring the residual below the relaxation tolerance, once more
+   with a fresh factorization, and then the ordinary damped relaxation resolves it (an
+   avalanche, a mechanism), its slips counted as in the `relax` stepper.
 
-The factorization is reused from step to step until an event, a relaxation or a corrector
-that fails asks for a new one. Compression legs use the relax stepper. Assumptions: small
-steps (linear within one), no dynamics between events (velocities are dropped), no damping
-forces at rest. A tangent system singular beyond its regularization (a mechanism) hands the
-rest of the step to a damped relaxation.
+The factorization is reused across events and steps until the rank of its updates reaches
+MAX_RANK, a rattler gains a contact, or a corrector fails. Compression legs use the relax
+stepper. Assumptions: small steps (linear within one), no dynamics between events
+(velocities are dropped), no damping forces at rest.
 """
 
 from __future__ import annotations
@@ -96,6 +98,7 @@ class TangentSolver:
         self.sigma = np.sign(c.ft)
         self.sliding = np.abs(c.ft) >= self.mu * c.fn * (1.0 - self.eps)
         self.factorizations = 0
+        self._seen = None  # the last `current`: (con, act, cur)
         self.ok = False
         for _ in range(20):  # statuses consistent with the response they give
             if not self._factorize():
@@ -114,9 +117,12 @@ class TangentSolver:
         jff = self.sysm.jff
         m = jff.shape[0]
         self.factorizations += 1
-        self.z = np.zeros((m, 0))  # LU^-1 U of the Woodbury correction
-        self.vt = np.zeros((0, m))  # V^T
-        self.cap = np.zeros((0, 0))  # I + V^T LU^-1 U
+        # the Woodbury correction J = LU + U V^T: LU^-1 U, V^T and I + V^T LU^-1 U, in
+        # buffers of MAX_RANK of which the first ``rank`` are in use
+        self._zt = np.zeros((MAX_RANK, m))  # (LU^-1 U)^T, rows contiguous
+        self._vt = np.zeros((MAX_RANK, m))
+        self._cap = np.zeros((MAX_RANK, MAX_RANK))
+        self.rank = 0
         self.lu = None
         if m:
             scale = float(np.abs(jff.diagonal()).mean()) or 1.0
@@ -128,12 +134,28 @@ class TangentSolver:
                 self.lu = spla.splu(jff.tocsc())
             except RuntimeError:  # exactly singular
                 return False
-        self.v = self._solve(-self.sysm.load)
+        self._load_changed()
         return bool(np.all(np.isfinite(self.v)))
 
-    @property
-    def rank(self) -> int:
-        return self.vt.shape[0]
+    def _load_changed(self) -> None:
+        self.y_load = self.lu.solve(-self.sysm.load) if self.lu is not None else None
+        self._respond()
+
+    def _respond(self) -> None:
+        """The response to the wall load, from its solve with the LU (``y_load``)."""
+        self._motion = None
+        if self.y_load is None:
+            self.v = np.zeros(len(self.sysm.load))
+            return
+        self.v = self.y_load.copy()
+        if self.rank:
+            self.v -= self._woodbury(self.y_load)
+        self._motion = None  # (the state's tag array, u, theta) of the last `motion`
+
+    def _woodbury(self, y: np.ndarray) -> np.ndarray:
+        """The correction to LU^-1 rhs = ``y`` for the updates since the factorization."""
+        r = self.rank
+        return self._zt[:r].T @ np.linalg.solve(self._cap[:r, :r], self._vt[:r] @ y)
 
     def _solve(self, rhs: np.ndarray) -> np.ndarray:
         """J^-1 rhs on the free DOF, Woodbury-corrected."""
@@ -141,7 +163,7 @@ class TangentSolver:
             return np.zeros(len(rhs))
         y = self.lu.solve(rhs)
         if self.rank:
-            y -= self.z @ np.linalg.solve(self.cap, self.vt @ y)
+            y -= self._woodbury(y)
         return y
 
     # --- changes of the contacts' blocks ------------------------------------------------
@@ -166,6 +188,7 @@ class TangentSolver:
         prescribed[:, 3:5] = self.wall[c.j[ks]]
         prescribed[free] = 0.0
         dload = np.einsum("kab,kb->ka", delta, prescribed)
+        load_changed = bool(np.any(dload[free]))
         np.add.at(self.sysm.load, local[free], dload[free])
         # the free-free part, factored (rank <= 2 per contact in practice)
         delta = delta * (free[:, :, None] & free[:, None, :])
@@ -183,16 +206,17 @@ class TangentSolver:
                 u_new[local[kk[on], a], cols[on]] = u_[kk[on], a, rr[on]] * s_[kk[on], rr[on]]
                 vt_new[cols[on], local[kk[on], a]] = vt_[kk[on], rr[on], a]
             z_new = self.lu.solve(u_new)
-            r = self.rank
-            cap = np.empty((r + len(kk),) * 2)
-            cap[:r, :r] = self.cap
-            cap[:r, r:] = self.vt @ z_new
-            cap[r:, :r] = vt_new @ self.z
-            cap[r:, r:] = np.eye(len(kk)) + vt_new @ z_new
-            self.z = np.concatenate([self.z, z_new], axis=1)
-            self.vt = np.concatenate([self.vt, vt_new])
-            self.cap = cap
-        self.v = self._solve(-self.sysm.load)
+            r, e = self.rank, self.rank + len(kk)
+            self._cap[:r, r:e] = self._vt[:r] @ z_new
+            self._cap[r:e, :r] = vt_new @ self._zt[:r].T
+            self._cap[r:e, r:e] = np.eye(len(kk)) + vt_new @ z_new
+            self._zt[r:e] = z_new.T
+            self._vt[r:e] = vt_new
+            self.rank = e
+        if load_changed:
+            self._load_changed()
+        else:
+            self._respond()
         return bool(np.all(np.isfinite(self.v)))
 
     def set_status(self, ks, sliding, sigma) -> bool:
@@ -262,9 +286,11 @@ class TangentSolver:
 
     def motion(self, state):
         """Displacement (N, 2) and turn (N,) of every particle of ``state`` per unit load."""
-        u, theta = self._motion_own()
-        order = self._order(state)
-        return u[order], theta[order]
+        if self._motion is None or self._motion[0] is not state.tag:
+            u, theta = self._motion_own()
+            order = self._order(state)
+            self._motion = (state.tag, u[order], theta[order])
+        return self._motion[1], self._motion[2]
 
     @staticmethod
     def _rates(c: ContactRates, u, theta) -> dict:
@@ -281,6 +307,9 @@ class TangentSolver:
         moving particles or walls added (sticking, with their stiffness now). None where a
         new factorization is due (a rattler touched, or the rank is spent)."""
         st = sim.state
+        if self._seen is not None and self._seen[0] is con:  # asked again of the same state
+            act, cur = self._seen[1:]
+            return act, cur, self._rates(cur, *self.motion(st))
         keys = pair_keys(con.tag_i, con.tag_j)
         order = np.argsort(keys)
         sorted_keys = keys[order]
@@ -327,6 +356,7 @@ class TangentSolver:
         act = np.flatnonzero(~self.open)
         self.aligned = order[pos[act]]
         cur = contact_rates(sim, _subset(con, self.aligned))
+        self._seen = (con, act, cur)
         return act, cur, self._rates(cur, *self.motion(st))
 
     def correction(self, state, contact_ft):
@@ -409,7 +439,7 @@ class EventStepper:
         st.v[:] = 0.0
         st.omega[:] = 0.0
         con, contact_ft = measure.contacts_and_forces(sim)
-        res = None
+        res = None  # the last relaxation, while it is the last thing that settled the step
         while done < target * (1.0 - 1e-12):
             prediction = self.prediction(con)
             if prediction is None:  # a mechanism: damped dynamics take the rest
@@ -441,6 +471,9 @@ class EventStepper:
                     break
                 con, contact_ft = measure.contacts_and_forces(sim)
                 continue
+            res = None
+        if res is None:
+            fres, tres = measure.residuals(st, contact_ft, con)
             res = self._static(tol, con, contact_ft, fres, tres)
         return StepOutcome(res, strain, 0.0, tol.force, timesteps, events,
                            self.factorizations - solves0)
