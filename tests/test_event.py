@@ -37,17 +37,14 @@ def _sim(cfg, state, walls_array):
 
 
 def test_linear_prediction_is_second_order_and_its_corrector_lands_on_the_relaxation(
-        static_packing, monkeypatch):
-    from granslip.protocol import event
-
-    monkeypatch.setattr(event, "TRUST", np.inf)  # the raw first event sets the scale
+        static_packing):
     cfg, base, walls_array = static_packing
     sim, walls = _sim(cfg, base, walls_array)
     stepper = EventStepper(sim, walls, cfg)
     u, theta, first_event, _ = stepper.prediction(measure.contacts(sim))
     assert 0 < first_event < np.inf
-    # compare the particles the linear model moves (rattlers are held by it, not by the
-    # relaxation), by tag
+    # compare the particles the linear model moves (rattlers only follow their partners in
+    # it), by tag
     moving_tags = np.sort(sim.state.tag[stepper.solver.moving])
     errors = []
     for lam in (0.8 * first_event, 0.4 * first_event, 0.2 * first_event):  # no event inside

@@ -13,13 +13,13 @@ Coulomb's law). For every decompression step (its size chosen by the step policy
    response unloads stick again, sticking ones at the cap it loads further slide, until the
    statuses are consistent. Rattlers are held by the system and follow their partners so
    that their contact forces stay as they are;
-2. the next event along the linear path is predicted: a sticking contact reaching
-   :math:`|F_t| = \mu F_n`, a contact opening, a gap closing. The packing is moved there
-   (just past it), or to the end of the step, or by at most a quarter of the skin, with
-   `Simulation.displace`, which loads the shear springs as the kernel integrates a motion and
-   lets the kernel truncate the sliding ones, so their slips are counted exactly. A Coulomb
-   event is trusted only where the contact's overlap changes by less than TRUST on the way;
-   farther, the packing moves to that edge and predicts again;
+2. the next event along the linear path is predicted (`EventStepper._next_event`): a
+   sticking contact reaching :math:`|F_t| = \mu F_n` (the Hertz factor cancels from the
+   condition, which is linear along the path), and for Hooke contacts an opening or a gap
+   closing. The packing is moved there (just past it), or to the end of the step, or by at
+   most a quarter of the skin, with `Simulation.displace`, which loads the shear springs as
+   the kernel integrates a motion and lets the kernel truncate the sliding ones, so their
+   slips are counted exactly;
 3. forces are continuous at an event (a contact reaches the cap, or opens or closes at zero
    force), so the event only changes the system: the contact's 6x6 block, a change of rank
    <= 2 that is carried as a Woodbury update of the LU instead of a new factorization;
@@ -59,7 +59,8 @@ NEWTON = 4  # corrector iterations before a fresh linearization (then a damped
 NEWTON_MOVE = 0.02  # of the skin: a larger correction is not a correction
 MAX_RANK = 96  # of the Woodbury correction carried before a new factorization
 SPIN_ANCHOR = 1e-6  # torsional stiffness on every spin, of the mean k_t R^2
-TRUST = 0.05  # a predicted Coulomb event is trusted if the contact's overlap changes by less
+MAX_EVENTS = 400  # in one step; beyond, damped dynamics take the rest of it (a contact
+# that opens and closes at zero force without end, a degenerate linear complementarity)
 
 
 class TangentSolver:
@@ -441,8 +442,8 @@ class EventStepper:
         con, contact_ft = measure.contacts_and_forces(sim)
         res = None  # the last relaxation, while it is the last thing that settled the step
         while done < target * (1.0 - 1e-12):
-            prediction = self.prediction(con)
-            if prediction is None:  # a mechanism: damped dynamics take the rest
+            prediction = None if events >= MAX_EVENTS else self.prediction(con)
+            if prediction is None:  # a mechanism, or no end of events: damped dynamics
                 out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam)
                 return StepOutcome(out.relax, strain, out.perturbation, tol.force,
                                    timesteps + out.timesteps, events + 1,
@@ -592,42 +593,44 @@ class EventStepper:
     def _next_event(self, act, c: ContactRates, rates: dict, u) -> tuple[float, tuple | None]:
         """The load (wall displacement) from the state now to the next contact event along
         the linear path, and the event: ``("coulomb", k, sign)`` (sticking contact k, a
-        system index, reaching F_t = sign mu F_n), ``("contact",)`` (one opening or a gap
-        closing), or None where the load returned is the edge of the trust region. The
-        mobilization of a contact is a nonlinear function of the load (its overlap enters
-        as a power), so a Coulomb event is trusted only within the load over which the
-        contact's overlap changes by less than TRUST; beyond it, the packing is moved to
-        that edge and the event predicted again from there (so the approach to each event
-        converges)."""
+        system index, reaching F_t = sign mu F_n) or ``("contact",)`` (a Hooke contact
+        opening or a gap closing); (inf, None) where none comes.
+
+        Both laws scale the normal and the tangential force of a contact by the same factor
+        p (Hertz: sqrt(R delta), Hooke: 1): F_n = k_n p delta, F_t = -k_t p s, with s the
+        shear spring. So p cancels from the Coulomb condition |k_t s| = mu k_n delta, which is
+        linear in the spring and the overlap, and these are linear along the path: the
+        predicted event is exact to second order in the motion, however far it is (the
+        forces themselves are not linear in the load for Hertz). A Hertz contact's force and
+        stiffness vanish continuously at zero overlap, so its openings and closings are not
+        events: the system drops or adds its block at the next prediction. A Hooke contact's
+        stiffness jumps there, so the linear path stops at them."""
         mu = self.sim.law.xmu
-        fn_rate = c.dfn * rates["delta"]
-        ft_rate = -c.kt * (rates["xi"] - rates["psi"]) + c.ct * rates["delta"]
+        ft_rate = -c.kt * (rates["xi"] - rates["psi"])  # at fixed p
+        with np.errstate(divide="ignore", invalid="ignore"):
+            limit_rate = mu * c.fn * rates["delta"] / c.overlap  # mu k_n p d(delta)
         # a contact already at the cap cannot reach it: one set sticking there is neutral
         # (sliding would unload it, sticking would load it), and the kernel's cap decides
         stick = ~self.solver.sliding[act] & (
             np.abs(c.ft) < mu * c.fn * (1.0 - self.cfg.slips.mobilized_eps))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            trust = TRUST * c.overlap / np.abs(rates["delta"])
         best: tuple[float, tuple | None] = (math.inf, None)
-        edge = math.inf
-        for sign in (1.0, -1.0):  # F_t + F_t' l = sign mu (F_n + F_n' l)
-            den = ft_rate - sign * mu * fn_rate
+        for sign in (1.0, -1.0):  # F_t + F_t' l = sign mu F_n (1 + delta' l / delta)
+            den = ft_rate - sign * limit_rate
             num = sign * mu * c.fn - c.ft
             with np.errstate(divide="ignore", invalid="ignore"):
                 load = num / den
-            hit = stick & (sign * den > 0) & (load >= 0)
-            near = np.flatnonzero(hit & (load <= trust))
-            if len(near):
-                k = int(near[np.argmin(load[near])])
+            hit = np.flatnonzero(stick & (sign * den > 0) & (load >= 0))
+            if len(hit):
+                k = int(hit[np.argmin(load[hit])])
                 if load[k] < best[0]:
                     best = (float(load[k]), ("coulomb", int(act[k]), sign))
-            edge = min(edge, float(trust[hit & (load > trust)].min(initial=math.inf)))
-        opening = rates["delta"] < 0
-        first_open = float((-c.overlap[opening] / rates["delta"][opening]).min(initial=math.inf))
-        contact = min(first_open, self._gap_closing(u))
-        if contact < best[0]:
-            best = (contact, ("contact",))
-        return best if best[0] <= edge else (edge, None)
+        if self.sim.law.model == "hooke":
+            opening = rates["delta"] < 0
+            first = min(float((-c.overlap[opening] / rates["delta"][opening]).min(
+                initial=math.inf)), self._gap_closing(u))
+            if first < best[0]:
+                best = (first, ("contact",))
+        return best
 
     def _gap_closing(self, u) -> float:
         """Load at which the first open neighbor pair closes (moving as ``u`` per unit)."""
