@@ -1,15 +1,16 @@
 """The two quasistatic steppers on the same packings: cost per unit strain, and slips.
 
-    python benchmarks/quasistatic.py [--sizes 500 2000] [--eta 0.001] [--steps 40] [--seeds 1]
+    python benchmarks/quasistatic.py [--sizes 500 2000] [--eta 0.001 ...] [--steps 40] [--seeds 1]
 
 For each N and seed: the quick preset's packing (Hertz, mu = 0.1) compressed to Pmax with the
 relax stepper, then from that same turnaround ``--steps`` decompression steps of the overlap
-policy at step fraction ``--eta`` with each stepper (the study's settings: springs loaded by
-every displacement, tolerances that follow the step). Prints, per unit of decompressive
-strain, the timesteps of damped dynamics (read-only force evaluations are not counted),
-the linear solves (factorizations), the events, the wall time and the slip measures of the
-window, and the ratio relax / event of the wall time; with several seeds, the mean and the
-standard error over them.
+policy at each step fraction ``--eta`` with each stepper (the study's settings: springs
+loaded by every displacement, tolerances that follow the step). Prints, per unit of
+decompressive strain, the force evaluations (every kernel call: timesteps, displacements,
+read-only evaluations), the timesteps of damped dynamics among them, the LU factorizations
+(the event stepper's linear solves; its low-rank updates are not counted), the events, the
+wall time and the slip measures of the window, and the ratio relax / event of the wall
+time; with several seeds, the mean and the standard error over them.
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ def decompress(cfg, run, stepper_name: str, steps: int) -> dict:
     policy = step_policy(cfg.protocol, sim.law.alpha)
     totals = {"strain": 0.0, "timesteps": 0, "linear_solves": 0, "events": 0, "contacts": 0,
               "repeated": 0, "slip_distance": 0.0, "friction_work": 0.0}
-    evals0 = sim.force_evaluations
+    evals0, singles0 = sim.force_evaluations, sim.single_evaluations
     t0 = time.perf_counter()
     for _ in range(steps):
         strain = policy.next_strain(history)
@@ -74,6 +75,7 @@ def decompress(cfg, run, stepper_name: str, steps: int) -> dict:
             totals[key] += meas[key]
     totals["wall"] = time.perf_counter() - t0
     totals["timesteps"] = sim.force_evaluations - evals0
+    totals["evaluations"] = totals["timesteps"] + sim.single_evaluations - singles0
     totals["p_end"] = meas["pressure"]
     return totals
 
@@ -81,39 +83,41 @@ def decompress(cfg, run, stepper_name: str, steps: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[500, 2000])
-    ap.add_argument("--eta", type=float, default=0.001)
+    ap.add_argument("--eta", type=float, nargs="+", default=[0.001],
+                    help="step fractions (each from the same turnarounds)")
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--seeds", type=int, default=1, help="independent packings per N")
     args = ap.parse_args()
-    keys = ("timesteps", "linear_solves", "events", "wall", "contacts", "slip_distance",
-            "friction_work")
-    print(f"{'N':>5} {'stepper':>7} {'strain':>9} {'timesteps/e':>11} {'solves/e':>9} "
-          f"{'events/e':>9} {'wall s/e':>9} {'slips/e':>18} {'repeat':>6} {'slip/e':>16} "
-          f"{'work/e':>16} {'relax/event':>11}")
+    keys = ("evaluations", "timesteps", "linear_solves", "events", "wall", "contacts",
+            "slip_distance", "friction_work")
+    print(f"{'N':>5} {'eta':>6} {'stepper':>7} {'strain':>9} {'evals/e':>9} {'tsteps/e':>9} "
+          f"{'LU/e':>8} {'events/e':>9} {'wall s/e':>9} {'slips/e':>18} {'repeat':>6} "
+          f"{'slip/e':>16} {'work/e':>16} {'relax/event':>11}")
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
-            per = {"relax": [], "event": []}
-            for seed in range(1, args.seeds + 1):
-                cfg, run = turnaround(n, args.eta, tmp, seed)
-                for name in per:
-                    per[name].append(decompress(cfg, run, name, args.steps))
-            means = {}
-            for name, rows in per.items():
-                rates = {k: np.array([r[k] / r["strain"] for r in rows]) for k in keys}
-                means[name] = {k: v.mean() for k, v in rates.items()}
-                err = {k: (v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0.0)
-                       for k, v in rates.items()}
-                m = means[name]
-                ratio = means["relax"]["wall"] / m["wall"] if name == "event" else 1.0
-                repeat = (np.sum([r["repeated"] for r in rows])
-                          / max(np.sum([r["contacts"] for r in rows]), 1))
-                strain = np.mean([r["strain"] for r in rows])
-                print(f"{n:>5} {name:>7} {strain:9.3g} {m['timesteps']:11.3g} "
-                      f"{m['linear_solves']:9.3g} {m['events']:9.3g} {m['wall']:9.3g} "
-                      f"{m['contacts']:9.3g}+-{err['contacts']:7.2g} {repeat:6.2f} "
-                      f"{m['slip_distance']:8.3g}+-{err['slip_distance']:6.2g} "
-                      f"{m['friction_work']:8.3g}+-{err['friction_work']:6.2g} "
-                      f"{ratio:11.3g}", flush=True)
+            for eta in args.eta:
+                per = {"relax": [], "event": []}
+                for seed in range(1, args.seeds + 1):
+                    cfg, run = turnaround(n, eta, tmp, seed)
+                    for name in per:
+                        per[name].append(decompress(cfg, run, name, args.steps))
+                means = {}
+                for name, rows in per.items():
+                    rates = {k: np.array([r[k] / r["strain"] for r in rows]) for k in keys}
+                    means[name] = {k: v.mean() for k, v in rates.items()}
+                    err = {k: (v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0.0)
+                           for k, v in rates.items()}
+                    m = means[name]
+                    ratio = means["relax"]["wall"] / m["wall"] if name == "event" else 1.0
+                    repeat = (np.sum([r["repeated"] for r in rows])
+                              / max(np.sum([r["contacts"] for r in rows]), 1))
+                    strain = np.mean([r["strain"] for r in rows])
+                    print(f"{n:>5} {eta:6.0e} {name:>7} {strain:9.3g} {m['evaluations']:9.3g} "
+                          f"{m['timesteps']:9.3g} {m['linear_solves']:8.3g} {m['events']:9.3g} "
+                          f"{m['wall']:9.3g} {m['contacts']:9.3g}+-{err['contacts']:7.2g} "
+                          f"{repeat:6.2f} {m['slip_distance']:8.3g}+-{err['slip_distance']:6.2g} "
+                          f"{m['friction_work']:8.3g}+-{err['friction_work']:6.2g} "
+                          f"{ratio:11.3g}", flush=True)
 
 
 if __name__ == "__main__":

@@ -123,7 +123,8 @@ class Simulation:
         self.chooser = ThreadChooser(self.threads)
         self.adaptive_threads = bool(adaptive_threads)
         self.wall_takes_free_mass = bool(wall_takes_free_mass)
-        self.force_evaluations = 0
+        self.force_evaluations = 0  # inside timesteps
+        self.single_evaluations = 0  # outside them: setup, `displace`, read-only measurements
         self.dynamics_seconds = 0.0  # wall time inside the compiled timestep loops
         self.neighbor_builds = 0
         self._ready = False
@@ -273,6 +274,7 @@ class Simulation:
         s = self.state
         c = s.contacts
         self.use_threads()
+        self.single_evaluations += 1
         pair_forces(c.i, c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
                     self.pair_constants(), s.x, s.v, s.omega, s.radius, *self.law.kernel_args(),
                     self.dt, mode, rec, out, c.row_start)

@@ -59,6 +59,7 @@ NEWTON = 4  # corrector iterations before a fresh linearization (then a damped
 NEWTON_MOVE = 0.02  # of the skin: a larger correction is not a correction
 MAX_RANK = 96  # of the Woodbury correction carried before a new factorization
 SPIN_ANCHOR = 1e-6  # torsional stiffness on every spin, of the mean k_t R^2
+DIVERGING = 1.5  # a Newton step that raises the force residual this much ends the corrector
 MAX_EVENTS = 400  # in one step; beyond, damped dynamics take the rest of it (a contact
 # that opens and closes at zero force without end, a degenerate linear complementarity)
 
@@ -90,8 +91,10 @@ class TangentSolver:
         self.mu = sim.law.xmu
         self.eps = cfg.slips.mobilized_eps
         bearing = coord["load_bearing"]
-        self.excluded = np.sort(pair_keys(con.tag_i[~bearing], con.tag_j[~bearing]))
+        # the contacts of rattlers: not in J; the rattlers follow their partners along them
         self.rattler_contacts = contact_rates(sim, _subset(con, ~bearing))
+        self.rattler_keys = pair_keys(con.tag_i[~bearing], con.tag_j[~bearing])
+        self.rattler_touching = np.ones(len(self.rattler_keys), bool)
         self.lin: ContactRates = contact_rates(sim, _subset(con, bearing))
         c = self.lin
         self.keys = pair_keys(st.tag[c.i], st.tag[c.j])
@@ -260,7 +263,7 @@ class TangentSolver:
         """``u`` with each rattler moved so that its contacts' forces stay as they are
         (to first order, one pass: a rattler's rattler partners count as held): the linear
         model holds the rattlers, but the motion of their partners would load them."""
-        c = self.rattler_contacts
+        c = _subset(self.rattler_contacts, self.rattler_touching)
         if not len(c.i):
             return u
         n = len(self.moving)
@@ -305,8 +308,9 @@ class TangentSolver:
         system indices ``act``, their `ContactRates` and rates of overlap, tangential
         displacement and rolling term per unit load; ``aligned`` is left holding their
         indices in ``con``. Contacts that opened since are removed from J, new ones between
-        moving particles or walls added (sticking, with their stiffness now). None where a
-        new factorization is due (a rattler touched, or the rank is spent)."""
+        moving particles or walls added (sticking, with their stiffness now), new ones of a
+        rattler added to those it follows. None where a new factorization is due (the rank
+        is spent)."""
         st = sim.state
         if self._seen is not None and self._seen[0] is con:  # asked again of the same state
             act, cur = self._seen[1:]
@@ -322,25 +326,34 @@ class TangentSolver:
             self.sliding[opened] = False
             if not self._update(opened, np.zeros((len(opened), 6, 6))):
                 return None
+        rattler_touching = _member(self.rattler_keys, sorted_keys)
+        if not np.array_equal(rattler_touching, self.rattler_touching):
+            self.rattler_touching = rattler_touching
+            self._motion = None
         closing = order[~(_member(sorted_keys, np.sort(self.keys))
-                          | _member(sorted_keys, self.excluded))]
+                          | _member(sorted_keys, np.sort(self.rattler_keys)))]
         reclosed = np.flatnonzero(touching & self.open)
+        where = self._order(st)  # current -> system particle index
+        rattler = (self.wall_index < 0) & ~self.moving
+        of_rattler = rattler[where[con.i[closing]]] | rattler[where[con.j[closing]]]
+        if of_rattler.any():  # a rattler touched: it follows along this contact too (and,
+            # should it carry load now, relaxes by itself in the corrector)
+            new = contact_rates(sim, _subset(con, closing[of_rattler]))
+            new.i, new.j = where[new.i], where[new.j]
+            self.rattler_contacts = _concat(self.rattler_contacts, new)
+            self.rattler_keys = np.concatenate([self.rattler_keys, keys[closing[of_rattler]]])
+            self.rattler_touching = np.concatenate(
+                [self.rattler_touching, np.ones(int(of_rattler.sum()), bool)])
+            self._motion = None
+            closing = closing[~of_rattler]
         if len(closing) or len(reclosed):
-            moving = self.moving_now(st)
-            new = _subset(con, closing)
-            if np.any(((st.wall[new.i] < 0) & ~moving[new.i])
-                      | ((st.wall[new.j] < 0) & ~moving[new.j])):
-                return None  # a rattler touched: it may carry load now
             fresh = contact_rates(sim, _subset(con, np.concatenate(
                 [order[pos[reclosed]], closing])))
-            where = self._order(st)  # current -> system particle index
             fresh.i, fresh.j = where[fresh.i], where[fresh.j]
             nre = len(reclosed)
             for f in fields(fresh):
-                arr = getattr(self.lin, f.name)
-                val = getattr(fresh, f.name)
-                arr[reclosed] = val[:nre]
-                setattr(self.lin, f.name, np.concatenate([arr, val[nre:]]))
+                getattr(self.lin, f.name)[reclosed] = getattr(fresh, f.name)[:nre]
+            self.lin = _concat(self.lin, _subset(fresh, slice(nre, None)))
             added = np.arange(len(self.keys), len(self.keys) + len(closing))
             self.keys = np.concatenate([self.keys, keys[closing]])
             self.open = np.concatenate([self.open, np.zeros(len(closing), bool)])
@@ -481,17 +494,22 @@ class EventStepper:
 
     def _consistent(self, act, c: ContactRates, rates: dict) -> dict | None:
         """Make the statuses consistent with the response they give (sliding contacts it
-        unloads stick again; sticking ones at the cap that it loads further slide); the
-        rates of the consistent response, or None where a new factorization is due."""
+        unloads stick again; sticking ones at the cap that it loads further slide), each
+        contact switched at most once: where both statuses contradict the response (a
+        neutral contact of a non-symmetric frictional system) the last one stays, and the
+        kernel's cap decides on the move. Returns the rates of the response, or None where
+        a new factorization is due."""
         s = self.solver
+        switched = np.zeros(len(act), bool)
         for _ in range(20):
-            back = act[s.unloading(c, rates, act)]
-            fwd = np.flatnonzero(self._overloading(act, c, rates))
-            if not len(back) and not len(fwd):
+            back = s.unloading(c, rates, act) & ~switched
+            fwd = self._overloading(act, c, rates) & ~switched
+            if not back.any() and not fwd.any():
                 return rates
-            if not (s.set_status(back, False, s.sigma[back])
+            if not (s.set_status(act[back], False, s.sigma[act[back]])
                     and s.set_status(act[fwd], True, np.sign(c.ft[fwd]))):
                 return None
+            switched |= back | fwd
             rates = s._rates(c, *s.motion(self.sim.state))
         return None
 
@@ -503,42 +521,57 @@ class EventStepper:
         return (~self.solver.sliding[act] & at_cap
                 & (np.sign(c.ft) * ft_rate > mu * c.dfn * rates["delta"]))
 
-    def _kernel_statuses(self, con) -> bool:
+    def _kernel_statuses(self, con, flipped: set, both_ways: bool) -> bool:
         """Take the statuses the kernel's Coulomb cap gave the last move, so that Newton
         iterates on the branch of the piecewise-linear response the packing is on: a
-        sticking contact the cap truncated slides (in the direction of F_t), a sliding one
-        that fell below the cap (beyond ``mobilized_eps``) sticks. False where a new
-        factorization is due."""
+        sticking contact the cap truncated slides (in the direction of F_t), and with
+        ``both_ways`` (a fresh linearization) a sliding one that fell below the cap (beyond
+        ``mobilized_eps``) sticks, each contact (its key in ``flipped``) at most once per
+        corrector. Newton's own small corrections release contacts that the load then
+        brings back to the cap; taking those releases every time would cycle (at low
+        pressure a fifth of the contacts are such neutral ones), so a linearization in use
+        takes slides only, and the next prediction's consistency check the releases. False
+        where a new factorization is due."""
         s = self.solver
         now = s.current(self.sim, con)
         if now is None:
             return False
         act, c, _ = now
-        truncated = con.truncated[s.aligned]
-        below = np.abs(c.ft) < self.sim.law.xmu * c.fn * (1.0 - self.cfg.slips.mobilized_eps)
-        slide = np.flatnonzero(truncated & ~s.sliding[act])
-        stick = act[below & s.sliding[act]]
+        free = ~np.isin(s.keys[act], list(flipped)) if flipped else np.ones(len(act), bool)
+        slide = free & con.truncated[s.aligned] & ~s.sliding[act]
+        stick = np.zeros(len(act), bool)
+        if both_ways:
+            eps = self.cfg.slips.mobilized_eps
+            stick = free & s.sliding[act] & (np.abs(c.ft) < self.sim.law.xmu * c.fn * (1 - eps))
+        flipped.update(s.keys[act[slide | stick]].tolist())
         return (s.set_status(act[slide], True, np.sign(c.ft[slide]))
-                and s.set_status(stick, False, s.sigma[stick]))
+                and s.set_status(act[stick], False, s.sigma[act[stick]]))
 
     def _correct(self, tol):
         """Newton iterations on the residual forces of the moving particles (each applied
-        with `Simulation.displace`) on the statuses the kernel gave, with the factorization
-        in hand (its stiffness may be some events old: the iteration then converges
-        linearly, not quadratically), rattlers pushed towards zero force alongside
-        (`_rattler_moves`); where that does not converge, once more with a fresh
-        linearization. Returns whether the residual reached the tolerance, and the last
-        evaluation."""
+        with `Simulation.displace`), rattlers pushed towards zero force alongside
+        (`_rattler_moves`), on the statuses of `_kernel_statuses`. First with the
+        factorization in hand (its stiffness may be some events old: the iteration then
+        converges linearly, not quadratically); where that does not converge, once more
+        from a fresh linearization. A step that raises the residual (Newton on a
+        piecewise-linear response can) ends it at once, so that the damped relaxation that
+        then takes over starts near the path. Returns whether the residual reached the
+        tolerance, and the last evaluation."""
         sim = self.sim
-        fresh = self.solver is None
+        fresh = retried = self.solver is None
         it = 0
+        flipped: set = set()
+        last = math.inf
         while True:
             con, contact_ft = measure.contacts_and_forces(sim)
             fres, tres = measure.residuals(sim.state, contact_ft, con)
             if fres <= tol.force and tres <= tol.torque:
                 return True, con, contact_ft, fres, tres
+            if fres > DIVERGING * last:
+                return False, con, contact_ft, fres, tres
+            last = fres
             du = None
-            if self.solver is not None and not self._kernel_statuses(con):
+            if self.solver is not None and not self._kernel_statuses(con, flipped, fresh):
                 self.solver = None
             if it < NEWTON and self.solver is not None:
                 du, dth = self.solver.correction(sim.state, contact_ft)
@@ -547,10 +580,11 @@ class EventStepper:
                 else:
                     du += self._rattler_moves(con, contact_ft)
             if du is None:
-                if fresh or self._new_solver(con) is None:
+                if retried or self._new_solver(con) is None:
                     # the linear model does not describe the packing here: damped dynamics do
                     return False, con, contact_ft, fres, tres
-                fresh, it = True, 0
+                it, retried, fresh, last = 0, True, True, math.inf
+                flipped.clear()
                 continue
             sim.displace(du, dth)
             it += 1
@@ -646,6 +680,11 @@ class EventStepper:
 
 def _subset(con, select):
     return type(con)(**{f.name: getattr(con, f.name)[select] for f in fields(con)})
+
+
+def _concat(a: ContactRates, b: ContactRates) -> ContactRates:
+    return ContactRates(**{f.name: np.concatenate([getattr(a, f.name), getattr(b, f.name)])
+                           for f in fields(a)})
 
 
 def _member(keys: np.ndarray, sorted_set: np.ndarray) -> np.ndarray:
