@@ -79,14 +79,14 @@ def test_linear_prediction_is_second_order_and_its_corrector_lands_on_the_relaxa
     assert errors[0][0] < 1e-3 * np.abs(u).max() * 0.8 * first_event  # far below the move
 
 
-def hand_built_packing():
+def hand_built_packing(model="hertz", xmu=0.3):
     """One free disk in the groove of two fixed bottom disks, pressed by a top-wall disk
     off its axis and sheared sideways, so that its contacts carry tangential forces."""
     r = 0.5
     x = np.array([[-0.52, 0.0], [0.52, 0.0], [0.0, 0.84], [0.15, 1.815]])
     st = State(x, r, Box([-5, -5], [5, 5], (False, False)), wall=[BOTTOM, BOTTOM, -1, TOP])
-    cfg = tiny(contact={"xmu": 0.3}, protocol={"affine_shear": True, "stepper": "event"},
-               relax=TIGHT)
+    cfg = tiny(contact={"xmu": xmu, "model": model},
+               protocol={"affine_shear": True, "stepper": "event"}, relax=TIGHT)
     sim = Simulation(st, cfg.contact.law(), 2e-4, viscous=1.0)
     sim.setup()
     walls = Walls(10.0, 0.0, 1.815, 0.5, True)
@@ -141,6 +141,29 @@ def test_first_coulomb_event_is_where_tiny_damped_steps_first_truncate():
     ps.solver = None
     *_, lam, event = ps.prediction(measure.contacts(probe))
     assert event is not None and event[0] == "coulomb" and 0 < lam <= step * (1 + 1e-6)
+
+
+def test_a_hooke_opening_is_an_event_where_the_contact_opens():
+    """A Hooke contact's stiffness jumps at zero overlap, so its opening stops the linear
+    path: predicted where the kernel's contact opens. (On the way the contact reaches the
+    Coulomb limit first, as mu F_n falls to zero: those events are crossed as the stepper
+    does, the contact switched to sliding.)"""
+    cfg, sim, walls = hand_built_packing("hooke", xmu=10.0)
+    stepper = EventStepper(sim, walls, cfg)
+    for _ in range(5):
+        u, theta, lam, event = stepper.prediction(measure.contacts(sim))
+        if event[0] != "coulomb":
+            break
+        sim.displace(u * lam * (1 + 1e-9), theta * lam * (1 + 1e-9))
+        assert stepper.solver.set_status(event[1], True, event[2])
+    assert event == ("contact",) and 0 < lam < np.inf
+    base = sim.state.copy()
+    touching = len(measure.contacts(sim))
+    for fraction, after in ((0.999, touching), (1.001, touching - 1)):
+        probe = Simulation(base.copy(), cfg.contact.law(), 2e-4, viscous=1.0)
+        probe.resume()
+        probe.displace(u * fraction * lam, theta * fraction * lam)
+        assert len(measure.contacts(probe)) == after, fraction
 
 
 def _by_tag(state, values):

@@ -36,7 +36,9 @@ def power_fit(xv, yv, bootstrap: int = 500, seed: int = 0) -> dict:
         err = float(np.sqrt(cov[0, 0]))
     else:
         coef, err = np.polyfit(lx, ly, 1), float("nan")
-    out = {"slope": float(coef[0]), "prefactor": float(np.exp(coef[1])),
+    with np.errstate(over="ignore"):  # a steep fit over a narrow range: inf, not a warning
+        prefactor = float(np.exp(coef[1]))
+    out = {"slope": float(coef[0]), "prefactor": prefactor,
            "slope_ci95_cov": [float(coef[0] - 1.96 * err), float(coef[0] + 1.96 * err)],
            "points": int(len(lx))}
     if bootstrap and len(lx) > 2:
