@@ -60,8 +60,9 @@ NEWTON_MOVE = 0.02  # of the skin: a larger correction is not a correction
 MAX_RANK = 96  # of the Woodbury correction carried before a new factorization
 SPIN_ANCHOR = 1e-6  # torsional stiffness on every spin, of the mean k_t R^2
 DIVERGING = 1.5  # a Newton step that raises the force residual this much ends the corrector
-MAX_EVENTS = 400  # in one step; beyond, damped dynamics take the rest of it (a contact
-# that opens and closes at zero force without end, a degenerate linear complementarity)
+FLOPPY = 50.0  # a disk moving this much faster than the wall: a near-mechanism
+MAX_MOVES = 400  # linear moves in one step; beyond, damped dynamics take the rest of it (a
+# contact that opens and closes at zero force without end, a spin that keeps the moves tiny)
 
 
 class TangentSolver:
@@ -448,21 +449,25 @@ class EventStepper:
         tol = Tolerances(rc.ke_tol, rc.force_tol, rc.torque_tol)
         target = -strain * walls.height  # the gap's increase over the step
         done = 0.0
-        events = timesteps = 0
+        events = timesteps = moves = 0
         solves0 = self.factorizations
         st.v[:] = 0.0
         st.omega[:] = 0.0
         con, contact_ft = measure.contacts_and_forces(sim)
         res = None  # the last relaxation, while it is the last thing that settled the step
         while done < target * (1.0 - 1e-12):
-            prediction = None if events >= MAX_EVENTS else self.prediction(con)
-            if prediction is None:  # a mechanism, or no end of events: damped dynamics
+            moves += 1
+            prediction = None if moves > MAX_MOVES else self.prediction(con)
+            if prediction is not None:
+                u, theta, lam_event, event = prediction
+                speed = _largest_move(st, u, theta)  # of a disk's centre or rim
+            if prediction is None or speed > FLOPPY:
+                # a mechanism or a near one (a disk nearly free to turn or move), or moves
+                # without end: the linear path is no guide, damped dynamics take the rest
                 out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam)
                 return StepOutcome(out.relax, strain, out.perturbation, tol.force,
                                    timesteps + out.timesteps, events + 1,
                                    self.factorizations - solves0)
-            u, theta, lam_event, event = prediction
-            speed = float(np.max(np.hypot(u[:, 0], u[:, 1]), initial=0.0))
             lam = min(target - done, max(lam_event * (1.0 + PAST), PAST * target),
                       0.25 * sim.skin / speed if speed > 0 else math.inf)
             sim.displace(u * lam, theta * lam)
@@ -575,7 +580,7 @@ class EventStepper:
                 self.solver = None
             if it < NEWTON and self.solver is not None:
                 du, dth = self.solver.correction(sim.state, contact_ft)
-                if np.max(np.abs(du), initial=0.0) > NEWTON_MOVE * sim.skin:
+                if _largest_move(sim.state, du, dth) > NEWTON_MOVE * sim.skin:
                     du = None  # a near-floppy mode amplifies the residual
                 else:
                     du += self._rattler_moves(con, contact_ft)
@@ -685,6 +690,14 @@ def _subset(con, select):
 def _concat(a: ContactRates, b: ContactRates) -> ContactRates:
     return ContactRates(**{f.name: np.concatenate([getattr(a, f.name), getattr(b, f.name)])
                            for f in fields(a)})
+
+
+def _largest_move(state, u: np.ndarray, theta: np.ndarray) -> float:
+    """The largest displacement of a disk's centre or of its rim (turn times radius): a
+    nearly free spin (a disk held by one weak sticking contact) can turn far under a small
+    load, and its sliding contacts slide by as much."""
+    centre = np.hypot(u[:, 0], u[:, 1]).max(initial=0.0)
+    return float(max(centre, np.abs(theta * state.radius).max(initial=0.0)))
 
 
 def _member(keys: np.ndarray, sorted_set: np.ndarray) -> np.ndarray:
