@@ -17,26 +17,21 @@ import argparse
 
 import numpy as np
 
-from granslip import Analysis, read_steps
+from granslip import Analysis
 from granslip.analysis.quasistatic import bootstrap_stat, ln_pressure_rates
 
 FRACTIONS = (0.9, 0.7, 0.5, 0.3, 0.1)
 MEASURES = {"slips": None, "plastic slip": "slip_distance", "friction work": "friction_work"}
+# (None: the runs' slip count)
 SAMPLES = 2000
 X_BOUND = 1e-3  # the fit's lower bound on x (`granslip.analysis.fit`)
 
 
-def legs(run_dirs, column: str) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Per measured decompression leg: (P/Pmax, cumulative ``column`` from Pmax), P falling."""
-    out = []
-    for d in run_dirs:
-        t = read_steps(d)
-        t = t[(t.direction == "decompress") & (t.measured == 1)]
-        for _, leg in t.groupby(["seed", "cycle"]):
-            leg = leg.sort_values("step")
-            p = leg.pressure.to_numpy()
-            out.append((p / p[0], np.cumsum(leg[column].to_numpy())))
-    return out
+def legs(analysis: Analysis, measure: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per measured decompression leg of ``analysis``: (P over its first step's P, the
+    cumulative ``measure`` from there), P falling."""
+    return [(leg["pressure"] / leg["pressure"][0], np.cumsum(leg["measures"][measure]))
+            for leg in analysis.legs]
 
 
 def at_fractions(leg_curves) -> np.ndarray:
@@ -82,9 +77,9 @@ def main() -> None:
           f"event {analyses['event'].curve.n_legs}; 95 % bootstrap intervals over legs")
     print(f"{'measure':>16} {'P/Pmax':>6} {'relax':>28} {'event':>28} {'each in other':>13}")
     agree_all = True
-    for name, column in MEASURES.items():
-        column = column or f"slips_{count}"
-        values = {k: interval(at_fractions(legs(v, column)), rng) for k, v in runs.items()}
+    for name, measure in MEASURES.items():
+        values = {k: interval(at_fractions(legs(a, measure or count)), rng)
+                  for k, a in analyses.items()}
         (mr, cr), (me, ce) = values["relax"], values["event"]
         for n, u in enumerate(FRACTIONS):
             agree_all &= row(name, f"{u:.1f}", mr[n], cr[:, n], me[n], ce[:, n])

@@ -86,11 +86,10 @@ class TangentSolver:
         con = measure.contacts(sim) if con is None else con
         coord = measure.coordination(st, con, cfg.slips.rattler_contacts)
         self.moving = (st.wall < 0) & ~coord["rattler"]
-        self.wall_index = st.wall.copy()
+        self.rattler = coord["rattler"]
         self.wall = wall_motion
         self.tag = st.tag.copy()
         self.mu = sim.law.xmu
-        self.eps = cfg.slips.mobilized_eps
         bearing = coord["load_bearing"]
         # the contacts of rattlers: not in J; the rattlers follow their partners along them
         self.rattler_contacts = contact_rates(sim, _subset(con, ~bearing))
@@ -101,7 +100,7 @@ class TangentSolver:
         self.keys = pair_keys(st.tag[c.i], st.tag[c.j])
         self.open = np.zeros(len(c.i), bool)  # listed contacts that have opened since
         self.sigma = np.sign(c.ft)
-        self.sliding = np.abs(c.ft) >= self.mu * c.fn * (1.0 - self.eps)
+        self.sliding = _at_cap(c, self.mu, cfg.slips.mobilized_eps)
         self.factorizations = 0
         self._seen = None  # the last `current`: (con, act, cur)
         self.ok = False
@@ -267,17 +266,11 @@ class TangentSolver:
         c = _subset(self.rattler_contacts, self.rattler_touching)
         if not len(c.i):
             return u
-        n = len(self.moving)
-        k = (c.dfn[:, None, None] * np.einsum("ci,cj->cij", c.n, c.n)
-             + c.kt[:, None, None] * np.einsum("ci,cj->cij", c.t, c.t))
-        stiffness = np.zeros((n, 2, 2))
-        pull = np.zeros((n, 2))
-        rattler = (self.wall_index < 0) & ~self.moving
-        for me, other in ((c.i, c.j), (c.i, c.j)[::-1]):
-            mine = rattler[me]
-            np.add.at(stiffness, me[mine], k[mine])
+        k, stiffness, sel = _rattler_stiffness(c, self.rattler)
+        pull = np.zeros((len(self.moving), 2))
+        for me, other in ((c.i, c.j), (c.j, c.i)):
+            mine = self.rattler[me]
             np.add.at(pull, me[mine], np.einsum("cab,cb->ca", k[mine], u[other[mine]]))
-        sel = np.flatnonzero(rattler & (np.trace(stiffness, axis1=1, axis2=2) > 0))
         u = u.copy()
         u[sel] = np.linalg.solve(stiffness[sel], pull[sel, :, None])[:, :, 0]
         return u
@@ -286,8 +279,8 @@ class TangentSolver:
         """For each particle of ``state`` now, its index in this system."""
         return _positions(self.tag)[state.tag]
 
-    def moving_now(self, state) -> np.ndarray:
-        return self.moving[self._order(state)]
+    def rattler_now(self, state) -> np.ndarray:
+        return self.rattler[self._order(state)]
 
     def motion(self, state):
         """Displacement (N, 2) and turn (N,) of every particle of ``state`` per unit load."""
@@ -335,8 +328,7 @@ class TangentSolver:
                           | _member(sorted_keys, np.sort(self.rattler_keys)))]
         reclosed = np.flatnonzero(touching & self.open)
         where = self._order(st)  # current -> system particle index
-        rattler = (self.wall_index < 0) & ~self.moving
-        of_rattler = rattler[where[con.i[closing]]] | rattler[where[con.j[closing]]]
+        of_rattler = self.rattler[where[con.i[closing]]] | self.rattler[where[con.j[closing]]]
         if of_rattler.any():  # a rattler touched: it follows along this contact too (and,
             # should it carry load now, relaxes by itself in the corrector)
             new = contact_rates(sim, _subset(con, closing[of_rattler]))
@@ -521,9 +513,8 @@ class EventStepper:
     def _overloading(self, act, c, rates) -> np.ndarray:
         """Of the contacts ``act``, the sticking ones at the cap the response loads beyond it."""
         mu = self.sim.law.xmu
-        at_cap = np.abs(c.ft) >= mu * c.fn * (1.0 - self.cfg.slips.mobilized_eps)
         ft_rate = -c.kt * (rates["xi"] - rates["psi"]) + c.ct * rates["delta"]
-        return (~self.solver.sliding[act] & at_cap
+        return (~self.solver.sliding[act] & _at_cap(c, mu, self.cfg.slips.mobilized_eps)
                 & (np.sign(c.ft) * ft_rate > mu * c.dfn * rates["delta"]))
 
     def _kernel_statuses(self, con, flipped: set, both_ways: bool) -> bool:
@@ -546,8 +537,7 @@ class EventStepper:
         slide = free & con.truncated[s.aligned] & ~s.sliding[act]
         stick = np.zeros(len(act), bool)
         if both_ways:
-            eps = self.cfg.slips.mobilized_eps
-            stick = free & s.sliding[act] & (np.abs(c.ft) < self.sim.law.xmu * c.fn * (1 - eps))
+            stick = free & s.sliding[act] & ~_at_cap(c, s.mu, self.cfg.slips.mobilized_eps)
         flipped.update(s.keys[act[slide | stick]].tolist())
         return (s.set_status(act[slide], True, np.sign(c.ft[slide]))
                 and s.set_status(act[stick], False, s.sigma[act[stick]]))
@@ -602,17 +592,12 @@ class EventStepper:
         contact that should open approaches zero force without overshooting)."""
         st = self.sim.state
         du = np.zeros((st.n, 2))
-        rattler = (st.wall < 0) & ~self.solver.moving_now(st)
+        rattler = self.solver.rattler_now(st)
         touch = rattler[con.i] | rattler[con.j]
         if not touch.any():
             return du
-        c = contact_rates(self.sim, _subset(con, touch))
-        k = (c.dfn[:, None, None] * np.einsum("ci,cj->cij", c.n, c.n)
-             + c.kt[:, None, None] * np.einsum("ci,cj->cij", c.t, c.t))
-        stiffness = np.zeros((st.n, 2, 2))
-        np.add.at(stiffness, c.i, k)
-        np.add.at(stiffness, c.j, k)
-        sel = np.flatnonzero(rattler & (np.trace(stiffness, axis1=1, axis2=2) > 0))
+        _, stiffness, sel = _rattler_stiffness(contact_rates(self.sim, _subset(con, touch)),
+                                               rattler)
         du[sel] = np.linalg.solve(stiffness[sel], contact_ft[sel, :2, None])[:, :, 0]
         return du
 
@@ -650,8 +635,7 @@ class EventStepper:
             limit_rate = mu * c.fn * rates["delta"] / c.overlap  # mu k_n p d(delta)
         # a contact already at the cap cannot reach it: one set sticking there is neutral
         # (sliding would unload it, sticking would load it), and the kernel's cap decides
-        stick = ~self.solver.sliding[act] & (
-            np.abs(c.ft) < mu * c.fn * (1.0 - self.cfg.slips.mobilized_eps))
+        stick = ~self.solver.sliding[act] & ~_at_cap(c, mu, self.cfg.slips.mobilized_eps)
         best: tuple[float, tuple | None] = (math.inf, None)
         for sign in (1.0, -1.0):  # F_t + F_t' l = sign mu F_n (1 + delta' l / delta)
             den = ft_rate - sign * limit_rate
@@ -690,6 +674,24 @@ def _subset(con, select):
 def _concat(a: ContactRates, b: ContactRates) -> ContactRates:
     return ContactRates(**{f.name: np.concatenate([getattr(a, f.name), getattr(b, f.name)])
                            for f in fields(a)})
+
+
+def _at_cap(c: ContactRates, mu: float, eps: float) -> np.ndarray:
+    """Contacts at the Coulomb limit: mobilized within ``eps`` (``slips.mobilized_eps``)."""
+    return np.abs(c.ft) >= mu * c.fn * (1.0 - eps)
+
+
+def _rattler_stiffness(c: ContactRates, rattler: np.ndarray):
+    """The translational stiffness (normal and tangential springs) of each contact of ``c``
+    (C, 2, 2), its sum over the contacts of each ``rattler`` particle (N, 2, 2), and the
+    rattlers that have some."""
+    k = (c.dfn[:, None, None] * np.einsum("ci,cj->cij", c.n, c.n)
+         + c.kt[:, None, None] * np.einsum("ci,cj->cij", c.t, c.t))
+    stiffness = np.zeros((len(rattler), 2, 2))
+    for me in (c.i, c.j):
+        mine = rattler[me]
+        np.add.at(stiffness, me[mine], k[mine])
+    return k, stiffness, np.flatnonzero(rattler & (np.trace(stiffness, axis1=1, axis2=2) > 0))
 
 
 def _largest_move(state, u: np.ndarray, theta: np.ndarray) -> float:
