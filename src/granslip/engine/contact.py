@@ -165,7 +165,7 @@ class ContactLaw:
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
-def pair_rows(r0, r1, jlo, jhi, row_start, pi, pj, shift, shear, flags, onsets, slip, work, pc,
+def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip, work, pc,
               x, v, omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode,
               rec, out):
     """Evaluate the pairs (i, j) of particles i = r0..r1-1 with jlo <= j < jhi (rows of the
@@ -296,12 +296,12 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pi, pj, shift, shear, flags, onsets, 
 
 
 @nb.njit(cache=True)
-def pair_forces(pi, pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, radius, law,
+def pair_forces(pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, radius, law,
                 kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out, row_start):
     """All pair forces into ``out`` (overwritten); see `pair_rows`."""
     out[:, :] = 0.0
     n = row_start.shape[0] - 1
-    pair_rows(0, n, 0, n, row_start, pi, pj, shift, shear, flags, onsets, slip, work, pc, x, v,
+    pair_rows(0, n, 0, n, row_start, pj, shift, shear, flags, onsets, slip, work, pc, x, v,
               omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
               out)
 

@@ -75,7 +75,7 @@ def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_dela
 
 @nb.njit(cache=True)
 def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x, v, omega,
-             ft, radius, mass, moment, wall, x_build, pi, pj, shift, shear, flags, onsets, slip,
+             ft, radius, mass, moment, wall, x_build, pj, shift, shear, flags, onsets, slip,
              work, pc, law, kn, kt, gamman, gammat, xmu, limit_damping, row_start, rec):
     """Up to ``nsteps`` FIRE steps. Returns (steps done, rebuild needed, time advanced)."""
     dt_max, n_delay, f_inc, f_dec, alpha0, f_alpha, dt_min = (
@@ -87,7 +87,7 @@ def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x,
             maxd2 = initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build)
             if maxd2 > half_skin_sq:
                 return s, True, elapsed
-        pair_forces(pi, pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, radius,
+        pair_forces(pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, radius,
                     law, kn, kt, gamman, gammat, xmu, limit_damping, dt, MODE_STEP, rec, ft,
                     row_start)
         elapsed += _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, fire_state, dt_max,
@@ -170,7 +170,7 @@ class Fire:
             c = s.contacts
             done, resume, elapsed = run_fire(
                 left, resume, self.state, params, half_skin_sq, rbar, s.x, s.v, s.omega,
-                s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.i, c.j,
+                s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.j,
                 c.shift, c.shear, c.flags, c.onsets, c.slip, c.work, sim.pair_constants(),
                 *sim.law.kernel_args(), c.row_start, EMPTY_REC)
             sim.force_evaluations += done

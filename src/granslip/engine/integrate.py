@@ -187,7 +187,7 @@ def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_buil
 
 @nb.njit(cache=True, parallel=True)
 def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, radius, mass,
-               moment, wall, x_build, pi, pj, shift, shear, flags, onsets, slip, work, pc,
+               moment, wall, x_build, pj, shift, shear, flags, onsets, slip, work, pc,
                law, kn, kt, gamman, gammat, xmu, limit_damping, row_start, strips, wrap_start,
                rec, sync, counters, strip_d2, result):
     """Up to ``nsteps`` timesteps from the force evaluation on (the caller has done the
@@ -217,7 +217,7 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                     break
                 a, b = strips[2 * k, 0], strips[2 * k, 1]
                 jhi = wrap_start if (k == 0 and wrap_start >= 0) else n
-                pair_rows(a, b, 0, jhi, row_start, pi, pj, shift, shear, flags, onsets, slip,
+                pair_rows(a, b, 0, jhi, row_start, pj, shift, shear, flags, onsets, slip,
                           work, pc, x, v, omega, radius, law, kn, kt, gamman, gammat, xmu,
                           limit_damping, dt, MODE_STEP, rec, ft)
             barrier(sync, nthreads, counters, 2)
@@ -227,11 +227,11 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                     break
                 st = 2 * k + 1
                 a, b = strips[st, 0], strips[st, 1]
-                pair_rows(a, b, 0, n, row_start, pi, pj, shift, shear, flags, onsets, slip,
+                pair_rows(a, b, 0, n, row_start, pj, shift, shear, flags, onsets, slip,
                           work, pc, x, v, omega, radius, law, kn, kt, gamman, gammat, xmu,
                           limit_damping, dt, MODE_STEP, rec, ft)
                 if st == nstrips - 1 and wrap_start >= 0:
-                    pair_rows(strips[0, 0], strips[0, 1], wrap_start, n, row_start, pi, pj,
+                    pair_rows(strips[0, 0], strips[0, 1], wrap_start, n, row_start, pj,
                               shift, shear, flags, onsets, slip, work, pc, x, v, omega,
                               radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt,
                               MODE_STEP, rec, ft)

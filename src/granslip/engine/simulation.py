@@ -200,7 +200,7 @@ class Simulation:
             s.force_torque[:] = 0.0
             counters = np.zeros(3, np.int64)
             run_verlet(threads, left, self.dt, damping, half_skin_sq, s.x, s.v, s.omega,
-                       s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.i,
+                       s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build,
                        c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
                        self.pair_constants(), *law, c.row_start, strips, wrap_start,
                        EMPTY_REC, sync, counters, np.zeros(len(strips)), result)
@@ -275,7 +275,7 @@ class Simulation:
         c = s.contacts
         self.use_threads()
         self.single_evaluations += 1
-        pair_forces(c.i, c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
+        pair_forces(c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
                     self.pair_constants(), s.x, s.v, s.omega, s.radius, *self.law.kernel_args(),
                     self.dt, mode, rec, out, c.row_start)
 
