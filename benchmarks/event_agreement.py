@@ -8,12 +8,16 @@ quasistatic study's smallest step; `examples/event_agreement.toml` makes the run
 slip count of the runs' config (``slips.count``), the plastic slip and the friction work:
 the cumulative value from Pmax down to P/Pmax = u, averaged over legs, at several u, and the
 fit's x; each with its interval, and whether each value lies inside the other stepper's
-interval.
+interval. Then the cost per band of P/Pmax: the wall time of each set, and relaxation's
+timesteps per event of the event stepper, the most any exact event stepper could gain (it
+evaluates the forces at least once per event, and one evaluation costs about one timestep).
+Either set may be any run set of the same system (e.g. relaxation at another damping).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 
@@ -25,6 +29,7 @@ MEASURES = {"slips": None, "plastic slip": "slip_distance", "friction work": "fr
 # (None: the runs' slip count)
 SAMPLES = 2000
 X_BOUND = 1e-3  # the fit's lower bound on x (`granslip.analysis.fit`)
+BANDS = (1.0, 0.8, 0.6, 0.4, 0.2, 0.0)  # of P/Pmax, for the cost
 
 
 def legs(analysis: Analysis, measure: str) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -62,6 +67,37 @@ def row(name, u, a, ca, b, cb) -> bool:
     print(f"{name:>16} {u:>6} {a:9.4g} [{ca[0]:8.4g}, {ca[1]:8.4g}] "
           f"{b:9.4g} [{cb[0]:8.4g}, {cb[1]:8.4g}] {'yes' if ok else 'NO':>13}")
     return ok
+
+
+def band_sums(analysis: Analysis, key: str) -> np.ndarray:
+    """Per band of P/Pmax (``BANDS``), the sum of the per-step column ``key`` over the
+    measured legs (0 where the runs lack it)."""
+    sums = np.zeros(len(BANDS) - 1)
+    for leg in analysis.legs:
+        if key not in leg:
+            continue
+        u = leg["pressure"] / leg["p_max"]
+        band = np.clip(np.searchsorted(-np.array(BANDS), -u) - 1, 0, len(sums) - 1)
+        np.add.at(sums, band, leg[key])
+    return sums
+
+
+def cost(analyses: dict) -> None:
+    """Wall time per band, and relaxation's timesteps per event (see the module docstring)."""
+    wall = {k: band_sums(a, "wall_time") for k, a in analyses.items()}
+    timesteps = band_sums(analyses["relax"], "relax_steps")
+    events = band_sums(analyses["event"], "events")
+    print(f"{'P/Pmax':>9} {'relax s':>8} {'event s':>8} {'relax/event':>11} "
+          f"{'relax timesteps/event':>21}")
+    for n in range(len(BANDS) - 1):
+        per_event = f"{timesteps[n] / events[n]:21.3g}" if events[n] else f"{'-':>21}"
+        ratio = wall["relax"][n] / wall["event"][n] if wall["event"][n] else math.nan
+        print(f"{BANDS[n]:4.1f}-{BANDS[n + 1]:3.1f} {wall['relax'][n]:8.0f} "
+              f"{wall['event'][n]:8.0f} {ratio:11.3g} {per_event}")
+    if events.sum():
+        print(f"{'all':>9} {wall['relax'].sum():8.0f} {wall['event'].sum():8.0f} "
+              f"{wall['relax'].sum() / wall['event'].sum():11.3g} "
+              f"{timesteps.sum() / events.sum():21.3g}")
 
 
 def main() -> None:
@@ -103,6 +139,8 @@ def main() -> None:
               f"{d['timesteps']} timesteps, {d['seconds']:.0f} s")
     print("all within each other's intervals" if agree_all else
           "NOT all within each other's intervals")
+    print("measured legs, by P/Pmax: wall time, and relaxation's timesteps per event")
+    cost(analyses)
 
 
 if __name__ == "__main__":

@@ -1,21 +1,26 @@
 """The two quasistatic steppers on the same packings: cost per unit strain, and slips.
 
     python benchmarks/quasistatic.py [--sizes 500 2000] [--eta 0.001 ...] [--steps 40] [--seeds 1]
+                                     [--skip K]
 
 For each N and seed: the quick preset's packing (Hertz, mu = 0.1) compressed to Pmax with the
 relax stepper, then from that same turnaround ``--steps`` decompression steps of the overlap
-policy at each step fraction ``--eta`` with each stepper (the study's settings: springs
+policy at each step fraction ``--eta`` with each stepper (after ``--skip`` steps of the relax
+stepper, to measure a window further down the leg; the study's settings: springs
 loaded by every displacement, tolerances that follow the step). Prints, per unit of
 decompressive strain, the force evaluations (every kernel call: timesteps, displacements,
 read-only evaluations), the timesteps of damped dynamics among them, the LU factorizations
 (the event stepper's linear solves; its low-rank updates are not counted), the events, the
 wall time and the slip measures of the window, and the ratio relax / event of the wall
-time; with several seeds, the mean and the standard error over them.
+time, and where the window began (P over the turnaround's); with several seeds, the mean and
+the standard error over them. Per N and eta, the unit costs: a timestep, a kernel
+evaluation, a solve with the LU, the event stepper's prediction, a step's measurements.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import tempfile
 import time
@@ -43,18 +48,18 @@ def turnaround(n: int, eta: float, tmp: str, seed: int = 1):
     return cfg, run
 
 
-def decompress(cfg, run, stepper_name: str, steps: int) -> dict:
-    cfg = cfg.with_changes({"protocol.stepper": stepper_name})
-    state = run.state.copy()
-    walls_array = run.walls.to_array()
+def decompress(cfg, start, stepper_name: str, steps: int) -> tuple[dict, tuple]:
+    """``steps`` decompression steps with ``stepper_name`` from ``start`` (state, walls array,
+    `LegHistory`, none of them changed); the window's totals and where it ended."""
     from granslip.protocol.experiment import _make_sim
     from granslip.protocol.packing import Walls
 
-    sim = _make_sim(cfg, state)
+    cfg = cfg.with_changes({"protocol.stepper": stepper_name})
+    sim = _make_sim(cfg, start[0].copy())
     sim.resume()
-    walls = Walls.from_array(walls_array)
+    walls = Walls.from_array(start[1])
     stepper = make_stepper(sim, walls, cfg)
-    history = LegHistory(run.cur["p_last"], affine_overlap_rate(sim, cfg))
+    history = LegHistory.from_json(copy.deepcopy(start[2].to_json()))
     policy = step_policy(cfg.protocol, sim.law.alpha)
     totals = {"strain": 0.0, "timesteps": 0, "linear_solves": 0, "events": 0, "contacts": 0,
               "repeated": 0, "slip_distance": 0.0, "friction_work": 0.0}
@@ -62,9 +67,9 @@ def decompress(cfg, run, stepper_name: str, steps: int) -> dict:
     t0 = time.perf_counter()
     for _ in range(steps):
         strain = policy.next_strain(history)
-        start = start_step(sim, cfg)
+        begin = start_step(sim, cfg)
         out = stepper.advance(-strain, None)
-        meas = measure_packing(sim, walls, cfg, start)
+        meas = measure_packing(sim, walls, cfg, begin)
         history.record(strain, meas["overlap_change"], meas["pressure"])
         totals["strain"] += strain
         totals["linear_solves"] += out.linear_solves
@@ -76,8 +81,47 @@ def decompress(cfg, run, stepper_name: str, steps: int) -> dict:
     totals["wall"] = time.perf_counter() - t0
     totals["timesteps"] = sim.force_evaluations - evals0
     totals["evaluations"] = totals["timesteps"] + sim.single_evaluations - singles0
-    totals["p_end"] = meas["pressure"]
-    return totals
+    totals["p_window"] = start[2].p_last / start[2].p_turn  # where it began, of Pmax
+    return totals, (sim.state.copy(), walls.to_array(), history)
+
+
+def unit_costs(cfg, start) -> str:
+    """What one exact event costs at least, against one timestep of relaxation: a kernel
+    evaluation (the move to the event) and a triangular solve with the LU (the response
+    after it); what the event stepper's prediction costs, and what both steppers spend on
+    a step's measurements (`start_step`, `measure_packing`); best of 5."""
+    from granslip.engine import measure
+    from granslip.protocol.event import EventStepper
+    from granslip.protocol.experiment import _make_sim
+    from granslip.protocol.packing import Walls
+
+    cfg = cfg.with_changes({"protocol.stepper": "event"})
+    sim = _make_sim(cfg, start[0].copy())
+    sim.resume()
+    stepper = EventStepper(sim, Walls.from_array(start[1]), cfg)
+    solver = stepper._new_solver(measure.contacts(sim))
+    rhs = np.ones(solver.sysm.jff.shape[0])
+
+    def best(f, k):
+        times = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for _ in range(k):
+                f()
+            times.append((time.perf_counter() - t0) / k)
+        return min(times)
+
+    step = best(lambda: sim.run(10), 20) / 10
+    kernel = best(sim.contact_forces, 200)
+    solve = best(lambda: solver.lu.solve(rhs), 200)
+    predict = best(lambda: stepper.prediction(measure.contacts(sim)), 50)
+    walls = Walls.from_array(start[1])
+    measured = best(lambda: measure_packing(sim, walls, cfg, start_step(sim, cfg)), 50)
+    return (f"unit costs: timestep {step * 1e6:.0f} us, kernel evaluation {kernel * 1e6:.0f} us, "
+            f"LU solve {solve * 1e6:.0f} us ({len(rhs)} unknowns), prediction "
+            f"{predict * 1e6:.0f} us, a step's measurements {measured * 1e6:.0f} us: an exact "
+            f"event costs >= {(kernel + solve) / step:.1f} timesteps, the event stepper's "
+            f"prediction alone {predict / step:.0f}, a step's measurements {measured / step:.0f}")
 
 
 def main() -> None:
@@ -87,20 +131,30 @@ def main() -> None:
                     help="step fractions (each from the same turnarounds)")
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--seeds", type=int, default=1, help="independent packings per N")
+    ap.add_argument("--skip", type=int, default=0,
+                    help="relax steps from the turnaround before the window (further down the leg)")
     args = ap.parse_args()
     keys = ("evaluations", "timesteps", "linear_solves", "events", "wall", "contacts",
             "slip_distance", "friction_work")
-    print(f"{'N':>5} {'eta':>6} {'stepper':>7} {'strain':>9} {'evals/e':>9} {'tsteps/e':>9} "
-          f"{'LU/e':>8} {'events/e':>9} {'wall s/e':>9} {'slips/e':>18} {'repeat':>6} "
-          f"{'slip/e':>16} {'work/e':>16} {'relax/event':>11}")
+    print(f"{'N':>5} {'eta':>6} {'P/Pmax':>6} {'stepper':>7} {'strain':>9} {'evals/e':>9} "
+          f"{'tsteps/e':>9} {'LU/e':>8} {'events/e':>9} {'wall s/e':>9} {'slips/e':>18} "
+          f"{'repeat':>6} {'slip/e':>16} {'work/e':>16} {'relax/event':>11}")
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
             for eta in args.eta:
                 per = {"relax": [], "event": []}
                 for seed in range(1, args.seeds + 1):
                     cfg, run = turnaround(n, eta, tmp, seed)
+                    start = (run.state, run.walls.to_array(),
+                             LegHistory(run.cur["p_last"], affine_overlap_rate(run.sim, cfg)))
+                    if args.skip:
+                        start = decompress(cfg, start, "relax", args.skip)[1]
+                    if seed == 1:
+                        print(f"N = {n}, eta = {eta:g}: {unit_costs(cfg, start)}", flush=True)
+                        for name in per:  # compiled code loaded before anything is timed
+                            decompress(cfg, start, name, 1)
                     for name in per:
-                        per[name].append(decompress(cfg, run, name, args.steps))
+                        per[name].append(decompress(cfg, start, name, args.steps)[0])
                 means = {}
                 for name, rows in per.items():
                     rates = {k: np.array([r[k] / r["strain"] for r in rows]) for k in keys}
@@ -112,9 +166,11 @@ def main() -> None:
                     repeat = (np.sum([r["repeated"] for r in rows])
                               / max(np.sum([r["contacts"] for r in rows]), 1))
                     strain = np.mean([r["strain"] for r in rows])
-                    print(f"{n:>5} {eta:6.0e} {name:>7} {strain:9.3g} {m['evaluations']:9.3g} "
-                          f"{m['timesteps']:9.3g} {m['linear_solves']:8.3g} {m['events']:9.3g} "
-                          f"{m['wall']:9.3g} {m['contacts']:9.3g}+-{err['contacts']:7.2g} "
+                    p_window = np.mean([r["p_window"] for r in rows])
+                    print(f"{n:>5} {eta:6.0e} {p_window:6.2f} {name:>7} {strain:9.3g} "
+                          f"{m['evaluations']:9.3g} {m['timesteps']:9.3g} "
+                          f"{m['linear_solves']:8.3g} {m['events']:9.3g} {m['wall']:9.3g} "
+                          f"{m['contacts']:9.3g}+-{err['contacts']:7.2g} "
                           f"{repeat:6.2f} {m['slip_distance']:8.3g}+-{err['slip_distance']:6.2g} "
                           f"{m['friction_work']:8.3g}+-{err['friction_work']:6.2g} "
                           f"{ratio:11.3g}", flush=True)
