@@ -162,8 +162,10 @@ class Protocol(Strict):
         "its spring (granslip 0.1 and the paper presets)")
     stepper: Literal["relax", "event"] = Field(
         "relax", description="'relax': strain step, then damped relaxation; 'event': linear "
-        "response of the static packing between contact events, damped dynamics only at "
-        "events (granslip.protocol.event)")
+        "response of the static packing between contact events, damped dynamics only where "
+        "that path fails (granslip.protocol.event): the reference without a relaxation "
+        "transient, slower than 'relax' except for steps eta <= 1e-4 near the turnaround "
+        "(README, event-driven stepping)")
     moving_walls: Literal["top", "both"] = Field("top", description="which compression "
                                                   "walls move")
     compress_strain_step: float = Field(5e-4, gt=0, lt=0.1, description="strain of one "
