@@ -28,8 +28,11 @@ import time
 import numpy as np
 
 from granslip import config
+from granslip.engine import measure
 from granslip.io.rundir import RunDir
-from granslip.protocol.experiment import SeedRun
+from granslip.protocol.event import EventStepper
+from granslip.protocol.experiment import SeedRun, _make_sim
+from granslip.protocol.packing import Walls
 from granslip.protocol.quasistatic import affine_overlap_rate, measure_packing, start_step
 from granslip.protocol.steppers import make_stepper
 from granslip.protocol.steps import LegHistory, step_policy
@@ -48,16 +51,19 @@ def turnaround(n: int, eta: float, tmp: str, seed: int = 1):
     return cfg, run
 
 
-def decompress(cfg, start, stepper_name: str, steps: int) -> tuple[dict, tuple]:
-    """``steps`` decompression steps with ``stepper_name`` from ``start`` (state, walls array,
-    `LegHistory`, none of them changed); the window's totals and where it ended."""
-    from granslip.protocol.experiment import _make_sim
-    from granslip.protocol.packing import Walls
-
+def at_start(cfg, start, stepper_name: str):
+    """The config with ``stepper_name``, a simulation of a copy of ``start``'s state, its
+    walls."""
     cfg = cfg.with_changes({"protocol.stepper": stepper_name})
     sim = _make_sim(cfg, start[0].copy())
     sim.resume()
-    walls = Walls.from_array(start[1])
+    return cfg, sim, Walls.from_array(start[1])
+
+
+def decompress(cfg, start, stepper_name: str, steps: int) -> tuple[dict, tuple]:
+    """``steps`` decompression steps with ``stepper_name`` from ``start`` (state, walls array,
+    `LegHistory`, none of them changed); the window's totals and where it ended."""
+    cfg, sim, walls = at_start(cfg, start, stepper_name)
     stepper = make_stepper(sim, walls, cfg)
     history = LegHistory.from_json(copy.deepcopy(start[2].to_json()))
     policy = step_policy(cfg.protocol, sim.law.alpha)
@@ -90,15 +96,8 @@ def unit_costs(cfg, start) -> str:
     evaluation (the move to the event) and a triangular solve with the LU (the response
     after it); what the event stepper's prediction costs, and what both steppers spend on
     a step's measurements (`start_step`, `measure_packing`); best of 5."""
-    from granslip.engine import measure
-    from granslip.protocol.event import EventStepper
-    from granslip.protocol.experiment import _make_sim
-    from granslip.protocol.packing import Walls
-
-    cfg = cfg.with_changes({"protocol.stepper": "event"})
-    sim = _make_sim(cfg, start[0].copy())
-    sim.resume()
-    stepper = EventStepper(sim, Walls.from_array(start[1]), cfg)
+    cfg, sim, walls = at_start(cfg, start, "event")
+    stepper = EventStepper(sim, walls, cfg)
     solver = stepper._new_solver(measure.contacts(sim))
     rhs = np.ones(solver.sysm.jff.shape[0])
 
@@ -115,7 +114,6 @@ def unit_costs(cfg, start) -> str:
     kernel = best(sim.contact_forces, 200)
     solve = best(lambda: solver.lu.solve(rhs), 200)
     predict = best(lambda: stepper.prediction(measure.contacts(sim)), 50)
-    walls = Walls.from_array(start[1])
     measured = best(lambda: measure_packing(sim, walls, cfg, start_step(sim, cfg)), 50)
     return (f"unit costs: timestep {step * 1e6:.0f} us, kernel evaluation {kernel * 1e6:.0f} us, "
             f"LU solve {solve * 1e6:.0f} us ({len(rhs)} unknowns), prediction "
