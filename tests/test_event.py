@@ -11,7 +11,7 @@ from granslip.engine.state import SLIPPED
 from granslip.protocol.event import EventStepper, TangentSolver
 from granslip.protocol.packing import BOTTOM, TOP, Walls
 from granslip.protocol.quasistatic import Tolerances, relax
-from granslip.protocol.steppers import RelaxStepper
+from granslip.protocol.steppers import RelaxStepper, strain_perturbation
 
 TIGHT = {"force_tol": 1e-11, "torque_tol": 1e-11, "ke_tol": 1e-26, "max_steps": 400_000,
          "viscous_rotation": 0.5}
@@ -235,3 +235,34 @@ def test_the_system_keeps_its_particles_by_tag(static_packing):
     np.testing.assert_array_equal(u0, u1)
     np.testing.assert_array_equal(th0, th1)
     np.testing.assert_array_equal(du0, du1)
+
+
+def test_the_event_stepper_settles_to_the_relax_steppers_tolerance_for_the_step(
+        static_packing):
+    """With ``relax.tolerance = "step"`` a tiny step is settled to a fraction of its own
+    perturbation by both steppers: the event stepper probes the perturbation the relax
+    stepper meets after straining (the same number), and the probe changes nothing."""
+    cfg, base, walls_array = static_packing
+    cfg = cfg.with_changes({"relax.tolerance": "step", "relax.force_tol": 1e-3,
+                            "relax.torque_tol": 1e-3, "relax.ke_tol": 1e-12})
+    strain = -1e-7  # decompressive, far below what the config's tolerances resolve
+    sim, walls = _sim(cfg, base, walls_array)
+    st = sim.state
+    before = st.to_arrays()
+    probed = strain_perturbation(sim, walls, strain, cfg)
+    after = st.to_arrays()
+    assert all(np.array_equal(before[k], after[k]) for k in before)
+    assert walls.to_array().tolist() == walls_array.tolist()
+    with pytest.raises(ValueError, match="half the skin"):  # a probe never rebuilds
+        with sim.moved(np.full((st.n, 2), sim.skin)):
+            pass
+    ref, ref_walls = _sim(cfg, base, walls_array)
+    stepper = RelaxStepper(ref, ref_walls, cfg)
+    stepper.apply_strain(strain)
+    tol, perturbation = stepper.tolerances()
+    assert probed == pytest.approx(perturbation, rel=1e-12, abs=0.0)
+    assert tol.force == pytest.approx(cfg.relax.step_tolerance * perturbation)
+    assert tol.force < 0.1 * cfg.relax.force_tol  # the step's tolerance is the one that binds
+    out = EventStepper(sim, walls, cfg).advance(strain, None)
+    assert out.force_tol == tol.force and out.perturbation == probed
+    assert out.relax.force_residual <= tol.force

@@ -7,6 +7,7 @@ read the state without changing it.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
@@ -278,6 +279,32 @@ class Simulation:
         pair_forces(c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
                     self.pair_constants(), s.x, s.v, s.omega, s.radius, *self.law.kernel_args(),
                     self.dt, mode, rec, out, c.row_start)
+
+    @contextlib.contextmanager
+    def moved(self, du: np.ndarray):
+        """The state moved by ``du`` (N, 2) with its shear springs loaded as `displace` would
+        load them, for read-only evaluations inside (`contact_forces`), and restored on exit:
+        a probe of a move, which commits nothing (no Coulomb truncation, no slip marks). A
+        move that would need a neighbor rebuild (past half the skin) is refused with a
+        ValueError."""
+        if not self._ready:
+            self.setup()
+        s = self.state
+        c = s.contacts
+        du = np.ascontiguousarray(du, dtype=np.float64)
+        drift = s.x + du - s.x_build
+        if float(np.max(np.einsum("ij,ij->i", drift, drift), initial=0.0)) > (
+                0.5 * self.skin) ** 2:
+            raise ValueError("Simulation.moved: the move passes half the skin (it would "
+                             "need a neighbor rebuild); probe a smaller one")
+        x0, shear0 = s.x.copy(), c.shear.copy()
+        load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, np.zeros(s.n), s.radius)
+        s.x += du
+        try:
+            yield self
+        finally:
+            s.x[:] = x0
+            c.shear[:] = shear0
 
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:
         """Per pair (signed normal force, tangential force vector) and per particle contact

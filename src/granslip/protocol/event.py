@@ -25,8 +25,10 @@ Coulomb's law). For every decompression step (its size chosen by the step policy
    <= 2 that is carried as a Woodbury update of the LU instead of a new factorization;
 4. Newton iterations remove what the linear path left (the Hertz stiffness changes with the
    overlap), on the statuses the kernel's cap gave the move and with rattlers pushed towards
-   zero force; where they do not bring the residual below the relaxation tolerance, once more
-   with a fresh factorization, and then the ordinary damped relaxation resolves it (an
+   zero force; where they do not bring the residual below the relaxation tolerance (the
+   relax stepper's for the same step: `steppers.step_tolerances` of the perturbation its
+   strain would cause, `steppers.strain_perturbation`), once more with a fresh
+   factorization, and then the ordinary damped relaxation resolves it (an
    avalanche, a mechanism), its slips counted as in the `relax` stepper.
 
 The factorization is reused across events and steps until the rank of its updates reaches
@@ -48,8 +50,13 @@ from granslip.engine import measure
 from granslip.engine.neighbor import pair_keys
 from granslip.engine.tangent import ContactRates, assemble, contact_jacobians, contact_rates
 from granslip.protocol.packing import BOTTOM, TOP, Walls
-from granslip.protocol.quasistatic import Relaxer, RelaxResult, Tolerances, diagnose, relax
-from granslip.protocol.steppers import RelaxStepper, StepOutcome
+from granslip.protocol.quasistatic import Relaxer, RelaxResult, diagnose, relax
+from granslip.protocol.steppers import (
+    RelaxStepper,
+    StepOutcome,
+    step_tolerances,
+    strain_perturbation,
+)
 
 PAST = 1e-6  # move this fraction past a predicted event (and at least this fraction of the
 # step), so that it has happened
@@ -437,14 +444,16 @@ class EventStepper:
             return self.relax_stepper.advance(strain, p_unjam, max_time)
         sim, cfg, walls = self.sim, self.cfg, self.walls
         st = sim.state
-        rc = cfg.relax
-        tol = Tolerances(rc.ke_tol, rc.force_tol, rc.torque_tol)
+        st.v[:] = 0.0
+        st.omega[:] = 0.0
+        # settled to the relax stepper's tolerances for the same step
+        perturbation = (strain_perturbation(sim, walls, strain, cfg)
+                        if cfg.relax.tolerance == "step" else 0.0)
+        tol = step_tolerances(cfg.relax, perturbation)
         target = -strain * walls.height  # the gap's increase over the step
         done = 0.0
         events = timesteps = moves = 0
         solves0 = self.factorizations
-        st.v[:] = 0.0
-        st.omega[:] = 0.0
         con, contact_ft = measure.contacts_and_forces(sim)
         res = None  # the last relaxation, while it is the last thing that settled the step
         while done < target * (1.0 - 1e-12):
@@ -486,7 +495,7 @@ class EventStepper:
         if res is None:
             fres, tres = measure.residuals(st, contact_ft, con)
             res = self._static(tol, con, contact_ft, fres, tres)
-        return StepOutcome(res, strain, 0.0, tol.force, timesteps, events,
+        return StepOutcome(res, strain, perturbation, tol.force, timesteps, events,
                            self.factorizations - solves0)
 
     def _consistent(self, act, c: ContactRates, rates: dict) -> dict | None:

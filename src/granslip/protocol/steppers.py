@@ -11,11 +11,13 @@ Both leave the packing static at the new strain with the step's slips marked in 
 With ``relax.tolerance = "step"`` the relaxation's force and torque tolerances follow the
 step: ``step_tolerance`` times the largest net force the strain itself caused (over <F_c>),
 so that a tiny step is relaxed to well below its own perturbation instead of being accepted
-at once (and ``ke_tol`` with the square of that ratio).
+at once (and ``ke_tol`` with the square of that ratio). The event stepper settles to the same
+tolerances, probing the perturbation the relax stepper would meet (`strain_perturbation`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +68,39 @@ def strain_displacement(state, walls: Walls, strain: float, mode: str,
     return du
 
 
+def largest_net_force(sim) -> float:
+    """The largest net contact force on a free particle over <F_c> (`measure.residuals`)."""
+    con, contact_ft = measure.contacts_and_forces(sim)
+    return measure.residuals(sim.state, contact_ft, con)[0] if len(con) else 0.0
+
+
+def step_tolerances(rc, perturbation: float) -> Tolerances:
+    """The tolerances that settle a step whose strain caused ``perturbation``: the config's
+    (``rc``, the ``relax`` section), or with ``tolerance = "step"`` ``step_tolerance`` times
+    the perturbation where that is smaller (see the module docstring)."""
+    tol = Tolerances(rc.ke_tol, rc.force_tol, rc.torque_tol)
+    if rc.tolerance == "step" and perturbation > 0:
+        force = min(rc.force_tol, rc.step_tolerance * perturbation)
+        scale = force / rc.force_tol
+        tol = Tolerances(rc.ke_tol * scale * scale, force, rc.torque_tol * scale)
+    return tol
+
+
+def strain_perturbation(sim, walls: Walls, strain: float, cfg) -> float:
+    """The perturbation the relax stepper would meet in a step of ``strain`` (compressive
+    > 0), without taking it: the largest net force (over <F_c>) once the disks are moved and
+    their springs loaded as `RelaxStepper.apply_strain` does (`Simulation.moved`, a probe);
+    inf where that move is too large to probe (the tolerance is then the config's)."""
+    pc = cfg.protocol
+    du = strain_displacement(sim.state, Walls.from_array(walls.to_array()), strain,
+                             pc.strain_mode, pc.moving_walls)
+    try:
+        with sim.moved(du):
+            return largest_net_force(sim)
+    except ValueError:
+        return math.inf
+
+
 class RelaxStepper:
     """Strain step, then relaxation (see the module docstring)."""
 
@@ -90,15 +125,8 @@ class RelaxStepper:
     def tolerances(self) -> tuple[Tolerances, float]:
         """The relaxation's tolerances for the state just strained, and the step's
         perturbation (largest net force on a free particle over <F_c>)."""
-        rc = self.cfg.relax
-        con, contact_ft = measure.contacts_and_forces(self.sim)
-        perturbation = measure.residuals(self.sim.state, contact_ft, con)[0] if len(con) else 0.0
-        tol = Tolerances(rc.ke_tol, rc.force_tol, rc.torque_tol)
-        if rc.tolerance == "step" and perturbation > 0:
-            force = min(rc.force_tol, rc.step_tolerance * perturbation)
-            scale = force / rc.force_tol
-            tol = Tolerances(rc.ke_tol * scale * scale, force, rc.torque_tol * scale)
-        return tol, perturbation
+        perturbation = largest_net_force(self.sim)
+        return step_tolerances(self.cfg.relax, perturbation), perturbation
 
     def advance(self, strain: float, p_unjam: float | None,
                 max_time: float | None = None) -> StepOutcome:
