@@ -7,6 +7,7 @@ import pytest
 from conftest import compressed_walled_packing, tiny
 
 from granslip.engine import Box, Simulation, State, measure
+from granslip.engine.simulation import ProbeTooFar
 from granslip.engine.state import SLIPPED
 from granslip.protocol.event import EventStepper, TangentSolver
 from granslip.protocol.packing import BOTTOM, TOP, Walls
@@ -253,7 +254,7 @@ def test_the_event_stepper_settles_to_the_relax_steppers_tolerance_for_the_step(
     after = st.to_arrays()
     assert all(np.array_equal(before[k], after[k]) for k in before)
     assert walls.to_array().tolist() == walls_array.tolist()
-    with pytest.raises(ValueError, match="half the skin"):  # a probe never rebuilds
+    with pytest.raises(ProbeTooFar):  # a probe never rebuilds the neighbor list
         with sim.moved(np.full((st.n, 2), sim.skin)):
             pass
     ref, ref_walls = _sim(cfg, base, walls_array)

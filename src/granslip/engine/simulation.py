@@ -83,6 +83,10 @@ class ThreadChooser:
                                                              self.max_probe_every)
 
 
+class ProbeTooFar(ValueError):
+    """A probed move (`Simulation.moved`) that would need a neighbor rebuild."""
+
+
 class Simulation:
     """Damped (or undamped) velocity-Verlet dynamics of a 2D frictional packing.
 
@@ -285,8 +289,8 @@ class Simulation:
         """The state moved by ``du`` (N, 2) with its shear springs loaded as `displace` would
         load them, for read-only evaluations inside (`contact_forces`), and restored on exit:
         a probe of a move, which commits nothing (no Coulomb truncation, no slip marks). A
-        move that would need a neighbor rebuild (past half the skin) is refused with a
-        ValueError."""
+        move that would need a neighbor rebuild (past half the skin) is refused
+        (`ProbeTooFar`)."""
         if not self._ready:
             self.setup()
         s = self.state
@@ -295,8 +299,8 @@ class Simulation:
         drift = s.x + du - s.x_build
         if float(np.max(np.einsum("ij,ij->i", drift, drift), initial=0.0)) > (
                 0.5 * self.skin) ** 2:
-            raise ValueError("Simulation.moved: the move passes half the skin (it would "
-                             "need a neighbor rebuild); probe a smaller one")
+            raise ProbeTooFar("Simulation.moved: the move passes half the skin (it would "
+                              "need a neighbor rebuild); probe a smaller one")
         x0, shear0 = s.x.copy(), c.shear.copy()
         load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, np.zeros(s.n), s.radius)
         s.x += du

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granslip.engine import measure
+from granslip.engine.simulation import ProbeTooFar
 from granslip.protocol.packing import BOTTOM, TOP, Walls
 from granslip.protocol.quasistatic import Relaxer, RelaxResult, Tolerances, relax
 
@@ -90,15 +91,15 @@ def strain_perturbation(sim, walls: Walls, strain: float, cfg) -> float:
     """The perturbation the relax stepper would meet in a step of ``strain`` (compressive
     > 0), without taking it: the largest net force (over <F_c>) once the disks are moved and
     their springs loaded as `RelaxStepper.apply_strain` does (`Simulation.moved`, a probe);
-    inf where that move is too large to probe (the tolerance is then the config's)."""
+    NaN where that move is too large to probe (the tolerances are then the config's)."""
     pc = cfg.protocol
     du = strain_displacement(sim.state, Walls.from_array(walls.to_array()), strain,
                              pc.strain_mode, pc.moving_walls)
     try:
         with sim.moved(du):
             return largest_net_force(sim)
-    except ValueError:
-        return math.inf
+    except ProbeTooFar:
+        return math.nan
 
 
 class RelaxStepper:
