@@ -259,9 +259,7 @@ class Simulation:
         du = np.ascontiguousarray(du, dtype=np.float64)
         load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, dtheta, s.radius)
         s.x += du
-        moved = s.x - s.x_build
-        if float(np.max(np.einsum("ij,ij->i", moved, moved), initial=0.0)) > (
-                0.5 * self.skin) ** 2:
+        if self._past_half_skin(s.x):
             self.rebuild()
         self._evaluate(MODE_SETUP, EMPTY_REC, s.force_torque)
         post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall)
@@ -284,6 +282,13 @@ class Simulation:
                     self.pair_constants(), s.x, s.v, s.omega, s.radius, *self.law.kernel_args(),
                     self.dt, mode, rec, out, c.row_start)
 
+    def _past_half_skin(self, x: np.ndarray) -> bool:
+        """Whether some particle at ``x`` has drifted from where the neighbor list was built by
+        more than half the skin (the list may then miss a pair)."""
+        drift = x - self.state.x_build
+        return float(np.max(np.einsum("ij,ij->i", drift, drift), initial=0.0)) > (
+            0.5 * self.skin) ** 2
+
     @contextlib.contextmanager
     def moved(self, du: np.ndarray):
         """The state moved by ``du`` (N, 2) with its shear springs loaded as `displace` would
@@ -296,9 +301,7 @@ class Simulation:
         s = self.state
         c = s.contacts
         du = np.ascontiguousarray(du, dtype=np.float64)
-        drift = s.x + du - s.x_build
-        if float(np.max(np.einsum("ij,ij->i", drift, drift), initial=0.0)) > (
-                0.5 * self.skin) ** 2:
+        if self._past_half_skin(s.x + du):
             raise ProbeTooFar("Simulation.moved: the move passes half the skin (it would "
                               "need a neighbor rebuild); probe a smaller one")
         x0, shear0 = s.x.copy(), c.shear.copy()

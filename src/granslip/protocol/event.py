@@ -154,14 +154,13 @@ class TangentSolver:
 
     def _respond(self) -> None:
         """The response to the wall load, from its solve with the LU (``y_load``)."""
-        self._motion = None
+        self._motion = None  # (the state's tag array, u, theta) of the last `motion`
         if self.y_load is None:
             self.v = np.zeros(len(self.sysm.load))
             return
         self.v = self.y_load.copy()
         if self.rank:
             self.v -= self._woodbury(self.y_load)
-        self._motion = None  # (the state's tag array, u, theta) of the last `motion`
 
     def _woodbury(self, y: np.ndarray) -> np.ndarray:
         """The correction to LU^-1 rhs = ``y`` for the updates since the factorization."""
@@ -396,10 +395,14 @@ class EventStepper:
         self.solver: TangentSolver | None = None
         self.factorizations = 0  # over the stepper's life
 
+    def _wall_shares(self) -> tuple[float, float]:
+        """How far the top and the bottom wall move per unit increase of the wall gap."""
+        return (1.0, 0.0) if self.cfg.protocol.moving_walls == "top" else (0.5, -0.5)
+
     def wall_motion(self) -> np.ndarray:
         """Displacement of every particle per unit increase of the wall gap."""
         st = self.sim.state
-        top, bottom = (1.0, 0.0) if self.cfg.protocol.moving_walls == "top" else (0.5, -0.5)
+        top, bottom = self._wall_shares()
         motion = np.zeros((st.n, 2))
         motion[st.wall == TOP, 1] = top
         motion[st.wall == BOTTOM, 1] = bottom
@@ -617,11 +620,9 @@ class EventStepper:
                            diagnose(self.sim, con, contact_ft, self.cfg, unit, tol))
 
     def _move_walls(self, lam: float) -> None:
-        if self.cfg.protocol.moving_walls == "top":
-            self.walls.y_top += lam
-        else:
-            self.walls.y_top += 0.5 * lam
-            self.walls.y_bottom -= 0.5 * lam
+        top, bottom = self._wall_shares()
+        self.walls.y_top += top * lam
+        self.walls.y_bottom += bottom * lam
 
     def _next_event(self, act, c: ContactRates, rates: dict, u) -> tuple[float, tuple | None]:
         """The load (wall displacement) from the state now to the next contact event along
