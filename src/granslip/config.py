@@ -270,6 +270,10 @@ class Slips(Strict):
 class Output(Strict):
     snapshot_every: int = Field(10, ge=0, description="contact-resolved snapshot every k "
                                 "quasistatic steps (0: only at turnaround and leg ends)")
+    snapshot_dlnp: float = Field(0.0, ge=0, description="also a snapshot whenever ln P "
+                                 "changed by this much since the last one (0: off); with "
+                                 "snapshot_every = 0 the snapshots of a leg no longer grow "
+                                 "in number as the step shrinks")
     checkpoint_seconds: float = Field(30.0, ge=0, description="at most this long between "
                                       "checkpoints")
     report: bool = Field(True, description="write the report at the end of the run")

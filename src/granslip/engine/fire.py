@@ -29,7 +29,7 @@ import numpy as np
 
 from granslip.engine.contact import EMPTY_REC, MODE_STEP, pair_forces
 from granslip.engine.integrate import NO_DAMPING, final_integrate, initial_integrate
-from granslip.engine.measure import pair_overlaps
+from granslip.engine.measure import largest_overlap
 
 # FIRE state vector (kept between calls so that a rebuild or a check does not reset it)
 DT, ALPHA, NPOS = 0, 1, 2
@@ -106,7 +106,7 @@ def adaptive_timestep(sim, fraction: float, base_dt: float,
 
     st = sim.state
     free = st.wall < 0
-    worst = max(float(pair_overlaps(st).max(initial=0.0)), min_overlap)
+    worst = max(largest_overlap(st), min_overlap)
     m = float(st.mass[free].min())
     r2_over_i = float(np.max(st.mass[free] * st.radius[free] ** 2 / st.moment[free]))
     t = min(contact_time(sim.law, worst, m), damping_time(sim.law, worst, r2_over_i))

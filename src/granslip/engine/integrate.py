@@ -185,11 +185,95 @@ def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_buil
     return maxd2
 
 
+@nb.njit(cache=True)
+def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall, quick):
+    """Particles a..b-1: post-force damping (left in ``ft``) and the closing half kick, as
+    `final_integrate`, and per free particle what `measure.step_residuals` reads of the
+    result, in its arithmetic: ``quick[i]`` = (kinetic energy, |net contact force|^2,
+    |net torque|), the contact force and torque recovered from the damped ones."""
+    gv = damping[VISCOUS]
+    gr = damping[VISCOUS_ROTATION]
+    gl = damping[CUNDALL_LINEAR]
+    ga = damping[CUNDALL_ANGULAR]
+    dtf = 0.5 * dt
+    for i in range(a, b):
+        if wall[i] >= 0:
+            continue
+        fx = ft[i, 0] - gv * v[i, 0]
+        fy = ft[i, 1] - gv * v[i, 1]
+        t = ft[i, 2] - gr * omega[i]
+        if gl > 0.0:
+            fx *= _cundall_factor(fx, v[i, 0], gl)
+            fy *= _cundall_factor(fy, v[i, 1], gl)
+        if ga > 0.0:
+            t *= _cundall_factor(t, omega[i], ga)
+        ft[i, 0] = fx
+        ft[i, 1] = fy
+        ft[i, 2] = t
+        m = dtfm[i]
+        v[i, 0] += m * fx
+        v[i, 1] += m * fy
+        omega[i] += dtfi[i] * t
+        # `measure.step_residuals`, operation for operation
+        quick[i, 0] = 0.5 * mass[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+        vx = v[i, 0] - dtf * fx / mass[i]
+        vy = v[i, 1] - dtf * fy / mass[i]
+        w = omega[i] - dtf * t / moment[i]
+        if gl > 0.0:
+            fx /= (1.0 - gl) if fx * vx >= 0.0 else (1.0 + gl)
+            fy /= (1.0 - gl) if fy * vy >= 0.0 else (1.0 + gl)
+        if ga > 0.0:
+            t /= (1.0 - ga) if t * w >= 0.0 else (1.0 + ga)
+        fx += gv * vx
+        fy += gv * vy
+        t += gr * w
+        quick[i, 1] = fx * fx + fy * fy
+        quick[i, 2] = abs(t)
+
+
+@nb.njit(cache=True)
+def opening_kick(a, b, dt, x, v, omega, ft, dtfm, dtfi, wall, x_build):
+    """Particles a..b-1: the opening half kick and drift of a step from the forces in
+    ``ft`` (as `initial_integrate`), which are then cleared; returns the largest squared
+    displacement since the last neighbor build."""
+    maxd2 = 0.0
+    for i in range(a, b):
+        if wall[i] < 0:
+            v[i, 0] += dtfm[i] * ft[i, 0]
+            v[i, 1] += dtfm[i] * ft[i, 1]
+            omega[i] += dtfi[i] * ft[i, 2]
+        ft[i, 0] = 0.0
+        ft[i, 1] = 0.0
+        ft[i, 2] = 0.0
+        maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
+    return maxd2
+
+
+@nb.njit(cache=True, inline="always")
+def _settled(quick, wall, tol):
+    """The quick convergence test of `protocol.relaxation` on the per-particle values
+    `closing_kick` left: ``tol`` = (free particles, <F_c>, <R>, ke, force and torque
+    tolerances)."""
+    ke = 0.0
+    fmax2 = 0.0
+    tmax = 0.0
+    for i in range(wall.shape[0]):
+        if wall[i] < 0:
+            ke += quick[i, 0]
+            if quick[i, 1] > fmax2:
+                fmax2 = quick[i, 1]
+            if quick[i, 2] > tmax:
+                tmax = quick[i, 2]
+    nfree, unit, rmean = tol[0], tol[1], tol[2]
+    return (ke / nfree / unit < tol[3] and np.sqrt(fmax2) / unit < tol[4]
+            and tmax / (unit * rmean) < tol[5])
+
+
 @nb.njit(cache=True, parallel=True)
 def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, radius, mass,
                moment, wall, x_build, pj, shift, shear, flags, onsets, slip, work, pc,
                law, kn, kt, gamman, gammat, xmu, limit_damping, row_start, strips, wrap_start,
-               rec, sync, counters, strip_d2, result):
+               rec, sync, counters, strip_d2, result, chunk, done0, tol, quick):
     """Up to ``nsteps`` timesteps from the force evaluation on (the caller has done the
     first step's drift and cleared ``ft``), in one parallel region of ``nthreads``.
 
@@ -201,8 +285,16 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
     and meet at a barrier between phases; each particle sums its forces in the same order
     whichever thread does a strip, so the numbers do not depend on the thread count.
     ``result`` receives (steps completed, 1 if the step after them has drifted and needs a
-    neighbor rebuild before its force evaluation). After the last step the caller does the
-    closing half kick (`final_integrate`).
+    neighbor rebuild before its force evaluation, 1 if the quick convergence test passed).
+    After the last step the caller does the closing half kick (`final_integrate`).
+
+    With ``chunk`` > 0 (a relaxation's quick checks, `Simulation.run_checked`) every
+    ``chunk``-th step since the run began (``done0`` steps before this call) ends with the
+    closing half kick and the quick test (`closing_kick`, `_settled` with ``tol``, in the
+    ``(N, 3)`` buffer ``quick``): the loop stops there when the test passes (and at
+    ``nsteps``, a chunk's end), else the opening half kick and drift follow
+    (`opening_kick`): the arithmetic of separate runs of ``chunk`` steps with a test
+    between them, so the same numbers.
     """
     dtfm, dtfi = half_kicks(dt, mass, moment)
     nstrips = strips.shape[0]
@@ -236,18 +328,42 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                               radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt,
                               MODE_STEP, rec, ft)
             barrier(sync, nthreads, counters, 0)
-            if s == nsteps - 1:
+            if chunk > 0 and (done0 + s + 1) % chunk == 0:
+                while True:  # close the chunk: damping, half kick, the quick test's values
+                    k = grab(counters, 2)
+                    if k >= nstrips:
+                        break
+                    closing_kick(strips[k, 0], strips[k, 1], dt, damping, v, omega, ft, dtfm,
+                                 dtfi, mass, moment, wall, quick)
+                barrier(sync, nthreads, counters, 2)
+                settled = _settled(quick, wall, tol)  # every thread, the same answer
+                if settled or s == nsteps - 1:
+                    if t == 0:
+                        result[0] = s + 1
+                        result[1] = 0
+                        result[2] = 1 if settled else 0
+                    break
+                while True:  # open the next one: half kick, drift
+                    k = grab(counters, 2)
+                    if k >= nstrips:
+                        break
+                    strip_d2[k] = opening_kick(strips[k, 0], strips[k, 1], dt, x, v, omega,
+                                               ft, dtfm, dtfi, wall, x_build)
+                barrier(sync, nthreads, counters, 1)
+            elif s == nsteps - 1:
                 if t == 0:
                     result[0] = nsteps
                     result[1] = 0
+                    result[2] = 0
                 break
-            while True:  # kick, kick, drift
-                k = grab(counters, 2)
-                if k >= nstrips:
-                    break
-                strip_d2[k] = kick_kick_drift(strips[k, 0], strips[k, 1], dt, damping, x, v,
-                                              omega, ft, dtfm, dtfi, wall, x_build)
-            barrier(sync, nthreads, counters, 1)
+            else:
+                while True:  # kick, kick, drift
+                    k = grab(counters, 2)
+                    if k >= nstrips:
+                        break
+                    strip_d2[k] = kick_kick_drift(strips[k, 0], strips[k, 1], dt, damping, x,
+                                                  v, omega, ft, dtfm, dtfi, wall, x_build)
+                barrier(sync, nthreads, counters, 1)
             worst = 0.0
             for k in range(nstrips):
                 worst = max(worst, strip_d2[k])
@@ -255,4 +371,5 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                 if t == 0:
                     result[0] = s + 1
                     result[1] = 1
+                    result[2] = 0
                 break

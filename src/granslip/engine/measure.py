@@ -20,6 +20,7 @@ Conventions
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
@@ -46,16 +47,11 @@ class Contacts:
     truncated: np.ndarray  # bool: truncated at the last timestep
     slipped: np.ndarray  # bool: truncated at least once since the last reset
     wall_contact: np.ndarray  # bool: one partner is a wall particle
+    force: np.ndarray  # (C, 2) total contact force on i, F_n n + F_t
 
     @property
     def ft_norm(self) -> np.ndarray:
         return np.hypot(self.ft[:, 0], self.ft[:, 1])
-
-    @property
-    def force(self) -> np.ndarray:
-        """Total contact force on i, (C, 2)."""
-        n = self.branch / np.linalg.norm(self.branch, axis=1)[:, None]
-        return self.fn[:, None] * n + self.ft
 
     def mobilized(self, eps: float = 1e-3) -> np.ndarray:
         return self.ft_norm >= self.mu_fn * (1.0 - eps)
@@ -64,11 +60,343 @@ class Contacts:
         return len(self.i)
 
 
+@nb.njit(cache=True)
+def max_pair_overlap(x, radius, pi, pj, shift):
+    """The largest overlap R_i + R_j - r over the neighbor pairs (0 without a touching one)."""
+    worst = 0.0
+    for p in range(pi.shape[0]):
+        i = pi[p]
+        j = pj[p]
+        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
+        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        ov = (radius[i] + radius[j]) - np.hypot(bx, by)  # as `pair_overlaps`, bit for bit
+        if ov > worst:
+            worst = ov
+    return worst
+
+
+def largest_overlap(state) -> float:
+    """``pair_overlaps(state).max(initial=0.0)``, without the arrays."""
+    c = state.contacts
+    return float(max_pair_overlap(state.x, state.radius, c.i, c.j, c.shift))
+
+
 def pair_overlaps(state) -> np.ndarray:
     """Overlap R_i + R_j - r of every neighbor pair (negative: a gap)."""
     c = state.contacts
     d = state.x[c.i] - (state.x[c.j] + c.shift)
     return state.radius[c.i] + state.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
+
+
+@nb.njit(cache=True)
+def _touching(x, radius, wall, tag, pi, pj, shift, shear, flags, rec, xmu):
+    """The touching pairs of the list and their per-contact arrays, in one pass (the
+    arithmetic of the numpy expressions they replace, operation for operation)."""
+    npair = pi.shape[0]
+    keep = np.empty(npair, np.bool_)
+    rr = np.empty(npair)
+    bxs = np.empty(npair)
+    bys = np.empty(npair)
+    c = 0
+    for p in range(npair):
+        i = pi[p]
+        j = pj[p]
+        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
+        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        r = np.sqrt(bx * bx + by * by)
+        keep[p] = (radius[i] + radius[j]) - r > 0.0
+        rr[p] = r
+        bxs[p] = bx
+        bys[p] = by
+        if keep[p]:
+            c += 1
+    pair = np.empty(c, np.int64)
+    ci = np.empty(c, pi.dtype)
+    cj = np.empty(c, pj.dtype)
+    ti = np.empty(c, tag.dtype)
+    tj = np.empty(c, tag.dtype)
+    branch = np.empty((c, 2))
+    overlap = np.empty(c)
+    fn = np.empty(c)
+    ft = np.empty((c, 2))
+    sh = np.empty((c, 2))
+    mu_fn = np.empty(c)
+    trunc = np.empty(c, np.bool_)
+    slipped = np.empty(c, np.bool_)
+    wall_contact = np.empty(c, np.bool_)
+    force = np.empty((c, 2))
+    k = 0
+    for p in range(npair):
+        if not keep[p]:
+            continue
+        i = pi[p]
+        j = pj[p]
+        r = rr[p]
+        pair[k] = p
+        ci[k] = i
+        cj[k] = j
+        ti[k] = tag[i]
+        tj[k] = tag[j]
+        branch[k, 0] = bxs[p]
+        branch[k, 1] = bys[p]
+        overlap[k] = (radius[i] + radius[j]) - r
+        f = rec[p, 0]
+        fn[k] = f
+        ft[k, 0] = rec[p, 1]
+        ft[k, 1] = rec[p, 2]
+        sh[k, 0] = shear[p, 0]
+        sh[k, 1] = shear[p, 1]
+        mu_fn[k] = xmu * abs(f)
+        trunc[k] = (flags[p] & TRUNCATED) > 0
+        slipped[k] = (flags[p] & SLIPPED) > 0
+        wall_contact[k] = (wall[i] >= 0) | (wall[j] >= 0)
+        force[k, 0] = f * (bxs[p] / r) + rec[p, 1]
+        force[k, 1] = f * (bys[p] / r) + rec[p, 2]
+        k += 1
+    return (pair, ci, cj, ti, tj, branch, overlap, fn, ft, sh, mu_fn, trunc, slipped,
+            wall_contact, force)
+
+
+@nb.njit(cache=True)
+def _block_sum(a, lo, n):
+    """numpy's sum of at most 128 values: 8 running sums, then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for k in range(lo, lo + n):
+            res += a[k]
+        return res
+    r = a[lo:lo + 8].copy()
+    k = 8
+    while k < n - (n % 8):
+        for m in range(8):
+            r[m] += a[lo + k + m]
+        k += 8
+    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while k < n:
+        res += a[lo + k]
+        k += 1
+    return res
+
+
+@nb.njit(cache=True)
+def pairwise_sum(a, lo, n):
+    """``a[lo:lo + n].sum()`` in numpy's order (halves, cut at multiples of 8, down to
+    blocks of 128: `_block_sum`), so that a compiled measurement gives numpy's result to the
+    bit. The halving is walked with an explicit stack (numba's cache does not keep
+    recursive functions)."""
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    start = np.empty(64, np.int64)
+    size = np.empty(64, np.int64)
+    left = np.empty(64)
+    stage = np.zeros(64, np.int64)  # 0: left half not summed yet, 1: it is, in left[]
+    start[0], size[0], top = lo, n, 1
+    value = 0.0
+    while True:
+        f = top - 1
+        if size[f] <= 128:
+            value = _block_sum(a, start[f], size[f])
+            top -= 1
+            while top > 0:  # hand the value up to the frames waiting for it
+                f = top - 1
+                if stage[f] == 0:
+                    left[f] = value
+                    stage[f] = 1
+                    h = size[f] // 2
+                    h -= h % 8
+                    start[top], size[top], stage[top] = start[f] + h, size[f] - h, 0
+                    top += 1
+                    break
+                value = left[f] + value
+                top -= 1
+            if top == 0:
+                return value
+        else:
+            h = size[f] // 2
+            h -= h % 8
+            start[top], size[top], stage[top] = start[f], h, 0
+            top += 1
+
+
+@nb.njit(cache=True)
+def _equilibrium(x, v, mass, radius, wall, pi, pj, shift, rec, contact_ft, area,
+                 rattler_contacts, with_load):
+    """One pass over a read-only evaluation: the translational kinetic energy of the free
+    particles, <F_c> (mean |force| of the touching contacts), the largest net force and
+    torque on a free particle, the number of touching contacts and, ``with_load``, the
+    pressure and the non-rattler coordination. Sums in numpy's order (`pairwise_sum`; the
+    stress as ``np.einsum`` sums it), so the numbers equal those of `kinetic_energy`,
+    `mean_contact_force`, `residuals`, `stress_tensor` and `coordination` to the bit."""
+    n = x.shape[0]
+    npair = pi.shape[0]
+    nfree = 0
+    for p in range(n):
+        if wall[p] < 0:
+            nfree += 1
+    ke2 = np.empty(2 * nfree)
+    rad = np.empty(nfree)
+    fmax = 0.0
+    tmax = 0.0
+    k = 0
+    for p in range(n):
+        if wall[p] < 0:
+            ke2[k] = mass[p] * (v[p, 0] * v[p, 0])
+            ke2[k + 1] = mass[p] * (v[p, 1] * v[p, 1])
+            rad[k // 2] = radius[p]
+            k += 2
+            f = np.hypot(contact_ft[p, 0], contact_ft[p, 1])
+            if f > fmax:
+                fmax = f
+            t = abs(contact_ft[p, 2])
+            if t > tmax:
+                tmax = t
+    ke = 0.5 * (0.0 + pairwise_sum(ke2, 0, 2 * nfree))
+    rmean = (0.0 + pairwise_sum(rad, 0, nfree)) / nfree if nfree else 0.0
+    norms = np.empty(npair)
+    ci = np.empty(npair, np.int64)
+    cj = np.empty(npair, np.int64)
+    sxx = 0.0
+    syy = 0.0
+    c = 0
+    for p in range(npair):
+        i = pi[p]
+        j = pj[p]
+        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
+        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        r = np.sqrt(bx * bx + by * by)
+        if (radius[i] + radius[j]) - r > 0.0:
+            fx = rec[p, 0] * (bx / r) + rec[p, 1]
+            fy = rec[p, 0] * (by / r) + rec[p, 2]
+            norms[c] = np.sqrt(fx * fx + fy * fy)
+            sxx += bx * fx
+            syy += by * fy
+            ci[c] = i
+            cj[c] = j
+            c += 1
+    fmean = (0.0 + pairwise_sum(norms, 0, c)) / c if c else 0.0
+    pressure = 0.0
+    z = 0.0
+    if with_load:
+        pressure = ((0.0 + sxx / area) + syy / area) / 2.0
+        free = wall < 0
+        counts, alive, active, counts_all = _rattler_removal(n, free, ci[:c], cj[:c],
+                                                             rattler_contacts)
+        nnr = 0
+        total = 0
+        for p in range(n):
+            if alive[p]:
+                nnr += 1
+                total += counts[p]
+        z = total / nnr if nnr else 0.0
+    return ke, fmean, fmax, tmax, rmean, c, pressure, z
+
+
+@nb.njit(cache=True)
+def _worst_particle(x, v, omega, mass, moment, radius, wall, pi, pj, shift, flags,
+                    contact_ft, unit, force_tol, torque_tol, rattler_contacts):
+    """For `worst_particle`: kinetic energies, the free particle whose net force over
+    ``unit force_tol`` or net torque over ``unit <R> torque_tol`` is largest, its contacts
+    and whether it is a rattler, and the contacts Coulomb-truncated at the last evaluation;
+    the arithmetic of the numpy expressions of `kinetic_energy`, `coordination` and
+    `Contacts`."""
+    n = x.shape[0]
+    nfree = 0
+    for p in range(n):
+        if wall[p] < 0:
+            nfree += 1
+    ke2 = np.empty(2 * nfree)
+    kr = np.empty(nfree)
+    rad = np.empty(nfree)
+    k = 0
+    for p in range(n):
+        if wall[p] < 0:
+            ke2[2 * k] = mass[p] * (v[p, 0] * v[p, 0])
+            ke2[2 * k + 1] = mass[p] * (v[p, 1] * v[p, 1])
+            kr[k] = moment[p] * (omega[p] * omega[p])
+            rad[k] = radius[p]
+            k += 1
+    ke_t = 0.5 * (0.0 + pairwise_sum(ke2, 0, 2 * nfree))
+    ke_r = 0.5 * (0.0 + pairwise_sum(kr, 0, nfree))
+    rmean = (0.0 + pairwise_sum(rad, 0, nfree)) / nfree
+    fu = unit * force_tol
+    tu = unit * rmean * torque_tol
+    worst = -1
+    best = -1.0
+    for p in range(n):
+        if wall[p] >= 0:
+            continue
+        rel = max(np.hypot(contact_ft[p, 0], contact_ft[p, 1]) / fu,
+                  abs(contact_ft[p, 2]) / tu)
+        if worst < 0 or rel > best or (np.isnan(rel) and not np.isnan(best)):
+            worst, best = p, rel
+    npair = pi.shape[0]
+    ci = np.empty(npair, np.int64)
+    cj = np.empty(npair, np.int64)
+    c = 0
+    sliding = 0
+    for p in range(npair):
+        i = pi[p]
+        j = pj[p]
+        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
+        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        if (radius[i] + radius[j]) - np.sqrt(bx * bx + by * by) > 0.0:
+            ci[c] = i
+            cj[c] = j
+            c += 1
+            if flags[p] & TRUNCATED:
+                sliding += 1
+    free = wall < 0
+    counts, alive, active, counts_all = _rattler_removal(n, free, ci[:c], cj[:c],
+                                                         rattler_contacts)
+    return ke_t, ke_r, worst, counts_all[worst], free[worst] and not alive[worst], sliding
+
+
+def worst_particle(sim, unit: float, force_tol: float, torque_tol: float,
+                   rattler_contacts: int = 2):
+    """(translational and rotational kinetic energy of the free particles, index of the free
+    particle with the largest net force over ``unit * force_tol`` or net torque over
+    ``unit * <R> * torque_tol``, its contacts, whether it is a rattler, the contacts
+    truncated at the last evaluation), from one read-only evaluation, compiled."""
+    s = sim.state
+    _, contact_ft = sim.contact_forces()
+    c = s.contacts
+    ke_t, ke_r, worst, ncon, rattler, sliding = _worst_particle(
+        s.x, s.v, s.omega, s.mass, s.moment, s.radius, s.wall, c.i, c.j, c.shift, c.flags,
+        contact_ft, float(unit), float(force_tol), float(torque_tol), int(rattler_contacts))
+    return ke_t, ke_r, int(worst), int(ncon), bool(rattler), int(sliding)
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """How far a state is from static equilibrium, from one read-only evaluation
+    (`equilibrium`): translational kinetic energy of the free particles, <F_c>, the largest
+    net contact force and torque on a free particle over <F_c> (and <F_c> <R>, as
+    `residuals`), the touching contacts and, where asked for, P and the non-rattler Z."""
+
+    ke: float
+    mean_force: float
+    force_residual: float
+    torque_residual: float
+    contacts: int
+    pressure: float = math.nan
+    z: float = math.nan
+
+
+def equilibrium(sim, area: float | None = None, rattler_contacts: int = 2) -> Equilibrium:
+    """`Equilibrium` of ``sim`` now, compiled (no per-contact arrays); with ``area`` also P
+    over that area and Z. Equals what `contacts_and_forces`, `kinetic_energy`,
+    `mean_contact_force`, `residuals`, `stress_tensor` and `coordination` give."""
+    s = sim.state
+    rec, contact_ft = sim.contact_forces()
+    c = s.contacts
+    ke, fmean, fmax, tmax, rmean, ncon, p, z = _equilibrium(
+        s.x, s.v, s.mass, s.radius, s.wall, c.i, c.j, c.shift, rec, contact_ft,
+        float(area or 1.0), int(rattler_contacts), area is not None)
+    fres = tres = 0.0
+    if ncon and fmean != 0.0:
+        fres, tres = fmax / fmean, tmax / (fmean * rmean)
+    return Equilibrium(ke, fmean, fres, tres, ncon, p if area is not None else math.nan,
+                       z if area is not None else math.nan)
 
 
 def contacts(sim) -> Contacts:
@@ -82,19 +410,8 @@ def contacts_and_forces(sim) -> tuple[Contacts, np.ndarray]:
     s = sim.state
     rec, contact_ft = sim.contact_forces()
     c = s.contacts
-    branch_all = s.x[c.i] - (s.x[c.j] + c.shift)
-    r = np.linalg.norm(branch_all, axis=1)
-    overlap_all = s.radius[c.i] + s.radius[c.j] - r
-    touch = overlap_all > 0
-    i, j = c.i[touch], c.j[touch]
-    fn = rec[touch, 0]
-    return Contacts(
-        pair=np.flatnonzero(touch), i=i, j=j, tag_i=s.tag[i], tag_j=s.tag[j],
-        branch=branch_all[touch],
-        overlap=overlap_all[touch], fn=fn, ft=rec[touch, 1:3], shear=c.shear[touch],
-        mu_fn=sim.law.xmu * np.abs(fn),
-        truncated=(c.flags[touch] & TRUNCATED) > 0, slipped=(c.flags[touch] & SLIPPED) > 0,
-        wall_contact=(s.wall[i] >= 0) | (s.wall[j] >= 0)), contact_ft
+    return Contacts(*_touching(s.x, s.radius, s.wall, s.tag, c.i, c.j, c.shift, c.shear,
+                               c.flags, rec, sim.law.xmu)), contact_ft
 
 
 def stress_tensor(con: Contacts, volume: float) -> np.ndarray:
@@ -112,27 +429,48 @@ def packing_fraction(state, area: float) -> float:
     return float(np.pi * np.sum(state.radius[free] ** 2) / area)
 
 
+@nb.njit(cache=True)
+def _rattler_removal(n, free, ci, cj, rattler_contacts):
+    """Remove free particles with fewer than ``rattler_contacts`` contacts until none is
+    left: (contacts per particle over the active contacts, alive, active, all contacts per
+    particle)."""
+    nc = ci.shape[0]
+    active = np.ones(nc, np.bool_)
+    alive = free.copy()
+    counts = np.zeros(n, np.int64)
+    while True:
+        counts[:] = 0
+        for k in range(nc):
+            if active[k]:
+                counts[ci[k]] += 1
+                counts[cj[k]] += 1
+        found = False
+        for p in range(n):
+            if alive[p] and counts[p] < rattler_contacts:
+                alive[p] = False
+                found = True
+        if not found:
+            break
+        for k in range(nc):
+            if active[k]:
+                a = ci[k]
+                b = cj[k]
+                active[k] = (alive[a] or not free[a]) and (alive[b] or not free[b])
+    counts_all = np.zeros(n, np.int64)
+    for k in range(nc):
+        counts_all[ci[k]] += 1
+        counts_all[cj[k]] += 1
+    return counts, alive, active, counts_all
+
+
 def coordination(state, con: Contacts, rattler_contacts: int = 2) -> dict:
     """Mean coordination of free particles, with rattlers removed recursively.
 
     Also returns the masks ``rattler`` (per particle) and ``load_bearing`` (per contact: the
     contacts left once the rattlers are removed, which carry the packing's stress)."""
-    n = state.n
     free = state.wall < 0
-    active = np.ones(len(con), bool)
-    alive = free.copy()
-    while True:
-        counts = np.zeros(n, np.int64)
-        np.add.at(counts, con.i[active], 1)
-        np.add.at(counts, con.j[active], 1)
-        ratt = alive & (counts < rattler_contacts)
-        if not ratt.any():
-            break
-        alive &= ~ratt
-        active &= (alive[con.i] | ~free[con.i]) & (alive[con.j] | ~free[con.j])
-    counts_all = np.zeros(n, np.int64)
-    np.add.at(counts_all, con.i, 1)
-    np.add.at(counts_all, con.j, 1)
+    counts, alive, active, counts_all = _rattler_removal(state.n, free, con.i, con.j,
+                                                         int(rattler_contacts))
     nfree = int(free.sum())
     nnr = int(alive.sum())
     return {
@@ -260,39 +598,114 @@ class SlipClusters:
         return len(self.size)
 
 
-def slip_clusters(state) -> SlipClusters:
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+@nb.njit(cache=True)
+def _root(parent, a):
+    while parent[a] != a:
+        parent[a] = parent[parent[a]]
+        a = parent[a]
+    return a
 
+
+@nb.njit(cache=True)
+def _slip_clusters(x, radius, wall, pi, pj, shift, flags, lx, ly, px, py):
+    n = x.shape[0]
+    parent = np.arange(n)
+    sel = np.flatnonzero((flags & SLIPPED) > 0)
+    m = sel.shape[0]
+    for q in range(m):
+        p = sel[q]
+        i = pi[p]
+        j = pj[p]
+        if wall[i] < 0 and wall[j] < 0:
+            a = _root(parent, i)
+            b = _root(parent, j)
+            if a != b:
+                parent[max(a, b)] = min(a, b)
+    # components numbered in the order of their lowest particle (scipy's labels)
+    label = np.empty(n, np.int64)
+    of_root = np.full(n, -1, np.int64)
+    nlab = 0
+    for v in range(n):
+        r = _root(parent, v)
+        if of_root[r] < 0:
+            of_root[r] = nlab
+            nlab += 1
+        label[v] = of_root[r]
+    lab = np.empty(m, np.int64)
+    px_ = np.empty(m)
+    py_ = np.empty(m)
+    first_at = np.full(nlab, -1, np.int64)
+    for q in range(m):
+        p = sel[q]
+        i = pi[p]
+        j = pj[p]
+        lab[q] = label[i] if wall[i] < 0 else label[j]
+        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
+        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        w = radius[i] / (radius[i] + radius[j])
+        px_[q] = x[i, 0] - bx * w
+        py_[q] = x[i, 1] - by * w
+        if first_at[lab[q]] < 0:
+            first_at[lab[q]] = q
+    index = np.full(nlab, -1, np.int64)
+    k = 0
+    for lb in range(nlab):
+        if first_at[lb] >= 0:
+            index[lb] = k
+            k += 1
+    size = np.zeros(k, np.int64)
+    sx = np.zeros(k)
+    sy = np.zeros(k)
+    rx = np.empty(m)
+    ry = np.empty(m)
+    for q in range(m):
+        c = index[lab[q]]
+        f = first_at[lab[q]]
+        dx = px_[q] - px_[f]
+        dy = py_[q] - py_[f]
+        if px:
+            dx -= lx * np.rint(dx / lx)
+        if py:
+            dy -= ly * np.rint(dy / ly)
+        rx[q] = dx
+        ry[q] = dy
+        size[c] += 1
+        sx[c] += dx
+        sy[c] += dy
+    mx = sx / size
+    my = sy / size
+    dev = np.zeros(k)
+    for q in range(m):
+        c = index[lab[q]]
+        ex = rx[q] - mx[c]
+        ey = ry[q] - my[c]
+        dev[c] += ex * ex + ey * ey
+    rg = np.sqrt(dev / size)
+    seen = np.zeros(n, np.bool_)
+    nparts = np.zeros(k, np.int64)
+    for q in range(m):
+        p = sel[q]
+        for a in (pi[p], pj[p]):
+            if wall[a] < 0 and not seen[a]:
+                seen[a] = True
+                nparts[index[label[a]]] += 1
+    centre = np.empty((k, 2))
+    for lb in range(nlab):
+        c = index[lb]
+        if c >= 0:
+            centre[c, 0] = mx[c] + px_[first_at[lb]]
+            centre[c, 1] = my[c] + py_[first_at[lb]]
+    return size, nparts, rg, centre
+
+
+def slip_clusters(state) -> SlipClusters:
+    """The slip clusters of the current step (see `SlipClusters`), compiled: components of
+    the free particles joined by slipped contacts (union-find), numbered by their lowest
+    particle index."""
     c = state.contacts
-    sl = (c.flags & SLIPPED) > 0
-    i, j = c.i[sl], c.j[sl]
-    if len(i) == 0:
-        z = np.zeros(0)
-        return SlipClusters(z.astype(int), z.astype(int), z, np.zeros((0, 2)))
-    n = state.n
-    free_i, free_j = state.wall[i] < 0, state.wall[j] < 0
-    both = free_i & free_j
-    adj = coo_matrix((np.ones(both.sum()), (i[both], j[both])), shape=(n, n))
-    _, label = connected_components(adj, directed=False)
-    owner = np.where(free_i, i, j)  # a free particle of each contact
-    lab = label[owner]
-    # contact points, with the branch vector so periodic images stay together locally
-    branch = state.x[i] - (state.x[j] + c.shift[sl])
-    ri, rj = state.radius[i], state.radius[j]
-    point = state.x[i] - branch * (ri / (ri + rj))[:, None]
-    uniq, first, inv = np.unique(lab, return_index=True, return_inverse=True)
-    k = len(uniq)
-    size = np.bincount(inv, minlength=k)
-    # minimum image relative to each cluster's first contact point
-    rel = point - point[first[inv]]
-    for d in range(2):
-        if state.box.periodic[d]:
-            length = state.box.length[d]
-            rel[:, d] -= length * np.round(rel[:, d] / length)
-    mean = np.stack([np.bincount(inv, rel[:, d], k) for d in range(2)], axis=1) / size[:, None]
-    dev2 = np.sum((rel - mean[inv]) ** 2, axis=1)
-    rg = np.sqrt(np.bincount(inv, dev2, k) / size)
-    parts = np.unique(np.concatenate([i[free_i], j[free_j]]))
-    nparts = np.bincount(np.searchsorted(uniq, label[parts]), minlength=k)
-    return SlipClusters(size, nparts, rg, mean + point[first])
+    box = state.box
+    size, nparts, rg, centre = _slip_clusters(
+        state.x, state.radius, state.wall, c.i, c.j, c.shift, c.flags,
+        float(box.length[0]), float(box.length[1]), bool(box.periodic[0]),
+        bool(box.periodic[1]))
+    return SlipClusters(size, nparts, rg, centre)

@@ -35,6 +35,10 @@ from granslip.engine.integrate import (
 from granslip.engine.state import State
 
 
+_NO_TOL = np.zeros(6)
+_NO_QUICK = np.zeros((0, 3))
+
+
 class ThreadChooser:
     """Which thread count the next run uses: the faster per timestep, lately, of one thread
     and ``threads`` (exponential averages of the measured time per timestep), with the
@@ -135,6 +139,11 @@ class Simulation:
         self._ready = False
         self._strips_of = None  # the contact list `strips` was cut for, and its cut
         self._strips = None
+        self._constants_of = None  # the contact list `pair_constants` were computed for
+        self._constants = None
+        self._buffers = {}
+        self._sync = np.zeros(2, np.int64)  # the barrier's (count, generation)
+        self._threads_set = None
 
     # -- set-up -----------------------------------------------------------------------------
     def rebuild(self) -> None:
@@ -168,7 +177,9 @@ class Simulation:
         runs on one thread). The region needs as many threads running at once as it is
         given, so never more than numba has."""
         threads = min(threads or self.threads, numba.config.NUMBA_NUM_THREADS)
-        numba.set_num_threads(threads)
+        if threads != self._threads_set or numba.get_num_threads() != threads:
+            numba.set_num_threads(threads)
+            self._threads_set = threads
         return threads
 
     @property
@@ -185,42 +196,77 @@ class Simulation:
         ``threads`` for all of them, left only for a neighbor rebuild)."""
         if nsteps <= 0:
             return  # no half kick without a step to close
+        self._advance(int(nsteps), 0, None)
+        s = self.state
+        final_integrate(self.dt, self.damping.array(), s.v, s.omega, s.force_torque, s.mass,
+                        s.moment, s.wall)
+        s.time += nsteps * self.dt
+
+    def run_checked(self, chunks: int, chunk: int, tol: np.ndarray) -> tuple[int, bool]:
+        """Up to ``chunks`` runs of ``chunk`` timesteps, each followed by the quick
+        convergence test on the forces it leaves (`measure.step_residuals` against ``tol`` =
+        (free particles, <F_c>, <R>, ke, force and torque tolerances)), stopping after the
+        first that passes: the numbers of as many `run` calls with the test between them,
+        in one compiled loop. Returns (runs done, whether the last passed)."""
+        if chunks <= 0:
+            return 0, False
+        done, settled = self._advance(chunks * chunk, chunk, np.asarray(tol, np.float64))
+        runs = done // chunk
+        s = self.state
+        for _ in range(runs):  # the clock of `runs` separate calls, to the bit
+            s.time += chunk * self.dt
+        return runs, settled
+
+    def _advance(self, nsteps: int, chunk: int, tol) -> tuple[int, bool]:
         if not self._ready:
             self.setup()
         s = self.state
-        law = self.law.kernel_args()
         threads = self.use_threads(self.chooser.choose() if self.adaptive_threads else None)
         half_skin_sq = (0.5 * self.skin) ** 2
         damping = self.damping.array()
-        left = int(nsteps)
+        law = self.law.kernel_args()
+        if chunk:
+            quick = self._buffer("quick", (s.n, 3))
+        else:
+            tol, quick = _NO_TOL, _NO_QUICK
+        left = nsteps
+        done = 0
         t0 = time.perf_counter()
         if initial_integrate(self.dt, s.x, s.v, s.omega, s.force_torque, s.mass,
-                                          s.moment, s.wall, s.x_build) > half_skin_sq:
+                             s.moment, s.wall, s.x_build) > half_skin_sq:
             self.rebuild()
-        sync = np.zeros(2, np.int64)
-        result = np.zeros(2, np.int64)
+        result = np.zeros(3, np.int64)
         while left > 0:
             c = s.contacts
             strips, wrap_start = self.strips()
             s.force_torque[:] = 0.0
-            counters = np.zeros(3, np.int64)
             run_verlet(threads, left, self.dt, damping, half_skin_sq, s.x, s.v, s.omega,
                        s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build,
                        c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
                        self.pair_constants(), *law, c.row_start, strips, wrap_start,
-                       EMPTY_REC, sync, counters, np.zeros(len(strips)), result)
-            done = int(result[0])
-            self.force_evaluations += done
-            s.step += done
-            left -= done
+                       EMPTY_REC, self._sync, np.zeros(3, np.int64),
+                       self._buffer("strip_d2", (len(strips),)), result, chunk, done, tol,
+                       quick)
+            step = int(result[0])
+            self.force_evaluations += step
+            s.step += step
+            left -= step
+            done += step
+            if result[2]:
+                break
             if result[1]:  # the next step has drifted; rebuild before its force evaluation
                 self.rebuild()
-        final_integrate(self.dt, damping, s.v, s.omega, s.force_torque, s.mass, s.moment,
-                        s.wall)
         elapsed = time.perf_counter() - t0
-        self.chooser.record(threads, elapsed / nsteps)
+        self.chooser.record(threads, elapsed / done)
         self.dynamics_seconds += elapsed
-        s.time += nsteps * self.dt
+        return done, bool(result[2])
+
+    def _buffer(self, name: str, shape: tuple) -> np.ndarray:
+        """A scratch array of the compiled loops, kept between calls."""
+        buf = self._buffers.get(name)
+        if buf is None or buf.shape != shape:
+            buf = self._buffers[name] = np.zeros(shape)
+        return buf
 
     def strips(self) -> tuple[np.ndarray, int]:
         """The threaded kernel's decomposition of the current neighbor list: strips of whole
@@ -266,12 +312,15 @@ class Simulation:
 
     def pair_constants(self) -> np.ndarray:
         """Effective mass, effective radius and contact distance of each listed pair
-        (`contact.pair_constants`), from the particles as they are now: computed per call
-        (O(pairs), far below the cost of the steps it serves), so a caller may change masses
-        or radii between runs."""
+        (`contact.pair_constants`), computed once per neighbor list: masses and radii are
+        taken as they were at the last rebuild (call `rebuild` after changing them)."""
         s = self.state
         c = s.contacts
-        return pair_constants(c.i, c.j, s.radius, s.mass, s.wall, self.wall_takes_free_mass)
+        if self._constants_of is not c:
+            self._constants = pair_constants(c.i, c.j, s.radius, s.mass, s.wall,
+                                             self.wall_takes_free_mass)
+            self._constants_of = c
+        return self._constants
 
     def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
         s = self.state

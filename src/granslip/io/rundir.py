@@ -14,10 +14,10 @@ Layout::
         done               written when the seed has finished
       report/              figures, results.json, report.html
 
-Every file is written through a temporary file and an atomic rename, or appended one whole,
-fsync'ed row at a time; a checkpoint records how many rows it covers, and a resume cuts the
-table back to that count, so a crash at any moment loses at most the work since the last
-checkpoint and never corrupts what is on disk.
+Every file is written through a temporary file and an atomic rename, or appended in whole,
+fsync'ed blocks of rows, one with every checkpoint; a checkpoint records how many rows it
+covers, and a resume cuts the table back to that count, so a crash at any moment loses at
+most the work since the last checkpoint and never corrupts what is on disk.
 """
 
 from __future__ import annotations
@@ -96,41 +96,79 @@ class RunDir:
 
 
 class Table:
-    """A CSV table appended one durable row at a time."""
+    """A CSV table whose rows are kept in memory until `flush`, which appends them in one
+    write and fsyncs: the run flushes with every checkpoint (and when it stops), so a
+    crash loses at most the rows since the last checkpoint, which a resume redoes anyway."""
 
     def __init__(self, path, columns):
         self.path = Path(path)
         self.columns = list(columns)
+        self._pending = io.StringIO()
+        self._writer = csv.writer(self._pending, lineterminator="\n")
+        self._on_disk = self._count_on_disk()
+        self._buffered = 0
 
-    def rows(self) -> int:
+    def _count_on_disk(self) -> int:
         if not self.path.exists():
             return 0
         with open(self.path) as fh:
             return max(sum(1 for _ in fh) - 1, 0)
 
+    def rows(self) -> int:
+        """Rows written so far, flushed or not."""
+        return self._on_disk + self._buffered
+
     def truncate(self, nrows: int) -> None:
-        """Keep the header and the first ``nrows`` rows (rows after a checkpoint are redone)."""
+        """Keep the header and the first ``nrows`` rows (rows after a checkpoint are redone);
+        rows not yet flushed are dropped."""
+        self._pending.seek(0)
+        self._pending.truncate()
+        self._buffered = 0
         if not self.path.exists():
+            self._on_disk = 0
             return
         with open(self.path) as fh:
             lines = fh.readlines()
         atomic_write_text(self.path, "".join(lines[: nrows + 1]))
+        self._on_disk = max(min(nrows, len(lines) - 1), 0)
 
     def append(self, row: dict) -> None:
-        self.append_many([row])
+        self._writer.writerow([_fmt(row[k]) for k in self.columns])
+        self._buffered += 1
 
-    def append_many(self, rows: list[dict]) -> None:
+    def append_columns(self, columns: dict, shared: dict | None = None) -> None:
+        """Many rows at once: ``columns`` as equal-length sequences (numpy arrays or lists) of
+        numbers, ``shared`` the values every row has (the leading columns), formatted once."""
+        shared = shared or {}
+        head = io.StringIO()
+        csv.writer(head, lineterminator="").writerow([_fmt(shared[k]) for k in self.columns
+                                                      if k in shared])
+        prefix = head.getvalue() + "," if shared else ""
+        # Python ints and floats, written with repr as `_fmt` and the csv module write them
+        values = [np.asarray(columns[k]).tolist() for k in self.columns if k not in shared]
+        rows = [prefix + ",".join(map(repr, r)) for r in zip(*values)]
+        if rows:
+            self._pending.write("\n".join(rows) + "\n")
+        self._buffered += len(rows)
+
+    def flush(self) -> None:
+        """Append the buffered rows to the file (the header first if it is new), fsync'ed."""
+        text = self._pending.getvalue()
         new = not self.path.exists()
-        buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n")
+        if not text and not new:
+            return
         if new:
-            w.writeheader()
-        for row in rows:
-            w.writerow({k: _fmt(row[k]) for k in self.columns})
+            head = io.StringIO()
+            csv.writer(head, lineterminator="\n").writerow(self.columns)
+            text = head.getvalue() + text
         with open(self.path, "a") as fh:
-            fh.write(buf.getvalue())
+            fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+        self._on_disk += self._buffered
+        self._buffered = 0
+        self._pending.seek(0)
+        self._pending.truncate()
 
 
 def _fmt(v):

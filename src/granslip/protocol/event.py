@@ -617,7 +617,7 @@ class EventStepper:
         """The result of a step that needed no relaxation: static within tolerance."""
         unit = measure.mean_contact_force(con) or 1.0
         return RelaxResult(0, True, False, 0.0, fres, tres,
-                           diagnose(self.sim, con, contact_ft, self.cfg, unit, tol))
+                           diagnose(self.sim, self.cfg, unit, tol))
 
     def _move_walls(self, lam: float) -> None:
         top, bottom = self._wall_shares()

@@ -126,6 +126,7 @@ class SeedRun:
             self.sim.resume()
             cur.setdefault("jammed", cur["p_last"] >= pc.p_floor * (pc.p_max or 0))  # 0.1
             cur.setdefault("history", None)
+            cur.setdefault("p_snapshot", None)
             self.table.truncate(cur["rows"])
             self.ctable.truncate(cur["cluster_rows"])
             self.rd.log(f"seed {self.seed}: resumed at cycle {cur['cycle']} "
@@ -138,20 +139,29 @@ class SeedRun:
             self.sim.setup()
             cur = {"cycle": 0, "direction": "compress", "step": 0, "rows": 0,
                    "cluster_rows": 0, "h0": self.walls.height, "p_turn": None, "p_last": 0.0,
-                   "jammed": False, "force_evaluations": 0, "history": None}
+                   "jammed": False, "force_evaluations": 0, "history": None,
+                   "p_snapshot": None}
             lammps.write_data(self.sdir / "initial.data", self.state,
                               title=f"granslip seed {self.seed}")
             self.rd.log(f"seed {self.seed}: prepared {cfg.system.n} disks, "
                         f"{int((self.state.wall >= 0).sum())} wall particles, phi = "
                         f"{measure.packing_fraction(self.state, self.walls.area):.4f}")
         self.cur = cur
+        self.history = LegHistory.from_json(cur["history"]) if cur["history"] else None
         self.sim.force_evaluations = cur["force_evaluations"]
         self.relaxer = Relaxer(self.sim, cfg)
         self.stepper = make_stepper(self.sim, self.walls, cfg, self.relaxer)
         self.last_ckpt = time.perf_counter()
 
+    def flush(self) -> None:
+        """Write the buffered table rows (before a checkpoint that counts them)."""
+        self.table.flush()
+        self.ctable.flush()
+
     def checkpoint(self) -> None:
         cur = self.cur
+        self.flush()
+        cur["history"] = self.history.to_json() if self.history is not None else None
         cur["rows"] = self.table.rows()
         cur["cluster_rows"] = self.ctable.rows()
         cur["force_evaluations"] = self.sim.force_evaluations
@@ -169,6 +179,14 @@ class SeedRun:
         if (self.sdir / "done").exists():
             return self.table.path
         self._start()
+        try:
+            self._cycles()
+        finally:  # what was measured stays on disk, whatever stopped the run
+            self.flush()
+        (self.sdir / "done").write_text("done\n")
+        return self.table.path
+
+    def _cycles(self) -> None:
         pc, cur = self.cfg.protocol, self.cur
         while cur["cycle"] < pc.cycles:
             if cur["direction"] == "compress":
@@ -181,10 +199,8 @@ class SeedRun:
                 cur["jammed"] = False
                 cur["cycle"] += 1
             cur["step"] = 0
-            cur["history"] = None
+            self.history = None
             self.checkpoint()
-        (self.sdir / "done").write_text("done\n")
-        return self.table.path
 
     def _compression_leg(self) -> None:
         """From loose (or unjammed) to the first static state at or above p_max (or
@@ -260,10 +276,9 @@ class SeedRun:
     def _decompression_leg(self) -> None:
         """From the turnaround down to unjamming, in steps of the decompression policy."""
         pc, cur = self.cfg.protocol, self.cur
-        if cur["history"] is None:
-            cur["history"] = LegHistory(cur["p_turn"],
-                                        affine_overlap_rate(self.sim, self.cfg)).to_json()
-        history = LegHistory.from_json(cur["history"])
+        if self.history is None:
+            self.history = LegHistory(cur["p_turn"], affine_overlap_rate(self.sim, self.cfg))
+        history = self.history
         policy = step_policy(pc, self.sim.law.alpha)
         p_unjam = pc.p_floor * cur["p_turn"]
         while True:
@@ -275,7 +290,6 @@ class SeedRun:
                    or cur["step"] + 1 >= pc.max_steps_per_leg)
             self._record(out, meas, end)
             history.record(abs(out.strain), meas["overlap_change"], meas["pressure"])
-            cur["history"] = history.to_json()
             if end:
                 break
             self._maybe_checkpoint()
@@ -300,10 +314,10 @@ class SeedRun:
         cycle, direction, step = cur["cycle"], cur["direction"], cur["step"]
         clusters = measure.slip_clusters(self.state)
         snap = ""
-        every = cfg.output.snapshot_every
-        if end or (every and step % every == 0):
+        if end or self._snapshot_due(step, meas["pressure"]):
             snap = f"c{cycle}_{direction}_{step:05d}"
             _write_snapshot(self.sdir / "snapshots" / snap, self.sim)
+            cur["p_snapshot"] = meas["pressure"]
         res, d = out.relax, out.relax.diagnosis
         row = {"seed": self.seed, "cycle": cycle,
                "measured": int(cycle >= cfg.protocol.discard_cycles),
@@ -322,13 +336,12 @@ class SeedRun:
                "snapshot": snap, "wall_time": time.perf_counter() - self._t_step,
                "dynamics_time": self.sim.dynamics_seconds - self._dyn0}
         self.table.append(row)
-        if direction == "decompress":
-            self.ctable.append_many([
-                {"seed": self.seed, "cycle": cycle, "direction": direction, "step": step,
-                 "pressure": meas["pressure"], "size": int(sz), "particles": int(npart),
-                 "rg": float(rg), "x": float(cx), "y": float(cy)}
-                for sz, npart, rg, (cx, cy) in zip(clusters.size, clusters.particles,
-                                                   clusters.rg, clusters.centre)])
+        if direction == "decompress" and len(clusters):
+            self.ctable.append_columns(
+                {"size": clusters.size, "particles": clusters.particles, "rg": clusters.rg,
+                 "x": clusters.centre[:, 0], "y": clusters.centre[:, 1]},
+                shared={"seed": self.seed, "cycle": cycle, "direction": direction,
+                        "step": step, "pressure": meas["pressure"]})
         if row["miss_cause"]:
             self.rd.log(f"seed {self.seed} cycle {cycle} {direction} step {step}: relaxation "
                         f"did not converge in {res.steps} timesteps (force residual "
@@ -342,6 +355,17 @@ class SeedRun:
             self.progress.step(leg_index, row, p_target, rate)
         cur["p_last"] = meas["pressure"]
         cur["step"] += 1
+
+    def _snapshot_due(self, step: int, p: float) -> bool:
+        """Every ``snapshot_every`` steps, and whenever ln P moved by ``snapshot_dlnp`` since
+        the last snapshot (a cadence that does not grow as the step shrinks)."""
+        out = self.cfg.output
+        if out.snapshot_every and step % out.snapshot_every == 0:
+            return True
+        last = self.cur["p_snapshot"]
+        if out.snapshot_dlnp and p > 0:
+            return not last or last <= 0 or abs(math.log(p / last)) >= out.snapshot_dlnp
+        return False
 
     def _log_leg_end(self, out: StepOutcome) -> None:
         cur = self.cur

@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba as nb
 import numpy as np
 
 from granslip.engine import measure
@@ -99,30 +100,21 @@ class Diagnosis:
                 f"residual on {where}; {MISS_CAUSES[self.cause]}")
 
 
-def diagnose(sim: Simulation, con, contact_ft, cfg, unit: float, tol) -> Diagnosis:
+def diagnose(sim: Simulation, cfg, unit: float, tol) -> Diagnosis:
     st = sim.state
-    free = st.wall < 0
-    nfree = max(int(free.sum()), 1)
-    ke_t, ke_r = measure.kinetic_energy(st)
+    nfree = max(int(np.count_nonzero(st.wall < 0)), 1)
+    ke_t, ke_r, worst, ncon, rattler, sliding = measure.worst_particle(
+        sim, unit, tol.force, tol.torque, cfg.slips.rattler_contacts)
     ke, ke_rot = ke_t / nfree / unit, ke_r / nfree / unit
-    coord = measure.coordination(st, con, cfg.slips.rattler_contacts)
-    rmean = float(np.mean(st.radius[free]))
-    rel = np.maximum(np.hypot(contact_ft[:, 0], contact_ft[:, 1]) / (unit * tol.force),
-                     np.abs(contact_ft[:, 2]) / (unit * rmean * tol.torque))
-    rel[~free] = -1.0
-    worst = int(np.argmax(rel))
-    ncon = int(np.count_nonzero(con.i == worst) + np.count_nonzero(con.j == worst))
-    sliding = int(np.count_nonzero(con.truncated))
     if ke_rot > 10.0 * ke and ke_rot > tol.ke:
         cause = "spin"
-    elif coord["rattler"][worst]:
+    elif rattler:
         cause = "rattler"
     elif sliding:
         cause = "sliding"
     else:
         cause = "slow"
-    return Diagnosis(ke, ke_rot, sliding, int(st.tag[worst]), bool(coord["rattler"][worst]),
-                     ncon, cause)
+    return Diagnosis(ke, ke_rot, sliding, int(st.tag[worst]), rattler, ncon, cause)
 
 
 @dataclass(frozen=True)
@@ -132,6 +124,24 @@ class Tolerances:
     ke: float
     force: float
     torque: float
+
+
+@nb.njit(cache=True)
+def _overlaps_now(sorted_keys, order, tag, x, radius, pi, pj, shift):
+    """Per start contact (in the start's order) its overlap now, clipped at 0 (0: no longer
+    a listed pair); overlaps as `measure.pair_overlaps` computes them."""
+    now = np.zeros(sorted_keys.shape[0])
+    for p in range(pi.shape[0]):
+        i = pi[p]
+        j = pj[p]
+        a, b = tag[i], tag[j]
+        key = (np.int64(min(a, b)) << 32) | np.int64(max(a, b))
+        k = np.searchsorted(sorted_keys, key)
+        if k < sorted_keys.shape[0] and sorted_keys[k] == key:
+            bx = x[i, 0] - (x[j, 0] + shift[p, 0])
+            by = x[i, 1] - (x[j, 1] + shift[p, 1])
+            now[order[k]] = max((radius[i] + radius[j]) - np.hypot(bx, by), 0.0)
+    return now
 
 
 @dataclass(frozen=True)
@@ -150,14 +160,9 @@ class StepStart:
         if not total:
             return 0.0
         c = state.contacts
-        now = np.zeros(len(self.keys))
-        keys = pair_keys(state.tag[c.i], state.tag[c.j])
-        order = np.argsort(keys)
-        pos = np.searchsorted(keys[order], self.keys)
-        pos = np.minimum(pos, len(keys) - 1)
-        found = (len(keys) > 0) & (keys[order][pos] == self.keys)
-        if len(keys):
-            now[found] = np.maximum(measure.pair_overlaps(state)[order][pos[found]], 0.0)
+        order = np.argsort(self.keys, kind="stable")
+        now = _overlaps_now(self.keys[order], order, state.tag, state.x, state.radius, c.i,
+                            c.j, c.shift)
         return (total - float(now.sum())) / total
 
 
@@ -188,7 +193,7 @@ def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None 
         "slipped_fraction": slips["contacts"] / slips["touched"] if slips["touched"] else 0.0,
         "slip_distance": slips["slip_distance"], "friction_work": slips["friction_work"],
         # the push of the packing on the top wall, outward (+y): positive when compressed
-        "top_wall_force": float(measure.wall_forces(st, contact_ft)[TOP][1]),
+        "top_wall_force": float(contact_ft[st.wall == TOP, :2].sum(axis=0)[1]),
     }
 
 
@@ -308,55 +313,72 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
     free = st.wall < 0
     nfree = int(free.sum())
     rmean = float(np.mean(st.radius[free]))
+    area = walls.area if p_unjam is not None else None
     ke = fres = tres = math.inf
-    unit = _force_unit(sim, measure.contacts_and_forces(sim)[0])
+    unit = _force_unit(sim, measure.equilibrium(sim).mean_force)
     since_full = 0
     while steps < rc.max_steps:
         n = min(rc.check_every, rc.max_steps - steps)
-        relaxer.run(n)
-        steps += n
-        since_full += n
-        ke_q, fmax_q, tmax_q = measure.step_residuals(
-            st.v, st.omega, st.force_torque, st.mass, st.moment, st.wall, relaxer.damping,
-            sim.dt)
-        quick = (ke_q / nfree / unit < tol.ke and fmax_q / unit < tol.force
-                 and tmax_q / (unit * rmean) < tol.torque)
+        if relaxer.fire is None and n == rc.check_every:
+            # the quick checks until a full one is due, inside the compiled loop
+            chunks = _chunks_before_full_check(sim, rc, steps, since_full, t_end)
+            runs, quick = sim.run_checked(chunks, n, np.array(
+                [nfree, unit, rmean, tol.ke, tol.force, tol.torque], np.float64))
+            steps += runs * n
+            since_full += runs * n
+        else:
+            relaxer.run(n)
+            steps += n
+            since_full += n
+            ke_q, fmax_q, tmax_q = measure.step_residuals(
+                st.v, st.omega, st.force_torque, st.mass, st.moment, st.wall,
+                relaxer.damping, sim.dt)
+            quick = (ke_q / nfree / unit < tol.ke and fmax_q / unit < tol.force
+                     and tmax_q / (unit * rmean) < tol.torque)
         out_of_time = st.time >= t_end
         if not (quick or since_full >= rc.full_check_every or out_of_time
                 or steps >= rc.max_steps):
             continue
         since_full = 0
-        con, contact_ft = measure.contacts_and_forces(sim)
-        ke_t, _ = measure.kinetic_energy(st)
-        unit = _force_unit(sim, con)
-        ke = ke_t / nfree / unit
-        fres, tres = measure.residuals(st, contact_ft, con)
-        if len(con) == 0:
-            fres = tres = 0.0
+        eq = measure.equilibrium(sim, area, cfg.slips.rattler_contacts)
+        unit = _force_unit(sim, eq.mean_force)
+        ke = eq.ke / nfree / unit
+        fres, tres = eq.force_residual, eq.torque_residual
         if ke < tol.ke and fres < tol.force and tres < tol.torque:
-            return RelaxResult(steps, True, False, ke, fres, tres,
-                               diagnose(sim, con, contact_ft, cfg, unit, tol))
-        if p_unjam is not None:
-            p = measure.pressure(measure.stress_tensor(con, walls.area))
-            z = measure.coordination(st, con, cfg.slips.rattler_contacts)["z"]
-            if p < p_unjam or z < cfg.protocol.z_floor:
-                return RelaxResult(steps, False, True, ke, fres, tres,
-                                   diagnose(sim, con, contact_ft, cfg, unit, tol))
+            return RelaxResult(steps, True, False, ke, fres, tres, diagnose(sim, cfg, unit, tol))
+        if p_unjam is not None and (eq.pressure < p_unjam or eq.z < cfg.protocol.z_floor):
+            return RelaxResult(steps, False, True, ke, fres, tres, diagnose(sim, cfg, unit, tol))
         if out_of_time or steps >= rc.max_steps:
             return RelaxResult(steps, False, False, ke, fres, tres,
-                               diagnose(sim, con, contact_ft, cfg, unit, tol))
+                               diagnose(sim, cfg, unit, tol))
         relaxer.refresh()
     raise AssertionError("unreachable: the last check always returns")
 
 
-def _force_unit(sim: Simulation, con) -> float:
+def _chunks_before_full_check(sim: Simulation, rc, steps: int, since_full: int,
+                              t_end: float) -> int:
+    """How many runs of ``check_every`` timesteps reach the first that ends in a full
+    check whatever the quick test says: ``full_check_every`` since the last, the budget
+    ``max_steps``, or the time budget (the clock advanced as the runs advance it)."""
+    n = rc.check_every
+    chunks = max(-(-(rc.full_check_every - since_full) // n), 1)
+    chunks = min(chunks, max((rc.max_steps - steps) // n, 1))
+    if math.isfinite(t_end):
+        t = sim.state.time
+        for k in range(1, chunks + 1):
+            t += n * sim.dt
+            if t >= t_end:
+                return k
+    return chunks
+
+
+def _force_unit(sim: Simulation, mean_force: float) -> float:
     """<F_c>, the unit of the residuals; a loose packing without contacts gets a tiny one."""
-    fmean = measure.mean_contact_force(con)
-    return fmean if fmean > 0 else sim.law.p0 * 1e-6
+    return mean_force if mean_force > 0 else sim.law.p0 * 1e-6
 
 
 def check_overlaps(sim: Simulation, max_overlap: float) -> None:
-    worst = float(measure.pair_overlaps(sim.state).max(initial=0.0))
+    worst = measure.largest_overlap(sim.state)
     if worst > max_overlap:
         raise RuntimeError(
             f"an overlap of {worst:.3g} diameters exceeds integration.max_overlap = "

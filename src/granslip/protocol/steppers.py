@@ -71,8 +71,7 @@ def strain_displacement(state, walls: Walls, strain: float, mode: str,
 
 def largest_net_force(sim) -> float:
     """The largest net contact force on a free particle over <F_c> (`measure.residuals`)."""
-    con, contact_ft = measure.contacts_and_forces(sim)
-    return measure.residuals(sim.state, contact_ft, con)[0]
+    return measure.equilibrium(sim).force_residual
 
 
 def step_tolerances(rc, perturbation: float) -> Tolerances:

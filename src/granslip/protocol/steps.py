@@ -28,28 +28,48 @@ jump in the step table.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
+
+
+# How many of the latest steps a policy reads (`LegHistory.rate`: the median of three).
+WINDOW = 3
 
 
 @dataclass
 class LegHistory:
     """What the step policies read: the leg's turnaround pressure, the affine estimate of
-    the relative overlap rate of its first state, and per step the strain applied, the
-    measured relative overlap change of the contacts it started from (`StepStart`) and the
-    pressure reached. JSON-able, so it travels in the checkpoint."""
+    the relative overlap rate of its first state, and for the latest `WINDOW` steps the
+    strain applied, the measured relative overlap change of the contacts it started from
+    (`StepStart`) and the pressure reached, with the pressure before the first of them
+    (``p_before``). A bounded window, so that keeping it (and saving it in every checkpoint)
+    costs the same at step 10 and at step 10^5; ``steps`` counts every step recorded.
+    JSON-able, so it travels in the checkpoint."""
 
     p_turn: float
     affine_overlap_rate: float
     strain_steps: list[float] = field(default_factory=list)
     overlap_change: list[float] = field(default_factory=list)
     pressure: list[float] = field(default_factory=list)
+    p_before: float | None = None  # the pressure before pressure[0] (None: p_turn)
+    steps: int = 0
+
+    def __post_init__(self) -> None:
+        self._trim()
 
     def record(self, strain_step: float, overlap_change: float, pressure: float) -> None:
         self.strain_steps.append(float(strain_step))
         self.overlap_change.append(float(overlap_change))
         self.pressure.append(float(pressure))
+        self.steps += 1
+        self._trim()
+
+    def _trim(self) -> None:
+        extra = len(self.pressure) - WINDOW
+        if extra > 0:
+            self.p_before = self.pressure[extra - 1]
+            del self.strain_steps[:extra], self.overlap_change[:extra], self.pressure[:extra]
 
     @property
     def p_last(self) -> float:
@@ -60,20 +80,28 @@ class LegHistory:
         return (self.p_last - p) / self.p_last if self.p_last else 0.0
 
     def pressure_changes(self) -> list[float]:
-        before = [self.p_turn] + self.pressure[:-1]
+        first = self.p_turn if self.p_before is None else self.p_before
+        before = [first] + self.pressure[:-1]
         return [(b - a) / b if b else 0.0 for b, a in zip(before, self.pressure)]
 
-    def rate(self, changes: list[float], last: int = 3) -> float | None:
+    def rate(self, changes: list[float], last: int = WINDOW) -> float | None:
         """The relative change per unit strain: the median over the last ``last`` steps of
         those that changed it the right way, or None."""
         rates = [c / e for c, e in zip(changes[-last:], self.strain_steps[-last:]) if c > 0]
         return float(np.median(rates)) if rates else None
 
     def to_json(self) -> dict:
-        return asdict(self)
+        return {"p_turn": self.p_turn, "affine_overlap_rate": self.affine_overlap_rate,
+                "strain_steps": list(self.strain_steps),
+                "overlap_change": list(self.overlap_change), "pressure": list(self.pressure),
+                "p_before": self.p_before, "steps": self.steps}
 
     @classmethod
     def from_json(cls, data: dict) -> LegHistory:
+        """From `to_json`, or from a granslip 0.2 cursor, which held the whole leg (cut to
+        the window here)."""
+        data = dict(data)
+        data.setdefault("steps", len(data["pressure"]))
         return cls(**data)
 
 
