@@ -104,17 +104,14 @@ def adaptive_timestep(sim, fraction: float, base_dt: float,
     too), never below ``base_dt``. A function of the state alone, so runs resume exactly."""
     from granslip.config import contact_time, damping_time
 
-    st = sim.state
-    free = st.wall < 0
-    worst = max(largest_overlap(st), min_overlap)
-    m = float(st.mass[free].min())
-    r2_over_i = float(np.max(st.mass[free] * st.radius[free] ** 2 / st.moment[free]))
+    m, r2_over_i, moment = sim.free_particle_extremes()
+    worst = max(largest_overlap(sim.state), min_overlap)
     t = min(contact_time(sim.law, worst, m), damping_time(sim.law, worst, r2_over_i))
     d = sim.damping
     if d.viscous > 0:
         t = min(t, m / d.viscous)
     if d.viscous_rotation > 0:
-        t = min(t, float(st.moment[free].min()) / d.viscous_rotation)
+        t = min(t, moment / d.viscous_rotation)
     return max(fraction * t, base_dt)
 
 

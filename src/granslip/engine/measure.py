@@ -352,13 +352,15 @@ def _worst_particle(x, v, omega, mass, moment, radius, wall, pi, pj, shift, flag
 
 
 def worst_particle(sim, unit: float, force_tol: float, torque_tol: float,
-                   rattler_contacts: int = 2):
+                   rattler_contacts: int = 2, contact_ft: np.ndarray | None = None):
     """(translational and rotational kinetic energy of the free particles, index of the free
     particle with the largest net force over ``unit * force_tol`` or net torque over
     ``unit * <R> * torque_tol``, its contacts, whether it is a rattler, the contacts
-    truncated at the last evaluation), from one read-only evaluation, compiled."""
+    truncated at the last evaluation), from one read-only evaluation (``contact_ft``, its
+    per-particle forces, where the caller has them), compiled."""
     s = sim.state
-    _, contact_ft = sim.contact_forces()
+    if contact_ft is None:
+        _, contact_ft = sim.contact_forces()
     c = s.contacts
     ke_t, ke_r, worst, ncon, rattler, sliding = _worst_particle(
         s.x, s.v, s.omega, s.mass, s.moment, s.radius, s.wall, c.i, c.j, c.shift, c.flags,
@@ -378,8 +380,9 @@ class Equilibrium:
     force_residual: float
     torque_residual: float
     contacts: int
-    pressure: float = math.nan
-    z: float = math.nan
+    pressure: float
+    z: float
+    contact_ft: np.ndarray  # (N, 3) per-particle contact force and torque evaluated
 
 
 def equilibrium(sim, area: float | None = None, rattler_contacts: int = 2) -> Equilibrium:
@@ -396,7 +399,7 @@ def equilibrium(sim, area: float | None = None, rattler_contacts: int = 2) -> Eq
     if ncon and fmean != 0.0:
         fres, tres = fmax / fmean, tmax / (fmean * rmean)
     return Equilibrium(ke, fmean, fres, tres, ncon, p if area is not None else math.nan,
-                       z if area is not None else math.nan)
+                       z if area is not None else math.nan, contact_ft)
 
 
 def contacts(sim) -> Contacts:

@@ -141,6 +141,8 @@ class Simulation:
         self._strips = None
         self._constants_of = None  # the contact list `pair_constants` were computed for
         self._constants = None
+        self._extremes_of = None
+        self._extremes = None
         self._buffers = {}
         self._sync = np.zeros(2, np.int64)  # the barrier's (count, generation)
         self._threads_set = None
@@ -321,6 +323,20 @@ class Simulation:
                                              self.wall_takes_free_mass)
             self._constants_of = c
         return self._constants
+
+    def free_particle_extremes(self) -> tuple[float, float, float]:
+        """(smallest mass, largest m R^2 / I, smallest moment of inertia) of the free
+        particles: what the fastest modes depend on (`fire.adaptive_timestep`). Computed
+        once per neighbor list, like `pair_constants` (extremes do not depend on the order
+        a rebuild sorts the particles in)."""
+        s = self.state
+        if self._extremes_of is not s.contacts:
+            free = s.wall < 0
+            self._extremes = (float(s.mass[free].min()),
+                              float(np.max(s.mass[free] * s.radius[free] ** 2 / s.moment[free])),
+                              float(s.moment[free].min()))
+            self._extremes_of = s.contacts
+        return self._extremes
 
     def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
         s = self.state

@@ -100,11 +100,13 @@ class Diagnosis:
                 f"residual on {where}; {MISS_CAUSES[self.cause]}")
 
 
-def diagnose(sim: Simulation, cfg, unit: float, tol) -> Diagnosis:
+def diagnose(sim: Simulation, cfg, unit: float, tol, contact_ft=None) -> Diagnosis:
+    """Why a relaxation stands where it does (``contact_ft``: the per-particle contact forces
+    of a read-only evaluation of the current state, if one is at hand)."""
     st = sim.state
     nfree = max(int(np.count_nonzero(st.wall < 0)), 1)
     ke_t, ke_r, worst, ncon, rattler, sliding = measure.worst_particle(
-        sim, unit, tol.force, tol.torque, cfg.slips.rattler_contacts)
+        sim, unit, tol.force, tol.torque, cfg.slips.rattler_contacts, contact_ft)
     ke, ke_rot = ke_t / nfree / unit, ke_r / nfree / unit
     if ke_rot > 10.0 * ke and ke_rot > tol.ke:
         cause = "spin"
@@ -284,7 +286,8 @@ class Relaxer:
 
 def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
           relaxer: Relaxer | None = None, max_time: float | None = None,
-          tolerances: Tolerances | None = None) -> RelaxResult:
+          tolerances: Tolerances | None = None,
+          start: measure.Equilibrium | None = None) -> RelaxResult:
     """Damped dynamics until static equilibrium (or the budget, or unjamming).
 
     Converged when, at a check, the translational kinetic energy per free particle is below
@@ -301,7 +304,8 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
     (`measure.step_residuals`, with <F_c> from the last full check); when it passes, or
     ``full_check_every`` timesteps after the last full check, a full check on a read-only
     evaluation decides (and tests unjamming, and refreshes the adaptive timestep).
-    ``tolerances`` replaces the config's (`RelaxStepper.tolerances`).
+    ``tolerances`` replaces the config's (`RelaxStepper.tolerances`); ``start``, the
+    `measure.Equilibrium` of the state it starts from, saves evaluating it again.
     """
     rc = cfg.relax
     tol = tolerances or Tolerances(rc.ke_tol, rc.force_tol, rc.torque_tol)
@@ -315,7 +319,7 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
     rmean = float(np.mean(st.radius[free]))
     area = walls.area if p_unjam is not None else None
     ke = fres = tres = math.inf
-    unit = _force_unit(sim, measure.equilibrium(sim).mean_force)
+    unit = _force_unit(sim, (start or measure.equilibrium(sim)).mean_force)
     since_full = 0
     while steps < rc.max_steps:
         n = min(rc.check_every, rc.max_steps - steps)
@@ -345,12 +349,14 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
         ke = eq.ke / nfree / unit
         fres, tres = eq.force_residual, eq.torque_residual
         if ke < tol.ke and fres < tol.force and tres < tol.torque:
-            return RelaxResult(steps, True, False, ke, fres, tres, diagnose(sim, cfg, unit, tol))
+            return RelaxResult(steps, True, False, ke, fres, tres,
+                               diagnose(sim, cfg, unit, tol, eq.contact_ft))
         if p_unjam is not None and (eq.pressure < p_unjam or eq.z < cfg.protocol.z_floor):
-            return RelaxResult(steps, False, True, ke, fres, tres, diagnose(sim, cfg, unit, tol))
+            return RelaxResult(steps, False, True, ke, fres, tres,
+                               diagnose(sim, cfg, unit, tol, eq.contact_ft))
         if out_of_time or steps >= rc.max_steps:
             return RelaxResult(steps, False, False, ke, fres, tres,
-                               diagnose(sim, cfg, unit, tol))
+                               diagnose(sim, cfg, unit, tol, eq.contact_ft))
         relaxer.refresh()
     raise AssertionError("unreachable: the last check always returns")
 

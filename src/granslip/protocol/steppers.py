@@ -125,7 +125,8 @@ class RelaxStepper:
     def tolerances(self) -> tuple[Tolerances, float]:
         """The relaxation's tolerances for the state just strained, and the step's
         perturbation (largest net force on a free particle over <F_c>)."""
-        perturbation = largest_net_force(self.sim)
+        self._strained = measure.equilibrium(self.sim)
+        perturbation = self._strained.force_residual
         return step_tolerances(self.cfg.relax, perturbation), perturbation
 
     def advance(self, strain: float, p_unjam: float | None,
@@ -133,7 +134,7 @@ class RelaxStepper:
         self.apply_strain(strain)
         tol, perturbation = self.tolerances()
         res = relax(self.sim, self.walls, self.cfg, p_unjam, self.relaxer, max_time=max_time,
-                    tolerances=tol)
+                    tolerances=tol, start=self._strained)
         return StepOutcome(res, strain, perturbation, tol.force, res.steps)
 
 

@@ -1,0 +1,226 @@
+"""The fast step pipeline: compiled measurements give numpy's numbers to the bit, the quick
+checks inside the compiled loop change nothing, and a step's bookkeeping does not grow with
+the leg."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import compressed_walled_packing, tiny
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from granslip.engine import measure
+from granslip.engine.state import SLIPPED, TRUNCATED
+from granslip.io.rundir import Table
+from granslip.protocol.quasistatic import start_step
+from granslip.protocol.steppers import RelaxStepper
+from granslip.protocol.steps import LegHistory, step_policy
+
+
+@pytest.fixture(scope="module")
+def slipping_packing():
+    """A walled packing after a decompression step: slip marks, rattlers, wall contacts."""
+    cfg = tiny()
+    sim, walls = compressed_walled_packing(cfg, 0.3, n=160)
+    start_step(sim, cfg)
+    RelaxStepper(sim, walls, cfg).advance(-2e-4, None)
+    assert np.count_nonzero(sim.state.contacts.flags & SLIPPED) > 5
+    return sim, walls, cfg
+
+
+def reference_contacts(sim):
+    """The touching contacts by numpy fancy indexing (granslip 0.2's `contacts_and_forces`)."""
+    s = sim.state
+    rec, contact_ft = sim.contact_forces()
+    c = s.contacts
+    branch = s.x[c.i] - (s.x[c.j] + c.shift)
+    r = np.linalg.norm(branch, axis=1)
+    touch = s.radius[c.i] + s.radius[c.j] - r > 0
+    b = branch[touch]
+    n = b / np.linalg.norm(b, axis=1)[:, None]
+    return {"pair": np.flatnonzero(touch), "i": c.i[touch], "j": c.j[touch], "branch": b,
+            "overlap": (s.radius[c.i] + s.radius[c.j] - r)[touch], "fn": rec[touch, 0],
+            "ft": rec[touch, 1:3], "shear": c.shear[touch],
+            "truncated": (c.flags[touch] & TRUNCATED) > 0,
+            "force": rec[touch, 0][:, None] * n + rec[touch, 1:3]}, contact_ft
+
+
+def reference_coordination(state, i, j, rattler_contacts=2):
+    n = state.n
+    free = state.wall < 0
+    active = np.ones(len(i), bool)
+    alive = free.copy()
+    while True:
+        counts = np.zeros(n, np.int64)
+        np.add.at(counts, i[active], 1)
+        np.add.at(counts, j[active], 1)
+        ratt = alive & (counts < rattler_contacts)
+        if not ratt.any():
+            break
+        alive &= ~ratt
+        active &= (alive[i] | ~free[i]) & (alive[j] | ~free[j])
+    return float(counts[alive].sum() / alive.sum()), free & ~alive, active
+
+
+def test_contacts_equal_numpy_indexing_to_the_bit(slipping_packing):
+    sim = slipping_packing[0]
+    con, ft = measure.contacts_and_forces(sim)
+    ref, ft_ref = reference_contacts(sim)
+    for name, value in ref.items():
+        assert np.array_equal(getattr(con, name), value), name
+    assert np.array_equal(ft, ft_ref)
+
+
+def test_equilibrium_and_coordination_equal_numpy_to_the_bit(slipping_packing):
+    sim, walls, _ = slipping_packing
+    st = sim.state
+    ref, contact_ft = reference_contacts(sim)
+    free = st.wall < 0
+    fmean = float(np.mean(np.linalg.norm(ref["force"], axis=1)))
+    sigma = np.einsum("ca,cb->ab", ref["branch"], ref["force"]) / walls.area
+    z, rattler, active = reference_coordination(st, ref["i"], ref["j"])
+    eq = measure.equilibrium(sim, walls.area)
+    assert eq.ke == 0.5 * float(np.sum(st.mass[free, None] * st.v[free] ** 2))
+    assert eq.mean_force == fmean
+    fmax = float(np.max(np.hypot(contact_ft[free, 0], contact_ft[free, 1])))
+    assert eq.force_residual == fmax / fmean
+    rmean = float(np.mean(st.radius[free]))
+    assert eq.torque_residual == float(np.max(np.abs(contact_ft[free, 2]))) / (fmean * rmean)
+    assert eq.pressure == float(np.trace(sigma) / 2)
+    assert eq.z == z
+    coord = measure.coordination(st, measure.contacts(sim))
+    assert coord["z"] == z and np.array_equal(coord["rattler"], rattler)
+    assert np.array_equal(coord["load_bearing"], active) and coord["rattlers"] > 0
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 8, 9, 127, 128, 129, 300, 1000, 4097, 100003])
+def test_pairwise_sum_is_numpys(n):
+    rng = np.random.default_rng(n)
+    a = rng.standard_normal(n) * np.exp(rng.uniform(-20.0, 20.0, n))
+    assert 0.0 + measure.pairwise_sum(a, 0, n) == float(np.sum(a))
+
+
+def test_largest_overlap_is_the_arrays_max(slipping_packing):
+    st = slipping_packing[0].state
+    assert measure.largest_overlap(st) == float(measure.pair_overlaps(st).max(initial=0.0))
+
+
+def reference_clusters(state):
+    """granslip 0.2's slip clusters (scipy's connected components)."""
+    c = state.contacts
+    sl = (c.flags & SLIPPED) > 0
+    i, j = c.i[sl], c.j[sl]
+    free_i, free_j = state.wall[i] < 0, state.wall[j] < 0
+    both = free_i & free_j
+    adj = coo_matrix((np.ones(both.sum()), (i[both], j[both])), shape=(state.n, state.n))
+    _, label = connected_components(adj, directed=False)
+    lab = label[np.where(free_i, i, j)]
+    branch = state.x[i] - (state.x[j] + c.shift[sl])
+    ri, rj = state.radius[i], state.radius[j]
+    point = state.x[i] - branch * (ri / (ri + rj))[:, None]
+    uniq, first, inv = np.unique(lab, return_index=True, return_inverse=True)
+    k = len(uniq)
+    size = np.bincount(inv, minlength=k)
+    rel = point - point[first[inv]]
+    mean = np.stack([np.bincount(inv, rel[:, d], k) for d in range(2)], axis=1) / size[:, None]
+    rg = np.sqrt(np.bincount(inv, np.sum((rel - mean[inv]) ** 2, axis=1), k) / size)
+    parts = np.unique(np.concatenate([i[free_i], j[free_j]]))
+    nparts = np.bincount(np.searchsorted(uniq, label[parts]), minlength=k)
+    return size, nparts, rg, mean + point[first]
+
+
+def test_slip_clusters_equal_connected_components(slipping_packing):
+    st = slipping_packing[0].state
+    got = measure.slip_clusters(st)
+    size, nparts, rg, centre = reference_clusters(st)
+    assert len(got) > 1
+    assert np.array_equal(got.size, size) and np.array_equal(got.particles, nparts)
+    assert np.array_equal(got.rg, rg) and np.array_equal(got.centre, centre)
+
+
+def test_checks_inside_the_loop_change_nothing(slipping_packing):
+    """`run_checked` gives the state of separate runs with the quick test between them."""
+    sim0, walls, cfg = slipping_packing
+    RelaxStepper(sim0, walls, cfg).apply_strain(-1e-3)
+    st = sim0.state
+    free = st.wall < 0
+    twin = sim0.state.copy()
+    tol = np.array([free.sum(), 1e-3, float(np.mean(st.radius[free])), 1e-30, 1e-30, 1e-30])
+    runs, settled = sim0.run_checked(8, 25, tol)
+    assert runs == 8 and not settled
+    from granslip.engine import Simulation
+
+    sim1 = Simulation(twin, sim0.law, sim0.dt, skin=sim0.skin, damping=sim0.damping)
+    sim1.resume()
+    for _ in range(8):
+        sim1.run(25)
+    for name in ("x", "v", "omega", "force_torque"):
+        assert np.array_equal(getattr(st, name), getattr(twin, name)), name
+    assert np.array_equal(st.contacts.shear, twin.contacts.shear) and st.time == twin.time
+    # a loose tolerance stops at the first check that passes, as the relaxation's loop does
+    runs, settled = sim0.run_checked(8, 25, np.array([free.sum(), 1.0, 1.0, 1e30, 1e30, 1e30]))
+    assert (runs, settled) == (1, True)
+
+
+class FullHistory:
+    """granslip 0.2's history: every step of the leg."""
+
+    def __init__(self, p_turn, rate):
+        self.p_turn, self.affine_overlap_rate = p_turn, rate
+        self.strain_steps, self.overlap_change, self.pressure = [], [], []
+
+    def record(self, e, c, p):
+        self.strain_steps.append(e)
+        self.overlap_change.append(c)
+        self.pressure.append(p)
+
+
+@pytest.mark.parametrize("mode", ["overlap", "pressure"])
+def test_a_bounded_history_chooses_the_same_steps(mode):
+    pc = tiny(protocol={"decompress_step": mode, "step_fraction": 0.01}).protocol
+    policy = step_policy(pc, 1.5)
+    rng = np.random.default_rng(1)
+    short, full = LegHistory(2.0, 3.0), FullHistory(2.0, 3.0)
+    p = 2.0
+    for _ in range(400):
+        strain = policy.next_strain(short)
+        # the same choice as from the whole leg, rebuilt as 0.2 held it
+        whole = LegHistory.from_json({"p_turn": 2.0, "affine_overlap_rate": 3.0,
+                                      "strain_steps": full.strain_steps,
+                                      "overlap_change": full.overlap_change,
+                                      "pressure": full.pressure})
+        assert strain == policy.next_strain(whole)
+        p *= 1 - 0.01 * rng.uniform(0.5, 1.5)
+        change = 0.01 * rng.uniform(-0.2, 1.5)
+        short.record(strain, change, p)
+        full.record(strain, change, p)
+        assert policy.accepts(short, {"overlap_change": change, "pressure": p * 0.99}) == \
+            policy.accepts(whole, {"overlap_change": change, "pressure": p * 0.99})
+
+
+def test_the_cursor_does_not_grow_with_the_leg():
+    h = LegHistory(2.0, 3.0)
+    sizes = {}
+    for k in range(1, 5001):
+        h.record(1e-4, 0.01, 2.0 - 1e-4 * k)
+        if k in (100, 5000):
+            sizes[k] = len(json.dumps(h.to_json()))
+    assert h.steps == 5000
+    assert abs(sizes[5000] - sizes[100]) <= 2  # the step counter's digits
+
+
+def test_table_rows_reach_the_disk_at_flush(tmp_path):
+    t = Table(tmp_path / "t.csv", ["a", "b"])
+    for k in range(5):
+        t.append({"a": k, "b": 0.1 * k})
+    assert not t.path.exists() and t.rows() == 5
+    t.flush()
+    t.append_columns({"b": np.array([1.5, 2.5])}, shared={"a": 7})
+    assert t.path.read_text().splitlines()[-1] == "4,0.4" and t.rows() == 7
+    t.flush()
+    assert t.path.read_text().splitlines()[-2:] == ["7,1.5", "7,2.5"]
+    again = Table(tmp_path / "t.csv", ["a", "b"])
+    assert again.rows() == 7
+    again.truncate(3)
+    assert again.rows() == 3 and len(again.path.read_text().splitlines()) == 4
