@@ -11,6 +11,11 @@ and the bytes per particle of granslip's state (contact history and slip measure
 ``--busy`` runs a CPU-bound process on one core meanwhile and compares granslip on one
 thread, on two threads forced, and on two threads as a run chooses them (the default:
 `ThreadChooser`), over many short runs as a relaxation makes them.
+
+``--process`` times whole processes as a user starts them, start-up included: ``granslip md``
+(1 and 2 threads) against ``lmp`` (1 and 2 ranks) on the same data file for ``--steps``
+timesteps (default 20000 at every size), best of three, and what each spends before its
+first timestep (the same command with 0 timesteps).
 """
 
 from __future__ import annotations
@@ -105,13 +110,68 @@ def busy(sizes, steps_at_4000) -> None:
         hog.kill()
 
 
+def process_seconds(cmd, env=None) -> float:
+    import subprocess
+
+    best = float("inf")
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def processes(sizes, steps, model) -> None:
+    """Whole ``granslip md`` and ``lmp`` processes on the same data file."""
+    import sys
+
+    print(f"{'N':>6} {'steps':>6} {'gs 1thr s':>9} {'gs 2thr s':>9} {'lmp 1rk s':>9} "
+          f"{'lmp 2rk s':>9} {'1thr/1rk':>8} {'2thr/1rk':>8} {'2thr/2rk':>8} "
+          f"{'gs start s':>10} {'lmp start s':>11}   (wall seconds of whole processes; "
+          "ratios: LAMMPS time over granslip time)")
+    pair = PAIRS[model]
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in sizes:
+            st = periodic_packing(n, 0.85, seed=1)
+            st.v[:] = np.random.default_rng(2).normal(0, 0.01, st.v.shape)
+            data = Path(tmp) / f"data{n}.lmp"
+            lammps.write_data(data, st)
+
+            def gs(run, threads, data=data):
+                return [sys.executable, "-m", "granslip.cli", "md", str(data), "--pair", pair,
+                        "--timestep", repr(DT), "--run", str(run), "--viscous", repr(VISCOUS),
+                        "--disc", "--skin", repr(SKIN), "--threads", str(threads)]
+
+            def lmp(run, ranks, data=data, n=n):
+                inp = Path(tmp) / f"in{n}_{run}.lmp"
+                inp.write_text(lammps_ref.script(str(data), pair, DT, run, viscous=VISCOUS,
+                                                 disc=True, skin=SKIN))
+                cmd = [lammps_ref.lmp_executable(), "-in", str(inp), "-log", "none"]
+                if ranks > 1:
+                    cmd = [str(Path(sys.executable).parent / "mpirun"), "-np", str(ranks)] + cmd
+                return cmd
+
+            env = lammps_ref.lammps_env()
+            g1, g2 = process_seconds(gs(steps, 1)), process_seconds(gs(steps, 2))
+            l1, l2 = process_seconds(lmp(steps, 1), env), process_seconds(lmp(steps, 2), env)
+            g0, l0 = process_seconds(gs(0, 1)), process_seconds(lmp(0, 1), env)
+            print(f"{n:>6} {steps:>6} {g1:9.3f} {g2:9.3f} {l1:9.3f} {l2:9.3f} {l1 / g1:8.2f} "
+                  f"{l1 / g2:8.2f} {l2 / g2:8.2f} {g0:10.3f} {l0:11.3f}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 4000, 16000, 64000])
     ap.add_argument("--steps", type=int, default=2000, help="timesteps at N = 4000")
     ap.add_argument("--models", nargs="+", default=["hertz", "hooke"])
     ap.add_argument("--busy", action="store_true", help="another process holds a core")
+    ap.add_argument("--process", action="store_true",
+                    help="whole processes, start-up included (granslip md against lmp)")
     args = ap.parse_args()
+    if args.process:
+        processes(args.sizes, args.steps, args.models[0])
+        return
     if args.busy:
         busy(args.sizes, args.steps)
         return

@@ -402,6 +402,130 @@ def equilibrium(sim, area: float | None = None, rattler_contacts: int = 2) -> Eq
                        z if area is not None else math.nan, contact_ft)
 
 
+@nb.njit(cache=True)
+def _packing(x, radius, wall, tag, pi, pj, shift, rec, contact_ft, xmu, area,
+             rattler_contacts, mobilized_eps, top_group):
+    """One pass for `packing`: the stress, coordination, load-bearing and mobilized
+    contacts, packing fraction and the force on one wall group, summed in the order the
+    numpy expressions they replace sum (``np.einsum`` for the stress, pairwise for sums
+    over one axis, row by row for a column sum)."""
+    n = x.shape[0]
+    npair = pi.shape[0]
+    s00 = s01 = s10 = s11 = 0.0
+    ci = np.empty(npair, np.int64)
+    cj = np.empty(npair, np.int64)
+    pair = np.empty(npair, np.int64)
+    overlap = np.empty(npair)
+    mob = np.empty(npair, np.bool_)
+    c = 0
+    mobilized = 0
+    for p in range(npair):
+        i = pi[p]
+        j = pj[p]
+        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
+        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        r = np.sqrt(bx * bx + by * by)
+        ov = (radius[i] + radius[j]) - r
+        if ov <= 0.0:
+            continue
+        f = rec[p, 0]
+        fx = f * (bx / r) + rec[p, 1]
+        fy = f * (by / r) + rec[p, 2]
+        s00 += bx * fx
+        s01 += bx * fy
+        s10 += by * fx
+        s11 += by * fy
+        m = np.hypot(rec[p, 1], rec[p, 2]) >= (xmu * abs(f)) * (1.0 - mobilized_eps)
+        mob[c] = m
+        if m and wall[i] < 0 and wall[j] < 0:
+            mobilized += 1
+        ci[c] = i
+        cj[c] = j
+        pair[c] = p
+        overlap[c] = ov
+        c += 1
+    free = wall < 0
+    counts, alive, active, counts_all = _rattler_removal(n, free, ci[:c], cj[:c],
+                                                         rattler_contacts)
+    nfree = 0
+    nnr = 0
+    zall = 0
+    zsum = 0
+    r2 = np.empty(n)
+    top = 0.0
+    for p in range(n):
+        if free[p]:
+            r2[nfree] = radius[p] * radius[p]
+            nfree += 1
+            zall += counts_all[p]
+            if alive[p]:
+                nnr += 1
+                zsum += counts[p]
+        elif wall[p] == top_group:
+            top += contact_ft[p, 1]
+    nb_ = 0
+    bearing_ov = np.empty(c)
+    for k in range(c):
+        if active[k]:
+            bearing_ov[nb_] = overlap[k]
+            nb_ += 1
+    mean_overlap = (0.0 + pairwise_sum(bearing_ov, 0, nb_)) / nb_ if nb_ else 0.0
+    phi = np.pi * (0.0 + pairwise_sum(r2, 0, nfree)) / area
+    # per touching contact: its pair, overlap, mobilized, load-bearing, key
+    keys = np.empty(c, np.int64)
+    for k in range(c):
+        a, b = tag[ci[k]], tag[cj[k]]
+        keys[k] = (np.int64(min(a, b)) << 32) | np.int64(max(a, b))
+    sigma = np.array([[s00 / area, s01 / area], [s10 / area, s11 / area]])
+    z = zsum / nnr if nnr else 0.0
+    z_all = zall / max(nfree, 1)
+    return (sigma, z, z_all, nfree - nnr, c, mean_overlap, mobilized, phi, top,
+            pair[:c].copy(), overlap[:c].copy(), mob[:c].copy(), active.copy(), keys)
+
+
+@dataclass(frozen=True)
+class Packing:
+    """The static measurements of a packing at one instant (`packing`): stress tensor and
+    P, coordination (``z`` over non-rattlers), touching contacts, mean overlap of the
+    load-bearing ones, mobilized free-free contacts, packing fraction, the force on one wall
+    group; and per touching contact its pair index, overlap, whether it is mobilized and
+    whether it is load-bearing, and its `neighbor.pair_keys` key."""
+
+    sigma: np.ndarray
+    pressure: float
+    z: float
+    z_all: float
+    rattlers: int
+    contacts: int
+    mean_overlap: float
+    mobilized: int
+    phi: float
+    wall_force_y: float
+    pair: np.ndarray
+    overlap: np.ndarray
+    mobilized_mask: np.ndarray
+    load_bearing: np.ndarray
+    keys: np.ndarray
+
+
+def packing(sim, area: float, rattler_contacts: int = 2, mobilized_eps: float = 1e-3,
+            wall_group: int = 1) -> Packing:
+    """`Packing` of ``sim`` now, from one read-only evaluation, compiled: the numbers of
+    `stress_tensor`, `pressure`, `coordination`, `packing_fraction`, `Contacts.mobilized`
+    and `wall_forces` (``wall_group``'s y component) to the bit."""
+    s = sim.state
+    rec, contact_ft = sim.contact_forces()
+    c = s.contacts
+    (sigma, z, z_all, rattlers, ncon, mean_overlap, mobilized, phi, top, pair, overlap, mob,
+     bearing, keys) = _packing(s.x, s.radius, s.wall, s.tag, c.i, c.j, c.shift, rec,
+                               contact_ft, float(sim.law.xmu), float(area),
+                               int(rattler_contacts), float(mobilized_eps), int(wall_group))
+    p = float((sigma[0, 0] + sigma[1, 1]) / 2)
+    return Packing(sigma, p, float(z), float(z_all), int(rattlers), int(ncon),
+                   float(mean_overlap), int(mobilized), float(phi), float(top), pair,
+                   overlap, mob, bearing, keys)
+
+
 def contacts(sim) -> Contacts:
     """Touching contacts of ``sim`` evaluated read-only at its current state."""
     return contacts_and_forces(sim)[0]

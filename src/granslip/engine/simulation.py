@@ -34,7 +34,6 @@ from granslip.engine.integrate import (
 )
 from granslip.engine.state import State
 
-
 _NO_TOL = np.zeros(6)
 _NO_QUICK = np.zeros((0, 3))
 

@@ -22,7 +22,6 @@ import numpy as np
 from granslip.engine import measure
 from granslip.engine.fire import Fire, adaptive_timestep
 from granslip.engine.integrate import NO_DAMPING
-from granslip.engine.neighbor import pair_keys
 from granslip.engine.simulation import Simulation
 from granslip.protocol.packing import TOP, Walls
 
@@ -154,40 +153,42 @@ class StepStart:
     keys: np.ndarray
     overlap: np.ndarray
 
+    def __post_init__(self) -> None:
+        order = np.argsort(self.keys, kind="stable")
+        object.__setattr__(self, "_order", order)
+        object.__setattr__(self, "_sorted_keys", self.keys[order])
+        object.__setattr__(self, "_total", float(self.overlap.sum()))
+
     def overlap_change(self, state) -> float:
         """The relative fall of these contacts' total overlap, sum(d0 - d1) / sum(d0), with
         d1 = 0 for a contact that opened. Measured on the same contacts, it does not jump
         when a contact opens or forms (a mean over the current contacts does)."""
-        total = float(self.overlap.sum())
+        total = self._total
         if not total:
             return 0.0
         c = state.contacts
-        order = np.argsort(self.keys, kind="stable")
-        now = _overlaps_now(self.keys[order], order, state.tag, state.x, state.radius, c.i,
-                            c.j, c.shift)
+        now = _overlaps_now(self._sorted_keys, self._order, state.tag, state.x, state.radius,
+                            c.i, c.j, c.shift)
         return (total - float(now.sum())) / total
 
 
 def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None = None) -> dict:
-    """Static measurements of the current state (see `granslip.engine.measure`), the slip
-    measures of the step so far (`State.slip_counts`) and, given the step's start, its
-    overlap change."""
+    """Static measurements of the current state (`measure.packing`), the slip measures of
+    the step so far (`State.slip_counts`) and, given the step's start, its overlap
+    change."""
     st = sim.state
-    con, contact_ft = measure.contacts_and_forces(sim)
-    sigma = measure.stress_tensor(con, walls.area)
-    p = measure.pressure(sigma)
-    coord = measure.coordination(st, con, cfg.slips.rattler_contacts)
+    pk = measure.packing(sim, walls.area, cfg.slips.rattler_contacts,
+                         cfg.slips.mobilized_eps, TOP)
+    sigma, p = pk.sigma, pk.pressure
     slips = st.slip_counts(cfg.slips.moved_length)
-    bearing = coord["load_bearing"]
     return {
-        "phi": measure.packing_fraction(st, walls.area), "pressure": p,
+        "phi": pk.phi, "pressure": p,
         "p_over_p0": p / sim.law.p0, "sxx": sigma[0, 0], "syy": sigma[1, 1],
-        "sxy": 0.5 * (sigma[0, 1] + sigma[1, 0]), "z": coord["z"], "z_all": coord["z_all"],
-        "rattlers": coord["rattlers"], "contacts": len(con),
-        "mean_overlap": float(con.overlap[bearing].mean()) if bearing.any() else 0.0,
+        "sxy": 0.5 * (sigma[0, 1] + sigma[1, 0]), "z": pk.z, "z_all": pk.z_all,
+        "rattlers": pk.rattlers, "contacts": pk.contacts,
+        "mean_overlap": pk.mean_overlap,
         "overlap_change": start.overlap_change(st) if start is not None else 0.0,
-        "mobilized": int(np.count_nonzero(con.mobilized(cfg.slips.mobilized_eps)
-                                          & ~con.wall_contact)),
+        "mobilized": pk.mobilized,
         "slips_contacts": slips["contacts"], "slips_onsets": slips["onsets"],
         "slips_new": slips["new"], "slips_moved": slips["moved"],
         "slips_repeated": slips["repeated"],
@@ -195,7 +196,7 @@ def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None 
         "slipped_fraction": slips["contacts"] / slips["touched"] if slips["touched"] else 0.0,
         "slip_distance": slips["slip_distance"], "friction_work": slips["friction_work"],
         # the push of the packing on the top wall, outward (+y): positive when compressed
-        "top_wall_force": float(contact_ft[st.wall == TOP, :2].sum(axis=0)[1]),
+        "top_wall_force": pk.wall_force_y,
     }
 
 
@@ -216,10 +217,9 @@ def start_step(sim: Simulation, cfg) -> StepStart:
     equilibrium it starts from (so that `slips_new` counts only contacts the step brought to
     the Coulomb limit), and return the step's start (`StepStart`)."""
     st = sim.state
-    con = measure.contacts(sim)
-    st.reset_slip_marks(con.pair[con.mobilized(cfg.slips.mobilized_eps)])
-    bearing = measure.coordination(st, con, cfg.slips.rattler_contacts)["load_bearing"]
-    return StepStart(pair_keys(con.tag_i[bearing], con.tag_j[bearing]), con.overlap[bearing])
+    pk = measure.packing(sim, 1.0, cfg.slips.rattler_contacts, cfg.slips.mobilized_eps)
+    st.reset_slip_marks(pk.pair[pk.mobilized_mask])
+    return StepStart(pk.keys[pk.load_bearing], pk.overlap[pk.load_bearing])
 
 
 class Relaxer:

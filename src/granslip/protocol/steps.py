@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-
 # How many of the latest steps a policy reads (`LegHistory.rate`: the median of three).
 WINDOW = 3
 
