@@ -136,12 +136,52 @@ def test_one_leg_has_no_bootstrap_interval(tiny_run, tmp_path):
     assert "needs &gt;= 2 legs" in text and not re.search(r"\bnan\b", text)
 
 
-def test_report_warns_when_the_steps_are_not_quasistatic(analysis, tmp_path):
+def test_report_notes_steps_beyond_the_quasistatic_limit(analysis, tmp_path):
     """The tiny preset's uniform steps slip most contacts at low pressure: the report says
-    so in plain words."""
-    assert analysis.results["quasistatic"]["max_slipped_fraction_in_fit_window"] > 0.1
+    where, what it means for the count, and which key changes it."""
+    q = analysis.results["quasistatic"]
+    assert q["max_slipped_fraction_in_fit_window"] > 0.5 and q["warning"]
+    assert 0 < q["share_of_steps_above"] < 1 and 0 < q["above_from_p_over_pmax"] < 1
     html = analysis.write(tmp_path / "report").read_text()
-    assert "Not quasistatic" in html
+    assert "Steps beyond the quasistatic limit" in html
+    assert "decompress_step = 'overlap'" in html and "Not quasistatic" not in html
+
+
+def data_extent(ax) -> tuple[float, float]:
+    """The fraction of the axes' width and height the data's points span (solid lines and
+    markers; dashed and dotted fits and references aside)."""
+    pts = []
+    for line in ax.get_lines():
+        if line.get_transform() != ax.transData or line.get_linestyle() in ("--", ":", "-."):
+            continue
+        xy = np.column_stack([np.asarray(line.get_xdata(), float),
+                              np.asarray(line.get_ydata(), float)])
+        xy = xy[np.all(np.isfinite(xy), axis=1)]
+        if len(xy) >= 3:
+            pts.append(ax.transAxes.inverted().transform(ax.transData.transform(xy)))
+    if not pts:
+        return 1.0, 1.0
+    a = np.concatenate(pts)
+    a = a[np.all((a >= -1e-9) & (a <= 1 + 1e-9), axis=1)]
+    return float(np.ptp(a[:, 0])), float(np.ptp(a[:, 1]))
+
+
+def test_every_panel_s_data_fills_its_axes(analysis):
+    """No figure's data is squeezed into a corner by a few outliers or a cut-off approach:
+    its points span at least a third of the axes each way."""
+    import matplotlib.pyplot as plt
+
+    figs = analysis.figures()
+    try:
+        for name, fig in figs.items():
+            for k, ax in enumerate(fig.axes):
+                if not ax.axison or not ax.get_lines():
+                    continue
+                wide, high = data_extent(ax)
+                assert wide >= 1 / 3 and high >= 1 / 3, (name, k, ax.get_ylabel(), wide, high)
+    finally:
+        for fig in figs.values():
+            plt.close(fig)
 
 
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="headless Chromium not installed")

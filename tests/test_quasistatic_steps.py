@@ -48,6 +48,26 @@ def test_each_step_holds_its_fraction_down_to_unjamming(tmp_path, mode):
     assert steps[-10:].mean() < 0.3 * steps[:10].mean()
 
 
+def test_uniform_pressure_steps_hold_their_drop_down_to_unjamming(tmp_path):
+    """'pressure_drop': every step takes the same Delta P = eta P_turn off, within +-30 %,
+    from the turnaround to the last step before unjamming (which may take less: what is
+    left), but the rare jump the table marks."""
+    cfg = tiny(system={"n": 200}, protocol={"decompress_step": "pressure_drop",
+                                            "step_fraction": 0.02})
+    experiment.run(cfg, tmp_path / "drop", stream=open(os.devnull, "w"))
+    t = read_table(tmp_path / "drop" / "steps.csv")
+    dec = (t["direction"] == "decompress") & (t["cycle"] == 1)
+    p_turn = t["pressure"][(t["direction"] == "compress") & (t["cycle"] == 1)][-1]
+    p = np.concatenate([[p_turn], t["pressure"][dec]])
+    ratio = (p[:-1] - p[1:]) / (0.02 * p_turn)
+    assert t["pressure"][dec][-1] < 1e-3 * p_turn or t["z"][dec][-1] < 2.0
+    assert 35 <= dec.sum() <= 80  # about 1/eta steps
+    body, jump = ratio[:-1], t["jump"][dec][:-1] == 1
+    assert np.all(np.abs(body[~jump] - 1.0) < 0.3), np.round(ratio, 2)
+    assert jump.sum() <= 0.05 * dec.sum()
+    assert abs(np.median(ratio) - 1.0) < 0.06
+
+
 def test_uniform_steps_do_not_hold_a_fraction(tmp_path):
     """The paper's uniform strain steps: the relative overlap change of a step grows more
     than tenfold towards unjamming (what the overlap mode is there to prevent), and it grows

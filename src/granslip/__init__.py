@@ -14,7 +14,7 @@ The Python API (see the README): `Config`, `run`, `read_steps`, `Analysis`.
 
 from granslip import _threads  # noqa: F401  (must run before numba is imported)
 
-__version__ = "0.2.0"
+__version__ = "0.3.0.dev0"
 __all__ = ["Analysis", "Config", "read_steps", "run", "__version__"]
 
 

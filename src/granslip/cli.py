@@ -185,8 +185,18 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _headless_plots() -> None:
+    """The command writes figures to files: the non-interactive backend (the library
+    leaves the choice to its user, so that a notebook can show its figures)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    if args.func in (_cmd_run, _cmd_report, _cmd_sweep):
+        _headless_plots()
     try:
         return args.func(args)
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError, MemoryError) as exc:

@@ -47,15 +47,19 @@ class System(Strict):
 
 
 class Contact(Strict):
-    model: Literal["hertz", "hooke"] = "hertz"
+    model: Literal["hertz", "hooke"] = Field(
+        "hertz", description="contact law: 'hertz' (LAMMPS gran/hertz/history, F_n ~ "
+        "overlap^3/2) or 'hooke' (gran/hooke/history)")
     kn: float = Field(1.0e4, gt=0, description="normal stiffness (LAMMPS kn); P0 = kn")
     kt: float | None = Field(None, gt=0, description="tangential stiffness; default 2/7 kn")
     gamman: float = Field(50.0, ge=0, description="normal damping (LAMMPS gamman)")
     gammat: float | None = Field(None, ge=0, description="tangential damping; default "
                                  "gamman/2")
     xmu: float = Field(0.1, ge=0, description="friction coefficient mu")
-    dampflag: Literal[0, 1] = 1
-    limit_damping: bool = False
+    dampflag: Literal[0, 1] = Field(1, description="LAMMPS dampflag: 0 switches the "
+                                    "tangential damping off")
+    limit_damping: bool = Field(False, description="LAMMPS limit_damping: no attractive "
+                                "normal force from the damping")
 
     def law(self) -> ContactLaw:
         return ContactLaw(model=self.model, kn=self.kn, kt=self.kt, gamman=self.gamman,
@@ -99,7 +103,8 @@ class Relax(Strict):
         "of the slowest mode, omega_min = pi a sqrt(k/m) / H, from the current mean contact "
         "stiffness k and wall gap H (Hertz contacts soften as P falls, so the damping falls "
         "with them)")
-    critical_fraction: float = Field(0.5, gt=0, le=5)
+    critical_fraction: float = Field(0.5, gt=0, le=5, description="'critical' schedule: "
+                                     "this fraction of the slowest mode's critical damping")
     adaptive_dt: bool = Field(True, description="damped, cundall: set the timestep of each "
                               "relaxation from the current largest overlap (dt_fraction of "
                               "its contact time), never below integration.dt")
@@ -110,10 +115,10 @@ class Relax(Strict):
                                "edge of stability, 0.5 blows up")
     fire_n_delay: int = Field(5, ge=0, description="FIRE: steps of positive power before "
                               "the timestep grows")
-    fire_f_inc: float = Field(1.1, gt=1, le=2)
-    fire_f_dec: float = Field(0.5, gt=0, lt=1)
-    fire_alpha0: float = Field(0.1, gt=0, lt=1)
-    fire_f_alpha: float = Field(0.99, gt=0, lt=1)
+    fire_f_inc: float = Field(1.1, gt=1, le=2, description="FIRE: timestep growth")
+    fire_f_dec: float = Field(0.5, gt=0, lt=1, description="FIRE: timestep shrink on a stop")
+    fire_alpha0: float = Field(0.1, gt=0, lt=1, description="FIRE: velocity mixing")
+    fire_f_alpha: float = Field(0.99, gt=0, lt=1, description="FIRE: decay of the mixing")
     check_every: int = Field(25, ge=1, description="timesteps between convergence tests: a "
                              "quick test on the forces of the last timestep; when it passes, "
                              "a full check on a read-only force evaluation decides")
@@ -170,12 +175,13 @@ class Protocol(Strict):
                                                   "walls move")
     compress_strain_step: float = Field(5e-4, gt=0, lt=0.1, description="strain of one "
                                         "compression step")
-    decompress_step: Literal["strain", "overlap", "pressure"] = Field(
+    decompress_step: Literal["strain", "overlap", "pressure", "pressure_drop"] = Field(
         "strain", description="size of a decompression step: 'strain' = "
         "decompress_strain_step every step (the paper); 'overlap' = the step that lowers the "
         "mean overlap of the load-bearing contacts by the fraction step_fraction (predicted "
         "from the previous step's measured rate; the first from the affine estimate); "
-        "'pressure' = the step with Delta P / P = step_fraction (see "
+        "'pressure' = the step with Delta P / P = step_fraction; 'pressure_drop' = the step "
+        "with the same Delta P = step_fraction * P_turn every step (see "
         "granslip.protocol.steps)")
     decompress_strain_step: float = Field(1e-4, gt=0, lt=0.1, description="strain of one "
                                           "decompression step ('strain' mode)")
@@ -186,10 +192,13 @@ class Protocol(Strict):
         "quantity by more than (1 + band) step_fraction is undone and redone at half the "
         "strain, at most jump_refinements times; one that still does holds an avalanche that "
         "no smaller step splits and is kept, marked 'jump' in the step table")
-    jump_refinements: int = Field(0, ge=0, le=20)
+    jump_refinements: int = Field(0, ge=0, le=20, description="a step beyond the band is "
+                                  "redone at half the strain this many times before it is "
+                                  "kept as a jump")
     min_strain_step: float = Field(1e-9, gt=0, description="'overlap', 'pressure': bounds "
                                    "of a predicted step")
-    max_strain_step: float = Field(1e-2, gt=0, lt=0.1)
+    max_strain_step: float = Field(1e-2, gt=0, lt=0.1, description="largest predicted "
+                                   "step")
     loose_strain_step: float = Field(2e-3, gt=0, lt=0.1, description="compression step "
                                      "while the packing is loose: until a relaxation of the "
                                      "leg reaches static equilibrium at P >= p_floor * p_max "
@@ -218,7 +227,8 @@ class Protocol(Strict):
         "above p_max is undone and redone at half the strain (up to max_refinements times), "
         "so the turnaround lands within it; a turnaround above it anyway is an error in the "
         "log and the results")
-    max_refinements: int = Field(12, ge=0, le=40)
+    max_refinements: int = Field(12, ge=0, le=40, description="halvings of a compression "
+                                 "step that overshoots p_max, at most")
     strain_max: float | None = Field(None, gt=0, lt=0.9, description="or at this "
                                      "compressive strain (if p_max is not set)")
     p_floor: float = Field(1e-3, gt=0, lt=1, description="unjamming: P below p_floor * Pmax")
@@ -326,21 +336,29 @@ class Config(Strict):
         each field on assignment.)"""
         data = self.model_dump(mode="json")
         for dotted, value in changes.items():
-            node = data
-            keys = dotted.split(".")
-            for k in keys[:-1]:
-                if not isinstance(node.get(k), dict):
-                    raise ConfigError(f"'{dotted}': '{k}' is not a config section")
-                node = node[k]
-            if keys[-1] not in node:
-                raise ConfigError(f"'{dotted}': no such config key (granslip config --preset "
-                                  "quick prints every key)")
-            node[keys[-1]] = value
+            set_dotted(data, dotted, value)
         return from_dict(data, "with_changes")
 
     def dump(self) -> str:
         """The config as TOML (what a run directory's config.toml holds)."""
         return dump(self)
+
+
+def set_dotted(data: dict, dotted: str, value, source: str = "") -> None:
+    """Set the key ``dotted`` ("section.key", or a top-level key) of a config's data to
+    ``value``: how a sweep and `Config.with_changes` change a config. An unknown key is an
+    error naming it."""
+    node = data
+    keys = dotted.split(".")
+    where = f"{source} key " if source else ""
+    for k in keys[:-1]:
+        if not isinstance(node.get(k), dict):
+            raise ConfigError(f"{where}'{dotted}': '{k}' is not a config section")
+        node = node[k]
+    if keys[-1] not in node:
+        raise ConfigError(f"{where}'{dotted}': no such config key (granslip config --preset "
+                          "quick prints every key)")
+    node[keys[-1]] = value
 
 
 def contact_time(law: ContactLaw, overlap: float, mass: float = 1.0) -> float:
@@ -422,11 +440,97 @@ def dump(cfg: Config) -> str:
 PRESETS = ("quick", "paper-hertz", "paper-hooke")
 
 
-def preset_text(name: str) -> str:
+def _preset_file(name: str) -> str:
     if name not in PRESETS:
         raise ConfigError(f"preset '{name}': choose one of {', '.join(PRESETS)}")
     return resources.files("granslip").joinpath(f"presets/{name}.toml").read_text()
 
 
+def preset_text(name: str) -> str:
+    """The preset as a full, commented config file (what ``granslip config`` prints): its
+    values, every key, and each key's meaning from the schema (the one place it is
+    written). Unset keys are shown commented out."""
+    raw = _preset_file(name)
+    header = []
+    for line in raw.splitlines():
+        if not line.startswith("#"):
+            break
+        header.append(line)
+    data = preset(name).model_dump(mode="json")
+    out = header + [""]
+    sections = [(k, v) for k, v in data.items() if isinstance(v, dict)]
+    for key, value in data.items():
+        if not isinstance(value, dict):
+            out += _key_lines(key, value, Config.model_fields[key])
+    for section, values in sections:
+        model = Config.model_fields[section].annotation
+        out += ["", f"[{section}]"]
+        for key, value in values.items():
+            out += _key_lines(key, value, model.model_fields[key])
+    return "\n".join(out) + "\n"
+
+
+def _key_lines(key: str, value, field) -> list[str]:
+    import textwrap
+
+    text = field.description or ""
+    if value is None:
+        return [f"# {key} =   # {'' if text.startswith('unset') else 'unset; '}{text}"]
+    if isinstance(value, list):
+        items = ", ".join(tomli_w.dumps({"v": v}).strip()[4:] for v in value)
+        line = f"{key} = [{items}]"
+    else:
+        line = tomli_w.dumps({key: value}).strip()
+    if len(line) + len(text) + 4 <= 96:
+        return [f"{line}  # {text}" if text else line]
+    return [f"# {c}" for c in textwrap.wrap(text, 92)] + [line]
+
+
 def preset(name: str) -> Config:
-    return from_dict(tomllib.loads(preset_text(name)), f"preset {name}")
+    return from_dict(tomllib.loads(_preset_file(name)), f"preset {name}")
+
+
+def _default_text(field) -> str:
+    value = field.get_default(call_default_factory=True)
+    if isinstance(value, BaseModel):
+        return ""
+    if value is None:
+        return "unset"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, bool):
+        return str(value).lower()
+    return repr(value) if not isinstance(value, tuple) else repr(list(value))
+
+
+def reference_markdown() -> str:
+    """The config reference of the documentation (``docs/reference/config.md``), generated
+    from the schema: every key with its default and its description, section by section."""
+    out = ["# Config reference", "",
+           "Every key of a run's config file, with its default and meaning, generated from "
+           "the schema (`granslip.config`; `python docs/generate.py` regenerates this page; "
+           "a test checks it is current). "
+           "`granslip config --preset NAME` prints a full config with these keys.", ""]
+    sections = []
+    top = []
+    for name, field in Config.model_fields.items():
+        kind = field.annotation
+        if isinstance(kind, type) and issubclass(kind, BaseModel):
+            sections.append((name, kind))
+        else:
+            top.append((name, field))
+
+    def rows(items):
+        lines = ["| key | default | meaning |", "| --- | --- | --- |"]
+        for key, field in items:
+            text = (field.description or "").replace("|", "\\|")
+            lines.append(f"| `{key}` | `{_default_text(field)}` | {text} |")
+        return lines
+
+    out += ["## Top level", ""] + rows(top) + [""]
+    for name, model in sections:
+        doc = (model.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
+        out += [f"## [{name}]", ""] + ([doc, ""] if doc else [])
+        out += rows(model.model_fields.items()) + [""]
+    return "\n".join(out)
+

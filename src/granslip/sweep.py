@@ -50,15 +50,7 @@ class SweepSpec(Strict):
 
 
 def _set(data: dict, dotted: str, value) -> None:
-    keys = dotted.split(".")
-    node = data
-    for k in keys[:-1]:
-        if k not in node or not isinstance(node[k], dict):
-            raise config_mod.ConfigError(f"sweep key '{dotted}': '{k}' is not a config section")
-        node = node[k]
-    if keys[-1] not in node:
-        raise config_mod.ConfigError(f"sweep key '{dotted}': no such config key")
-    node[keys[-1]] = value
+    config_mod.set_dotted(data, dotted, value, "sweep")
 
 
 def _label(over: dict) -> str:
@@ -179,6 +171,8 @@ def run_sweep(spec_path, out, scheduler: str | None = None,
             futures = [client.submit(run_point, data, d, pure=False) for data, d in tasks]
             results = client.gather(futures)
     else:
+        if workers is not None and workers < 1:
+            raise ValueError(f"--workers: at least 1 process runs the points, got {workers}")
         workers = workers or min(len(tasks), os.cpu_count() or 1)
         if workers <= 1:
             results = [run_point(data, d) for data, d in tasks]

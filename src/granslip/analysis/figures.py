@@ -11,22 +11,19 @@ from __future__ import annotations
 
 import math
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
-from matplotlib.ticker import (  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle
+from matplotlib.ticker import (
     FuncFormatter,
     LogLocator,
     MaxNLocator,
     NullFormatter,
 )
 
-from granslip.analysis.slips import local_slope  # noqa: E402
+from granslip.analysis.slips import local_slope
 
 COMPRESS, DECOMPRESS = "tab:blue", "tab:red"
 
@@ -47,8 +44,11 @@ def log_axis(ax, which: str = "x") -> None:
         axis.set_minor_formatter(NullFormatter())
 
 
-def draw_hysteresis(ax, table: dict) -> None:
-    """P(phi) of every leg: compression blue, decompression red (paper Fig. 1)."""
+# the hysteresis loop's main axes show the jammed packing: P at least this fraction of Pmax
+JAMMED_FRACTION = 0.005
+
+
+def _hysteresis_lines(ax, table: dict, lw: float = 1.0) -> None:
     for seed in np.unique(table["seed"]):
         for cycle in np.unique(table["cycle"]):
             for direction, colour in (("compress", COMPRESS), ("decompress", DECOMPRESS)):
@@ -57,14 +57,36 @@ def draw_hysteresis(ax, table: dict) -> None:
                 if not m.any():
                     continue
                 o = np.argsort(table["step"][m])
-                ax.plot(table["phi"][m][o], table["pressure"][m][o], color=colour, lw=1,
-                        alpha=0.8 if table["measured"][m][0] else 0.3,
-                        label=direction if seed == table["seed"][0] and cycle == 0 else None)
+                ax.plot(table["phi"][m][o], table["pressure"][m][o], color=colour, lw=lw,
+                        alpha=0.8 if table["measured"][m][0] else 0.3)
+
+
+def draw_hysteresis(ax, table: dict) -> None:
+    """P(phi) of every leg: compression blue, decompression red (paper Fig. 1). The main
+    axes hold the jammed packing (P >= `JAMMED_FRACTION` Pmax); an inset shows every leg
+    from the loose start of the first compression, with the main axes' window boxed."""
+    _hysteresis_lines(ax, table)
+    p, phi = table["pressure"], table["phi"]
+    jammed = p >= JAMMED_FRACTION * p.max()
+    lo, hi = float(phi[jammed].min()), float(phi[jammed].max())
+    pad = 0.05 * (hi - lo or 1e-3)
+    ax.set_xlim(lo - pad, hi + pad)
+    ax.xaxis.set_major_locator(MaxNLocator(5))
+    ax.set_ylim(0, 1.05 * p.max())
     ax.set_xlabel(r"packing fraction $\phi$")
     ax.set_ylabel("pressure $P$")
-    ax.set_ylim(bottom=0)
-    ax.legend(frameon=False)
+    ax.legend(handles=[Line2D([], [], color=COMPRESS, label="compress"),
+                       Line2D([], [], color=DECOMPRESS, label="decompress")],
+              frameon=False, loc="lower right")
     ax.set_title("hysteresis loop (faint: conditioning cycles)", fontsize=9)
+    if phi.min() < lo - pad:  # the loose approach lies outside: show it in an inset
+        inset = ax.inset_axes([0.08, 0.52, 0.36, 0.4])
+        _hysteresis_lines(inset, table, lw=0.7)
+        inset.set_ylim(0, 1.05 * p.max())
+        inset.add_patch(plt.Rectangle((lo - pad, 0), hi - lo + 2 * pad, 1.05 * p.max(),
+                                      fill=False, ls=":", color="0.3"))
+        inset.set_title("all legs, from the loose start", fontsize=7)
+        inset.tick_params(labelsize=6)
 
 
 def draw_cumulative(ax, curve, fit, fit_theory_x, c_label: str) -> None:
@@ -163,7 +185,8 @@ def draw_force_chains(ax, particles: dict, contacts: dict, title: str = "") -> N
                                          colors="tab:red"))
         handles = [Line2D([], [], color="k", label=r"contact (width $\propto F_n$)"),
                    Line2D([], [], color="tab:red", label="slipped in this step")]
-        ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.8)
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2,
+                  fontsize=7, frameon=False)
     ax.set_aspect("equal")
     ax.set_xlim(xy[:, 0].min() - 1, xy[:, 0].max() + 1)
     # the packing between the bottom and top walls (types 3, 4); the side walls reach higher
@@ -173,11 +196,46 @@ def draw_force_chains(ax, particles: dict, contacts: dict, title: str = "") -> N
     ax.set_title(title, fontsize=9)
 
 
+def bulk_limit(values: np.ndarray, quantile: float = 0.98, room: float = 1.25) -> float:
+    """An axis limit from the bulk of ``values``: ``room`` times their ``quantile`` (a few
+    outlying steps do not squeeze the rest against an edge)."""
+    v = values[np.isfinite(values)]
+    if not len(v):
+        return 1.0
+    top = float(np.quantile(v, quantile)) * room
+    return top if top > 0 else float(v.max()) or 1.0
+
+
+def mark_beyond(ax, x: np.ndarray, y: np.ndarray, xmax: float | None = None,
+                ymax: float | None = None) -> int:
+    """Points beyond the axes' ``xmax`` (``ymax``) drawn on that edge as open arrowheads,
+    with their count; returns it."""
+    out = np.zeros(len(x), bool)
+    if xmax is not None:
+        out |= x > xmax
+    if ymax is not None:
+        out |= y > ymax
+    k = int(out.sum())
+    if k:  # on the edge they passed, inside the axes along the other direction
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        ex = np.clip(x[out], x0, xmax if xmax is not None else x1)
+        ey = np.clip(y[out], y0, ymax if ymax is not None else y1)
+        marker = ">" if xmax is not None and np.all(x[out] > xmax) else "^"
+        ax.plot(ex, ey, marker, ms=5, mfc="none", color="0.3", clip_on=False)
+        ax.text(0.98, 0.02, f"{plural(k, 'step')} beyond the axes (open marks)",
+                transform=ax.transAxes, ha="right", va="bottom", fontsize=7, color="0.3")
+    return k
+
+
 def draw_mobilized(ax, legs: list[dict]) -> None:
-    for leg in legs:
-        frac = leg["mobilized"] / np.maximum(leg["contacts"], 1)
+    fracs = [leg["mobilized"] / np.maximum(leg["contacts"], 1) for leg in legs]
+    for leg, frac in zip(legs, fracs):
         ax.plot(leg["pressure"], frac, ".", ms=3, color=DECOMPRESS)
     log_axis(ax, "x")
+    top = bulk_limit(np.concatenate(fracs)) if fracs else 1.0
+    ax.set_ylim(0, top)
+    mark_beyond(ax, np.concatenate([leg["pressure"] for leg in legs]), np.concatenate(fracs),
+                ymax=top)
     ax.set_xlabel("pressure $P$")
     ax.set_ylabel("mobilized fraction of contacts")
 
@@ -198,8 +256,18 @@ def draw_isostaticity(ax, legs: list[dict], n_free: int) -> None:
                          for leg in legs])
     z = np.concatenate([leg["z"] for leg in legs])
     ax.plot(nm, z, ".", ms=3, color=DECOMPRESS, label="decompression steps")
-    line = np.linspace(0, max(nm.max(), 0.1) * 1.1, 10)
+    right = bulk_limit(nm)
+    line = np.linspace(0, right, 10)
     ax.plot(line, 3 + line, "--", color="tab:green", label="Z = d + 1 + 2 n_m / d")
+    ax.set_xlim(0, right)
+    ax.xaxis.set_major_locator(MaxNLocator(4))
+    lo, hi = np.quantile(z, [0.01, 0.99]) if len(z) else (3.0, 4.0)
+    pad = 0.15 * (hi - lo or 0.1)
+    ax.set_ylim(lo - pad, hi + pad)
+    if 3 + right < lo - pad:  # the line lies below the packings' Z: say so on the axes
+        ax.text(0.02, 0.03, f"the line lies below (Z ≤ {3 + right:.3g} here)",
+                transform=ax.transAxes, fontsize=7, color="tab:green")
+    mark_beyond(ax, nm, z, xmax=right)
     ax.set_xlabel("mobilized contacts per particle $n_m$")
     ax.set_ylabel("$Z$")
     ax.legend(frameon=False, fontsize=8)

@@ -152,6 +152,22 @@ def slipped_fraction_in_window(legs: list[dict], window=WINDOW) -> float:
     return float(max(v.max() for v in vals)) if vals else float("nan")
 
 
+def steps_beyond(legs: list[dict], fraction: float, window=WINDOW) -> tuple[float, float]:
+    """The steps in the window whose slipped fraction exceeds ``fraction``: their share of
+    the window's steps, and the largest P/Pmax at which one occurs (NaN without any)."""
+    share, where, total = 0, [], 0
+    for leg in legs:
+        if "slipped_fraction" not in leg:
+            continue
+        sel = _in_window(leg, window)
+        beyond = sel & (leg["slipped_fraction"] > fraction)
+        total += int(sel.sum())
+        share += int(beyond.sum())
+        where.extend((leg["pressure"][beyond] / leg["p_max"]).tolist())
+    return (share / total if total else float("nan"),
+            float(max(where)) if where else float("nan"))
+
+
 # -- the convergence study over a sweep ---------------------------------------------------------
 
 MEASURES = ("contacts", "onsets", "new", "moved", "repeated", "slip_distance", "friction_work")

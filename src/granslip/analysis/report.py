@@ -39,7 +39,11 @@ PAPER = {
 }
 
 
-QUASISTATIC_WARNING = 0.10  # the report warns when a step slips more contacts than this
+# On the quasistatic path (overlap steps down to eta = 0.001, Hertz and Hooke, N = 500 and
+# 1000: docs/studies) about 30 % of the contacts slide in every step while the packing
+# unloads; a step that slips more than half of them is beyond that limit.
+QUASISTATIC_FRACTION = 0.3
+QUASISTATIC_WARNING = 0.5  # the report notes the steps that slip more contacts than this
 
 
 def _frozen(a) -> np.ndarray:
@@ -83,6 +87,8 @@ class Analysis:
         self.exponents = qs.exponents(legs, self.fit.x, self.count,
                                       samples=min(self.bootstrap, 200))
         self.max_slipped_fraction = qs.slipped_fraction_in_window(legs, self.window)
+        self.beyond_share, self.beyond_from = qs.steps_beyond(legs, QUASISTATIC_WARNING,
+                                                              self.window)
         self.x_theory = theory_exponent(law.alpha)
         self.fit_theory_x = _fit_fixed_x(c, self.x_theory)
         self.density = c.density()
@@ -121,7 +127,10 @@ class Analysis:
             "exponents": self.exponents,
             "quasistatic": {
                 "max_slipped_fraction_in_fit_window": self.max_slipped_fraction,
+                "quasistatic_path_fraction": QUASISTATIC_FRACTION,
                 "warning_above": QUASISTATIC_WARNING,
+                "share_of_steps_above": self.beyond_share,
+                "above_from_p_over_pmax": self.beyond_from,
                 "warning": bool(self.max_slipped_fraction > QUASISTATIC_WARNING),
             },
             "turnarounds_above_tolerance": _turnarounds_above(self.tables, self.configs),
@@ -342,7 +351,11 @@ class Analysis:
         table = "".join(f"<tr>{''.join(f'<td>{html.escape(str(c))}</td>' for c in row)}</tr>"
                         for row in rows)
         captions = {
-            "hysteresis": "Hysteresis loop P(φ): compression blue, decompression red.",
+            "hysteresis": "Hysteresis loop P(φ) of the jammed packing (P ≥ "
+                          f"{100 * figures.JAMMED_FRACTION:g} % of Pmax): compression blue, "
+                          "decompression red. The loose start of the first compression, "
+                          "cut from the main axes, is in the inset with every leg (the box "
+                          "marks the main axes).",
             "cumulative_slips": "Cumulative slips N_s/C with the leg-to-leg spread, the fit "
                                 "and the theory exponent; right: N_s per leg and mean.",
             "slip_density": "Slip density n(P) = −dN_s/dP (log–log) with P^(x−1), and its "
@@ -353,11 +366,16 @@ class Analysis:
             "force_chains": "Force chains: line width ∝ F_n; red contacts slipped during "
                             "the step's relaxation.",
             "isostaticity": "Mobilized fraction and Z against P, and Z against n_m with the "
-                            "generalized isostaticity line Z = d + 1 + 2n_m/d.",
+                            "generalized isostaticity line Z = d + 1 + 2n_m/d. Axes span the "
+                            "bulk of the steps (1.25 × their 98th percentile); steps beyond "
+                            "are open marks on the edge, with their count.",
             "quasistatic": "How quasistatic was this? Left: the fraction of the contacts "
-                           "that slipped in each step (near 1 the count saturates at the "
-                           "number of contacts); right: the measured relative change of the "
-                           "mean overlap of the load-bearing contacts in each step.",
+                           "that slipped in each step; about 0.3 on the quasistatic path, "
+                           "the dotted line marks 0.5, above which a step slips contacts "
+                           "a smaller step would have left sticking (near 1 the count "
+                           "saturates at the number of contacts). Right: the measured "
+                           "relative change of the overlaps of the load-bearing contacts "
+                           "in each step.",
         }
         imgs = "".join(
             f"<figure><img src='data:image/png;base64,{b64}' alt='{name}'>"
@@ -365,14 +383,23 @@ class Analysis:
             for name, b64 in png.items())
         cfg_text = html.escape(config_mod.dump(self.cfg))
         q = r["quasistatic"]
-        warning = (
-            f"<p style='background:#fde8e8;border:1px solid #c33;padding:8px'><b>Not "
-            f"quasistatic:</b> up to {100 * q['max_slipped_fraction_in_fit_window']:.0f} % of "
-            f"the contacts slipped in one step inside the fit window (more than "
-            f"{100 * q['warning_above']:.0f} %), so there the count saturates at the number "
-            "of contacts and measures the step, not the avalanches. Use smaller steps: "
-            "protocol.decompress_step = 'overlap' with a small step_fraction (see 'How "
-            "quasistatic was this?' below).</p>" if q["warning"] else "")
+        warning = ""
+        if q["warning"]:
+            step = (f"uniform strain steps of {self.cfg.protocol.decompress_strain_step:g}, "
+                    "which grow against the overlaps as P falls"
+                    if self.cfg.protocol.decompress_step == "strain" else
+                    f"steps of protocol.step_fraction = {self.cfg.protocol.step_fraction:g}")
+            warning = (
+                "<p style='background:#fff6e0;border:1px solid #d9a400;padding:8px'>"
+                f"<b>Steps beyond the quasistatic limit below P/P<sub>max</sub> ≈ "
+                f"{q['above_from_p_over_pmax']:.2g}</b> "
+                f"({100 * q['share_of_steps_above']:.0f} % of the fitted steps): there up to "
+                f"{100 * q['max_slipped_fraction_in_fit_window']:.0f} % of the contacts "
+                f"slipped in one step, against about {100 * q['quasistatic_path_fraction']:.0f}"
+                " % on the quasistatic path, so N<sub>s</sub>/C counts contacts that a "
+                f"smaller step would have left sticking. This run took {step}; "
+                "protocol.decompress_step = 'overlap' with step_fraction ≤ 0.01 keeps every "
+                "step in the limit (see 'How quasistatic was this?' below).</p>")
         psi_ci = ex["psi_ci95_bootstrap"]
         gamma_ci = ex["gamma_ci95_bootstrap"]
         x_check = ex["x_from_psi_gamma"]

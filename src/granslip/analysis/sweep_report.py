@@ -9,34 +9,35 @@ import io
 import json
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from granslip.analysis.fit import theory_exponent  # noqa: E402
-from granslip.analysis.report import Analysis  # noqa: E402
-from granslip.analysis.scaling import avalanche_stats, power_fit  # noqa: E402
-from granslip.io.lammps import atomic_write_text  # noqa: E402
-from granslip.io.rundir import read_table  # noqa: E402
+from granslip.analysis.fit import theory_exponent
+from granslip.analysis.report import Analysis
+from granslip.analysis.scaling import avalanche_stats, power_fit
+from granslip.io.lammps import atomic_write_text
+from granslip.io.rundir import read_table
 
 
 def _points(sweep_dir: Path, bootstrap: int):
-    out = []
+    """The analysed points, and the points left out with the reason (unfinished, or an
+    analysis that failed): the report lists those rather than dropping them silently."""
+    out, left_out = [], []
     for d in sorted((sweep_dir / "points").iterdir()):
         if not (d / "steps.csv").exists():
+            left_out.append((d.name, "no joined step table (the point did not finish)"))
             continue
         try:
             a = Analysis([d], bootstrap=bootstrap).compute()
-        except ValueError:
+        except ValueError as exc:
+            left_out.append((d.name, f"not analysed: {exc}"))
             continue
         cl = read_table(d / "clusters.csv") if (d / "clusters.csv").exists() else {}
         if cl:
             keep = cl["cycle"] >= a.cfg.protocol.discard_cycles
             cl = {k: v[keep] for k, v in cl.items()}
         out.append((d.name, a, cl))
-    return out
+    return out, left_out
 
 
 def _groups(points, key):
@@ -50,9 +51,11 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
     sweep_dir = Path(sweep_dir)
     out = Path(out) if out else sweep_dir / "report"
     out.mkdir(parents=True, exist_ok=True)
-    points = _points(sweep_dir, bootstrap)
+    points, left_out = _points(sweep_dir, bootstrap)
     if not points:
-        raise ValueError(f"{sweep_dir}: no finished sweep points with measured legs")
+        reasons = "; ".join(f"{n}: {why}" for n, why in left_out)
+        raise ValueError(f"{sweep_dir}: no finished sweep points with measured legs"
+                         + (f" ({reasons})" if reasons else ""))
     rows = []
     for name, a, _ in points:
         r = a.results
@@ -62,7 +65,8 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
                      "A_over_C": r["fit"]["A_over_C"], "x_theory": r["theory"]["x"],
                      "decompress_strain_step": a.cfg.protocol.decompress_strain_step,
                      "relax_method": a.cfg.relax.method, "force_tol": a.cfg.relax.force_tol})
-    figs, results = {}, {"points": rows}
+    figs, results = {}, {"points": rows, "left_out": [{"point": n, "reason": why}
+                                                   for n, why in left_out]}
 
     # A against N at fixed (model, mu, Pmax target, strain step)
     def fixed_pmax(a):
@@ -247,6 +251,7 @@ img{{max-width:100%}}pre{{background:#f4f4f4;padding:1em;font-size:75%;overflow:
 <h2>Scaling fits</h2><pre>{summary}</pre>
 <h2>Avalanches (d_s: theory 1; zeta: theory nu/psi)</h2><pre>{aval}</pre>
 {study["html"] if study else ""}
+{_left_out_html(left_out)}
 {imgs}</body></html>
 """)
     return out / "report.html"
@@ -418,3 +423,11 @@ def _fmt(v) -> str:
     if v is None:
         return "needs >= 2 legs"
     return str(v)
+
+
+def _left_out_html(left_out) -> str:
+    if not left_out:
+        return ""
+    items = "".join(f"<li><b>{html.escape(n)}</b>: {html.escape(why)}</li>" for n, why in left_out)
+    return (f"<p style='background:#fff6e0;border:1px solid #d9a400;padding:8px'>"
+            f"<b>{len(left_out)} point(s) left out of this report:</b></p><ul>{items}</ul>")

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from granslip.engine.state import SLIPPED, TRUNCATED
+from granslip.engine.state import MOBILIZED0, SLIPPED, TRUNCATED
 
 
 @dataclass
@@ -403,7 +403,7 @@ def equilibrium(sim, area: float | None = None, rattler_contacts: int = 2) -> Eq
 
 
 @nb.njit(cache=True)
-def _packing(x, radius, wall, tag, pi, pj, shift, rec, contact_ft, xmu, area,
+def _packing(x, radius, wall, tag, pi, pj, shift, flags, rec, contact_ft, xmu, area,
              rattler_contacts, mobilized_eps, top_group):
     """One pass for `packing`: the stress, coordination, load-bearing and mobilized
     contacts, packing fraction and the force on one wall group, summed in the order the
@@ -419,6 +419,9 @@ def _packing(x, radius, wall, tag, pi, pj, shift, rec, contact_ft, xmu, area,
     mob = np.empty(npair, np.bool_)
     c = 0
     mobilized = 0
+    at_cap = 0
+    started = 0
+    stopped = 0
     for p in range(npair):
         i = pi[p]
         j = pj[p]
@@ -427,6 +430,8 @@ def _packing(x, radius, wall, tag, pi, pj, shift, rec, contact_ft, xmu, area,
         r = np.sqrt(bx * bx + by * by)
         ov = (radius[i] + radius[j]) - r
         if ov <= 0.0:
+            if flags[p] & MOBILIZED0:
+                stopped += 1  # at the cap when the step started, open now
             continue
         f = rec[p, 0]
         fx = f * (bx / r) + rec[p, 1]
@@ -439,6 +444,13 @@ def _packing(x, radius, wall, tag, pi, pj, shift, rec, contact_ft, xmu, area,
         mob[c] = m
         if m and wall[i] < 0 and wall[j] < 0:
             mobilized += 1
+        was = (flags[p] & MOBILIZED0) > 0
+        if m:
+            at_cap += 1
+            if not was:
+                started += 1
+        elif was:
+            stopped += 1
         ci[c] = i
         cj[c] = j
         pair[c] = p
@@ -480,7 +492,8 @@ def _packing(x, radius, wall, tag, pi, pj, shift, rec, contact_ft, xmu, area,
     z = zsum / nnr if nnr else 0.0
     z_all = zall / max(nfree, 1)
     return (sigma, z, z_all, nfree - nnr, c, mean_overlap, mobilized, phi, top,
-            pair[:c].copy(), overlap[:c].copy(), mob[:c].copy(), active.copy(), keys)
+            pair[:c].copy(), overlap[:c].copy(), mob[:c].copy(), active.copy(), keys,
+            at_cap, started, stopped)
 
 
 @dataclass(frozen=True)
@@ -489,7 +502,10 @@ class Packing:
     P, coordination (``z`` over non-rattlers), touching contacts, mean overlap of the
     load-bearing ones, mobilized free-free contacts, packing fraction, the force on one wall
     group; and per touching contact its pair index, overlap, whether it is mobilized and
-    whether it is load-bearing, and its `neighbor.pair_keys` key."""
+    whether it is load-bearing, and its `neighbor.pair_keys` key. ``at_cap``: contacts
+    (wall contacts included) at the Coulomb limit now; ``started``/``stopped``: of them, those
+    not at it when the step started (`State.reset_slip_marks`' MOBILIZED0 mark), and those
+    at it then that are no longer (below the limit, or opened)."""
 
     sigma: np.ndarray
     pressure: float
@@ -506,6 +522,9 @@ class Packing:
     mobilized_mask: np.ndarray
     load_bearing: np.ndarray
     keys: np.ndarray
+    at_cap: int
+    started: int
+    stopped: int
 
 
 def packing(sim, area: float, rattler_contacts: int = 2, mobilized_eps: float = 1e-3,
@@ -517,13 +536,14 @@ def packing(sim, area: float, rattler_contacts: int = 2, mobilized_eps: float = 
     rec, contact_ft = sim.contact_forces()
     c = s.contacts
     (sigma, z, z_all, rattlers, ncon, mean_overlap, mobilized, phi, top, pair, overlap, mob,
-     bearing, keys) = _packing(s.x, s.radius, s.wall, s.tag, c.i, c.j, c.shift, rec,
-                               contact_ft, float(sim.law.xmu), float(area),
-                               int(rattler_contacts), float(mobilized_eps), int(wall_group))
+     bearing, keys, at_cap, started, stopped) = _packing(
+        s.x, s.radius, s.wall, s.tag, c.i, c.j, c.shift, c.flags, rec, contact_ft,
+        float(sim.law.xmu), float(area), int(rattler_contacts), float(mobilized_eps),
+        int(wall_group))
     p = float((sigma[0, 0] + sigma[1, 1]) / 2)
     return Packing(sigma, p, float(z), float(z_all), int(rattlers), int(ncon),
                    float(mean_overlap), int(mobilized), float(phi), float(top), pair,
-                   overlap, mob, bearing, keys)
+                   overlap, mob, bearing, keys, int(at_cap), int(started), int(stopped))
 
 
 def contacts(sim) -> Contacts:

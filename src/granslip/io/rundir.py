@@ -22,7 +22,10 @@ most the work since the last checkpoint and never corrupts what is on disk.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import fcntl
+import hashlib
 import io
 import json
 import os
@@ -39,6 +42,24 @@ from granslip.io.lammps import atomic_write_text
 
 class CheckpointError(RuntimeError):
     pass
+
+
+class RunLockedError(RuntimeError):
+    """Another live process writes this run folder."""
+
+
+class ConfigChangedError(ValueError):
+    """The run folder's config was edited after the run started."""
+
+
+def _flat(data: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in data.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
 
 
 class RunDir:
@@ -71,7 +92,8 @@ class RunDir:
             if not self.path.is_dir():
                 raise FileExistsError(f"{self.path} is a file, not a run directory; choose "
                                       "another --out")
-            entries = sorted(p.name for p in self.path.iterdir())
+            # a lock file alone is what a run killed before it wrote anything leaves
+            entries = sorted(p.name for p in self.path.iterdir() if p.name != "lock")
             if entries:
                 shown = ", ".join(entries[:3]) + (" ..." if len(entries) > 3 else "")
                 raise FileExistsError(
@@ -82,13 +104,61 @@ class RunDir:
     def create(self, config_text: str, meta: dict) -> None:
         self.path.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.config_path, config_text)
+        import tomllib
+
         meta = dict(meta)
-        meta.update(granslip_version=__version__, python=platform.python_version(),
+        meta.update(config=tomllib.loads(config_text),
+                    config_sha256=hashlib.sha256(config_text.encode()).hexdigest(),
+                    granslip_version=__version__, python=platform.python_version(),
                     host=platform.node(), started=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
         atomic_write_text(self.path / "meta.json", json.dumps(meta, indent=2) + "\n")
 
     def meta(self) -> dict:
         return json.loads((self.path / "meta.json").read_text())
+
+    @contextlib.contextmanager
+    def lock(self):
+        """Hold the run folder for this process (``lock``, an advisory ``flock``, with the
+        holder's pid and host). A second process is refused with the holder's name; a lock
+        whose process died is free again (the kernel drops it with the process)."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        fh = open(self.path / "lock", "a+")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            fh.close()
+            raise RunLockedError(f"{self.path} is being written by {holder}; wait for it to "
+                                 "finish or stop it, then resume") from None
+        try:
+            fh.seek(0)
+            fh.truncate()
+            fh.write(f"process {os.getpid()} on {platform.node()} since "
+                     f"{time.strftime('%Y-%m-%d %H:%M:%S')}\n")
+            fh.flush()
+            yield
+        finally:
+            fh.close()  # releases the lock
+
+    def check_config(self) -> None:
+        """Refuse to resume a run whose ``config.toml`` was edited since it started: the
+        physics would change in the middle of it. Runs of granslip 0.2 and older recorded
+        no config, and are resumed as they are."""
+        meta = self.meta()
+        started = meta.get("config")
+        if started is None:
+            return
+        import tomllib
+
+        now = tomllib.loads(self.config_path.read_text())
+        changed = sorted(k for k in set(_flat(started)) | set(_flat(now))
+                         if _flat(started).get(k) != _flat(now).get(k))
+        if changed:
+            raise ConfigChangedError(
+                f"{self.config_path} differs from the config the run started with "
+                f"({', '.join(changed)}): resuming would change the physics in the middle "
+                "of the run. Restore those keys, or start a new run with the edited config")
 
     def log(self, message: str) -> None:
         with open(self.path / "log.txt", "a") as fh:

@@ -457,19 +457,28 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
     seed). Each seed is a deterministic computation of its own, so the tables are the same
     whatever the number of workers.
     """
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers: at least 1 process runs the seeds, got {workers}")
     rd = RunDir(run_dir)
     if resume:
         if not rd.is_run():
             raise FileNotFoundError(f"{run_dir}: not a granslip run (no config.toml and "
                                     "meta.json), nothing to resume")
-        cfg = config_mod.load(rd.config_path)
-    else:
-        check_memory(cfg, workers or min(len(cfg.seeds), os.cpu_count() or 1))
-        rd.check_new()
+        with rd.lock():
+            rd.check_config()
+            return _run(config_mod.load(rd.config_path), rd, True, stream, workers)
+    check_memory(cfg, workers or min(len(cfg.seeds), os.cpu_count() or 1))
+    rd.check_new()
+    with rd.lock():
         law = cfg.contact.law()
         rd.create(config_mod.dump(cfg), {"seeds": cfg.seeds, "dt": cfg.dt, "p0": law.p0,
                                          "alpha": law.alpha,
                                          "slip_count_default": cfg.slips.count})
+        return _run(cfg, rd, False, stream, workers)
+
+
+def _run(cfg, rd: RunDir, resume: bool, stream, workers: int | None) -> Path:
+    run_dir = rd.path
     if workers is None:
         workers = min(len(cfg.seeds), os.cpu_count() or 1)
     rd.log(("resume" if resume else "start") + f" with {workers} worker(s)")

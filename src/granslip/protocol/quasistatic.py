@@ -38,10 +38,97 @@ COLUMNS = [
     "linear_solves", "perturbation",
     "force_tol", "converged", "unjammed", "ke", "ke_rot", "force_residual", "torque_residual",
     "sliding_contacts", "worst_particle", "miss_cause", "top_wall_force", "snapshot",
-    "wall_time", "dynamics_time",
+    "wall_time", "dynamics_time", "sliding_end", "started_sliding", "stopped_sliding",
 ]
 # wall-clock seconds of the step, and of them inside the compiled timestep loops
 TIMING_COLUMNS = ("wall_time", "dynamics_time")
+# what each column of the step table (`COLUMNS`) holds: the documentation's column reference
+# is generated from this (`columns_markdown`)
+COLUMN_DOCS = {
+    "seed": "the packing's seed",
+    "cycle": "compression-decompression cycle, from 0",
+    "measured": "1 if the cycle is measured, 0 in the conditioning cycles (discard_cycles)",
+    "direction": "'compress' or 'decompress': the leg",
+    "step": "quasistatic step within the leg, from 0",
+    "strain": "compressive strain of the walls' gap since the start, 1 - h/h0",
+    "strain_step": "the strain the step applied (compressive > 0, so < 0 on decompression)",
+    "height": "gap between the compression walls' centre lines (length)",
+    "phi": "packing fraction: disk area of the free disks over the area between the walls",
+    "pressure": "P = tr(sigma)/2 from the contact stress tensor (force per length)",
+    "p_over_p0": "P / P0 with P0 = kn, the theory's dimensionless pressure",
+    "sxx": "stress tensor sigma_xx (force per length)",
+    "syy": "stress tensor sigma_yy",
+    "sxy": "(sigma_xy + sigma_yx)/2",
+    "z": "mean coordination of the free non-rattler disks",
+    "z_all": "mean coordination of all free disks (rattlers included)",
+    "rattlers": "free disks with fewer than slips.rattler_contacts contacts (removed "
+                "recursively)",
+    "contacts": "touching contacts (free-free and free-wall)",
+    "mean_overlap": "mean overlap of the load-bearing contacts (length)",
+    "overlap_change": "relative fall of the total overlap of the load-bearing contacts the "
+                      "step started from",
+    "mobilized": "free-free contacts at the Coulomb limit, |F_t| >= mu F_n "
+                 "(1 - slips.mobilized_eps), at the end of the step",
+    "slips_contacts": "distinct contacts Coulomb-truncated at some timestep of the step",
+    "slips_onsets": "stick-to-slip transitions in the step",
+    "slips_new": "slipped contacts that were not mobilized when the step started",
+    "slips_moved": "contacts whose plastic slip in the step exceeds slips.moved_length",
+    "slips_repeated": "slipped contacts that had slipped in the previous step too",
+    "slipped_fraction": "slips_contacts over the contacts that touched during the step",
+    "slip_distance": "plastic slip of the step summed over contacts (length)",
+    "friction_work": "energy friction dissipated in the step, sum of mu F_n times the slip",
+    "clusters": "slip clusters of the step (slipped contacts sharing a free disk)",
+    "largest_cluster": "slipped contacts in the largest cluster",
+    "relax_steps": "timesteps the step took (relaxations, correctors, undone attempts)",
+    "refinements": "times the step was undone and redone at half the strain",
+    "jump": "1 if the step stayed beyond its band after the refinements (a jump)",
+    "events": "contact events crossed (event stepper)",
+    "linear_solves": "solves with the tangent stiffness (event stepper)",
+    "perturbation": "largest net force right after the strain, over <F_c>",
+    "force_tol": "the force tolerance the step was settled to, over <F_c>",
+    "converged": "1 if the relaxation reached static equilibrium within its budget",
+    "unjammed": "1 if the packing unjammed in the step (P or Z below the floors)",
+    "ke": "translational kinetic energy per free disk at the end, over <F_c> a",
+    "ke_rot": "rotational kinetic energy per free disk at the end, over <F_c> a",
+    "force_residual": "largest net contact force on a free disk at the end, over <F_c>",
+    "torque_residual": "largest net contact torque on a free disk, over <F_c> <R>",
+    "sliding_contacts": "contacts Coulomb-truncated at the last evaluation",
+    "worst_particle": "tag of the free disk with the largest residual over its tolerance",
+    "miss_cause": "why a relaxation missed its budget (spin, rattler, sliding, slow); empty "
+                  "when it did not",
+    "top_wall_force": "push of the packing on the top wall along +y (force)",
+    "snapshot": "name of the step's snapshot files under snapshots/ (empty: none)",
+    "wall_time": "wall-clock seconds of the step (not reproducible)",
+    "dynamics_time": "of them, seconds inside the compiled timestep loops (not reproducible)",
+    "sliding_end": "contacts (wall contacts included) at the Coulomb limit at the end of the "
+                   "step, within slips.mobilized_eps: n_sl, the sliding population",
+    "started_sliding": "of them, contacts that were not at the limit when the step started",
+    "stopped_sliding": "contacts at the limit when the step started that are no longer (below "
+                       "it, or opened)",
+}
+CLUSTER_DOCS = {
+    "seed": "the packing's seed", "cycle": "cycle", "direction": "'decompress'",
+    "step": "the step", "pressure": "P at the end of the step",
+    "size": "slipped contacts in the cluster", "particles": "free disks in the cluster",
+    "rg": "radius of gyration of its contact points (length)",
+    "x": "centre of its contact points, x", "y": "centre, y",
+}
+
+
+def columns_markdown() -> str:
+    """The step-table and cluster-table reference of the documentation
+    (``docs/reference/columns.md``)."""
+    out = ["# Table columns", "",
+           "Generated from `granslip.protocol.quasistatic.COLUMN_DOCS` "
+           "(`python docs/generate.py` regenerates this page; a test checks it is current).",
+           "", "## steps.csv: one row per quasistatic step", "", "| column | meaning |",
+           "| --- | --- |"]
+    out += [f"| `{c}` | {COLUMN_DOCS[c]} |" for c in COLUMNS]
+    out += ["", "## clusters.csv: one row per slip cluster of a decompression step", "",
+            "| column | meaning |", "| --- | --- |"]
+    out += [f"| `{c}` | {CLUSTER_DOCS[c]} |" for c in CLUSTER_COLUMNS]
+    return "\n".join(out) + "\n"
+
 
 
 def deterministic_rows(path) -> list[str]:
@@ -76,6 +163,12 @@ MISS_CAUSES = {
     "slow": "translational modes are still moving: raise relax.max_steps, or change "
             "relax.viscous towards critical damping (viscous_schedule = 'critical')",
 }
+# the advice that differs where the timestep does not follow the contacts (adaptive_dt off)
+MISS_CAUSES_FIXED_DT = {
+    "sliding": "contacts still slide at the Coulomb limit (a stick-slip limit cycle of the "
+               "damped oscillation); lower integration.dt (relax.adaptive_dt is off, so "
+               "relax.dt_fraction does not set the timestep) or raise the contact damping",
+}
 
 
 @dataclass
@@ -90,13 +183,15 @@ class Diagnosis:
     worst_rattler: bool
     worst_contacts: int
     cause: str  # a key of MISS_CAUSES
+    fixed_dt: bool = False  # the relaxation's timestep did not follow the contacts
 
     def sentence(self) -> str:
         where = (f"particle {self.worst_tag} ({self.worst_contacts} contacts"
                  f"{', a rattler' if self.worst_rattler else ''})")
+        advice = MISS_CAUSES_FIXED_DT.get(self.cause) if self.fixed_dt else None
         return (f"{self.cause}: translational KE {self.ke:.2g}, rotational KE "
                 f"{self.ke_rot:.2g} per particle, {self.sliding} contacts sliding, largest "
-                f"residual on {where}; {MISS_CAUSES[self.cause]}")
+                f"residual on {where}; {advice or MISS_CAUSES[self.cause]}")
 
 
 def diagnose(sim: Simulation, cfg, unit: float, tol, contact_ft=None) -> Diagnosis:
@@ -115,7 +210,8 @@ def diagnose(sim: Simulation, cfg, unit: float, tol, contact_ft=None) -> Diagnos
         cause = "sliding"
     else:
         cause = "slow"
-    return Diagnosis(ke, ke_rot, sliding, int(st.tag[worst]), rattler, ncon, cause)
+    fixed_dt = not cfg.relax.adaptive_dt and cfg.relax.method != "fire"
+    return Diagnosis(ke, ke_rot, sliding, int(st.tag[worst]), rattler, ncon, cause, fixed_dt)
 
 
 @dataclass(frozen=True)
@@ -197,6 +293,8 @@ def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None 
         "slip_distance": slips["slip_distance"], "friction_work": slips["friction_work"],
         # the push of the packing on the top wall, outward (+y): positive when compressed
         "top_wall_force": pk.wall_force_y,
+        "sliding_end": pk.at_cap, "started_sliding": pk.started,
+        "stopped_sliding": pk.stopped,
     }
 
 

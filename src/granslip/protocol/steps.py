@@ -17,6 +17,12 @@ the same steps.
   perturbation of the contact network, at every pressure.
 * `PressureFraction` (``"pressure"``): the same with :math:`\Delta P/P = \eta` (first step:
   :math:`d\ln P/d\varepsilon \approx \alpha\, d\ln\delta/d\varepsilon`, F_n ∝ δ^α).
+* `PressureDrop` (``"pressure_drop"``): uniform pressure steps, the same
+  :math:`\Delta P = \eta P_{turn}` every step, from the median of the last three measured
+  :math:`dP/d\varepsilon`, carried to the next step's pressure as
+  :math:`P^{(\alpha-1)/\alpha}` (first step: :math:`\alpha P_{turn}` times the affine
+  estimate of the relative overlap rate). A leg then takes about 1/η steps whatever the law, and the
+  cumulative count of a leg weighs every pressure interval alike.
 
 A predicted step is held within a factor 2 of the previous one and within
 ``[min_strain_step, max_strain_step]``. A step that changes its quantity by more than
@@ -77,6 +83,12 @@ class LegHistory:
     def pressure_change(self, p: float) -> float:
         """Relative fall of the pressure from the last state to ``p``."""
         return (self.p_last - p) / self.p_last if self.p_last else 0.0
+
+    def pressure_drops(self) -> list[float]:
+        """The pressure each recorded step took off, P_before - P_after."""
+        first = self.p_turn if self.p_before is None else self.p_before
+        before = [first] + self.pressure[:-1]
+        return [b - a for b, a in zip(before, self.pressure)]
 
     def pressure_changes(self) -> list[float]:
         first = self.p_turn if self.p_before is None else self.p_before
@@ -172,10 +184,40 @@ class PressureFraction(StepPolicy):
         return history.pressure_change(meas["pressure"]) <= self._limit
 
 
+class PressureDrop(StepPolicy):
+    def __init__(self, pc, alpha: float):
+        super().__init__(pc)
+        self.alpha = alpha
+
+    def next_strain(self, history: LegHistory) -> float:
+        target = self.pc.step_fraction * history.p_turn
+        rate = history.rate(history.pressure_drops())
+        if rate:
+            rate *= self._drift(history, target)
+        else:  # first step: dP/d strain = alpha P d ln(delta)/d strain, at the turnaround
+            rate = self.alpha * history.affine_overlap_rate * history.p_turn
+        return self._bounded(target / rate, history)
+
+    def _drift(self, history: LegHistory, target: float) -> float:
+        """dP/d strain falls with P towards unjamming (P ~ delta^alpha and delta ~ the
+        strain left, so dP/d strain ~ P^((alpha - 1)/alpha)): the measured rate, of the
+        window's mean pressure, corrected to the pressure of the next step."""
+        drops = history.pressure_drops()
+        mid = np.mean([p + 0.5 * d for p, d in zip(history.pressure, drops)])
+        p_last = history.p_last
+        nxt = max(p_last - 0.5 * target, 0.25 * p_last)
+        return (nxt / mid) ** ((self.alpha - 1.0) / self.alpha) if mid > 0 else 1.0
+
+    def accepts(self, history: LegHistory, meas: dict) -> bool:
+        return history.p_last - meas["pressure"] <= self._limit * history.p_turn
+
+
 def step_policy(pc, alpha: float) -> StepPolicy:
     """The policy of ``protocol.decompress_step`` (``alpha``: exponent of F_n ∝ δ^α)."""
     if pc.decompress_step == "overlap":
         return OverlapFraction(pc)
     if pc.decompress_step == "pressure":
         return PressureFraction(pc, alpha)
+    if pc.decompress_step == "pressure_drop":
+        return PressureDrop(pc, alpha)
     return UniformStrain(pc)

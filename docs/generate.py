@@ -1,0 +1,19 @@
+"""Regenerate the documentation's pages that come from elsewhere (the schema, the table's
+column descriptions, the CHANGELOG): ``python docs/generate.py``."""
+
+from pathlib import Path
+
+from granslip import config
+from granslip.protocol import quasistatic
+
+HERE = Path(__file__).resolve().parent
+PAGES = {
+    "reference/config.md": config.reference_markdown,
+    "reference/columns.md": quasistatic.columns_markdown,
+    "changelog.md": lambda: (HERE.parent / "CHANGELOG.md").read_text(),
+}
+
+if __name__ == "__main__":
+    for name, make in PAGES.items():
+        (HERE / name).write_text(make())
+        print(f"wrote docs/{name}")

@@ -1,0 +1,118 @@
+"""A run folder has one writer, keeps the physics it started with, and says so."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from conftest import tiny
+
+from granslip import config
+from granslip.io.rundir import RunDir, RunLockedError
+from granslip.protocol.quasistatic import Diagnosis
+
+
+def granslip(*args):
+    return subprocess.run([sys.executable, "-m", "granslip.cli", *args], capture_output=True,
+                          text=True)
+
+
+@pytest.fixture
+def finished_run(tiny_run, tmp_path):
+    out = tmp_path / "run"
+    shutil.copytree(tiny_run, out)
+    (out / "lock").unlink(missing_ok=True)
+    return out
+
+
+def test_a_second_writer_is_refused_naming_the_first(finished_run):
+    with RunDir(finished_run).lock():
+        res = granslip("run", "--resume", str(finished_run))
+        assert res.returncode == 2
+        assert f"process {os.getpid()}" in res.stderr and "being written" in res.stderr
+        with pytest.raises(RunLockedError):  # in this process too
+            with RunDir(finished_run).lock():
+                pass
+    assert granslip("run", "--resume", str(finished_run)).returncode == 0
+
+
+def test_a_lock_left_by_a_killed_process_does_not_block(finished_run):
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from granslip.io.rundir import RunDir\n"
+         "with RunDir(sys.argv[1]).lock():\n    print('held', flush=True); time.sleep(60)",
+         str(finished_run)], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "held"
+    assert "being written" in granslip("run", "--resume", str(finished_run)).stderr
+    holder.send_signal(signal.SIGKILL)
+    holder.wait(timeout=30)
+    assert (finished_run / "lock").exists()  # the file stays; the lock went with the process
+    res = granslip("run", "--resume", str(finished_run))
+    assert res.returncode == 0, res.stderr
+
+
+def test_an_edited_config_is_not_resumed(finished_run):
+    path = finished_run / "config.toml"
+    cfg = config.load(path)
+    edited = cfg.with_changes({"contact.xmu": 0.3, "relax.viscous": 0.7})
+    path.write_text(edited.dump())
+    res = granslip("run", "--resume", str(finished_run))
+    assert res.returncode == 2
+    assert "contact.xmu" in res.stderr and "relax.viscous" in res.stderr
+    assert str(path) in res.stderr
+    path.write_text(cfg.dump())
+    assert granslip("run", "--resume", str(finished_run)).returncode == 0
+
+
+def test_a_run_started_by_0_2_still_resumes(finished_run):
+    """granslip 0.2 recorded no config in meta.json: nothing to compare, resumed as it is."""
+    import json
+
+    meta = json.loads((finished_run / "meta.json").read_text())
+    for key in ("config", "config_sha256"):
+        meta.pop(key)
+    (finished_run / "meta.json").write_text(json.dumps(meta))
+    assert granslip("run", "--resume", str(finished_run)).returncode == 0
+
+
+@pytest.mark.parametrize("command", ["run", "sweep"])
+def test_workers_must_be_at_least_one(tmp_path, command):
+    cfgfile = tmp_path / "c.toml"
+    cfgfile.write_text(config.dump(tiny()))
+    target = str(cfgfile)
+    if command == "sweep":
+        target = str(tmp_path / "s.toml")
+        (tmp_path / "s.toml").write_text(f'base = "{cfgfile}"\n[grid]\n"seeds" = [[1], [2]]\n')
+    res = granslip(command, target, "--out", str(tmp_path / "out"), "--workers", "0")
+    assert res.returncode == 2 and "at least 1" in res.stderr
+    assert not (tmp_path / "out" / "config.toml").exists()
+
+
+def test_advice_for_a_missed_relaxation_fits_its_timestep():
+    d = Diagnosis(1e-3, 1e-4, 12, 7, False, 3, "sliding", fixed_dt=False)
+    assert "relax.dt_fraction" in d.sentence() and "integration.dt" not in d.sentence()
+    fixed = Diagnosis(1e-3, 1e-4, 12, 7, False, 3, "sliding", fixed_dt=True)
+    assert "integration.dt" in fixed.sentence()
+    assert "lower relax.dt_fraction" not in fixed.sentence()
+
+
+def test_a_lock_is_held_while_the_run_writes(tmp_path):
+    """The folder of a live run is locked from its first write to its last."""
+    cfgfile = tmp_path / "c.toml"
+    cfgfile.write_text(config.dump(tiny(output={"checkpoint_seconds": 0.05})))
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "granslip.cli", "run", str(cfgfile),
+                             "--out", str(out)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (out / "meta.json").exists():
+            time.sleep(0.05)
+        with pytest.raises(RunLockedError, match=f"process {proc.pid}"):
+            with RunDir(out).lock():
+                pass
+    finally:
+        proc.kill()
+        proc.wait(timeout=30)
