@@ -5,7 +5,7 @@ import re
 from pathlib import Path
 
 from granslip import config
-from granslip.protocol.quasistatic import CLUSTER_COLUMNS, CLUSTER_DOCS, COLUMN_DOCS, COLUMNS
+from granslip.protocol.record import CLUSTER_COLUMNS, CLUSTER_DOCS, COLUMN_DOCS, COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 

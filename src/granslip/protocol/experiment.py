@@ -21,64 +21,35 @@ from granslip.engine import measure
 from granslip.engine.simulation import Simulation
 from granslip.engine.state import DISK_INERTIA, SPHERE_INERTIA, State
 from granslip.io import lammps
-from granslip.io.rundir import RunDir, Table, load_checkpoint, save_checkpoint
+from granslip.io.reporters import (
+    ClusterTable,
+    MissLog,
+    Progress,
+    Reporter,
+    Snapshots,
+    StepReport,
+    StepTable,
+    fmt_time,
+)
+from granslip.io.rundir import RunDir, load_checkpoint, save_checkpoint
 from granslip.protocol.packing import Walls, walled_packing
 from granslip.protocol.quasistatic import (
-    CLUSTER_COLUMNS,
-    COLUMNS,
     Relaxer,
     affine_overlap_rate,
     check_overlaps,
     measure_packing,
     start_step,
 )
+from granslip.protocol.record import StepRecord
 from granslip.protocol.steppers import StepOutcome, make_stepper
 from granslip.protocol.steps import LegHistory, step_policy
 
-
-class Progress:
-    """OpenMM-style reporter: one line per quasistatic step with speed and time left."""
-
-    def __init__(self, total_legs: int, stream=None, log=None):
-        self.total_legs = total_legs
-        self.stream = stream if stream is not None else sys.stderr
-        self.log = log
-        self.t0 = time.perf_counter()
-        self.legs_before = 0
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-
-    def step(self, leg_index: int, row: dict, p_target: float, timesteps_per_s: float):
-        frac_leg = min(row["pressure"] / p_target, 1.0) if p_target > 0 else 0.0
-        if row["direction"] == "decompress":
-            frac_leg = 1.0 - frac_leg
-        done = (leg_index + 0.5 * frac_leg) / self.total_legs
-        spent = time.perf_counter() - self.t0
-        eta = spent * (1 - done) / done if done > 0.01 else math.nan
-        line = (f"seed {row['seed']} cycle {row['cycle']} {row['direction']:>10} "
-                f"step {row['step']:4d}  P={row['pressure']:.4g} phi={row['phi']:.4f} "
-                f"Z={row['z']:.2f} slips={row['slips_contacts']:5d}/{row['slips_onsets']:5d} "
-                f"relax={row['relax_steps']:6d}{'' if row['converged'] else '*'} "
-                f"{timesteps_per_s / 1e3:6.1f}k steps/s  left {_fmt_time(eta)}")
-        if self.tty:
-            self.stream.write("\r" + line[:160].ljust(160))
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
-
-    def message(self, text: str) -> None:
-        if self.tty:
-            self.stream.write("\n")
-        self.stream.write(text + "\n")
-        self.stream.flush()
-        if self.log:
-            self.log(text)
-
-
-def _fmt_time(sec: float) -> str:
-    if not math.isfinite(sec):
-        return "?"
-    sec = int(sec)
-    return f"{sec // 3600}h{sec // 60 % 60:02d}m" if sec >= 3600 else f"{sec // 60}m{sec % 60:02d}s"
+# the record's columns that `measure_packing` measures
+MEASURED = ("phi", "pressure", "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "rattlers",
+            "contacts", "mean_overlap", "overlap_change", "mobilized", "slips_contacts",
+            "slips_onsets", "slips_new", "slips_moved", "slips_repeated", "slipped_fraction",
+            "slip_distance", "friction_work", "top_wall_force", "sliding_end",
+            "started_sliding", "stopped_sliding")
 
 
 def _make_sim(cfg, state) -> Simulation:
@@ -110,9 +81,13 @@ class SeedRun:
         self.cfg, self.seed, self.progress, self.leg_offset = cfg, seed, progress, leg_offset
         self.rd = RunDir(run_dir)
         self.sdir = self.rd.seed_dir(seed)
-        (self.sdir / "snapshots").mkdir(parents=True, exist_ok=True)
-        self.table = Table(self.sdir / "steps.csv", COLUMNS)
-        self.ctable = Table(self.sdir / "clusters.csv", CLUSTER_COLUMNS)
+        self.steps = StepTable(self.sdir / "steps.csv")
+        self.clusters = ClusterTable(self.sdir / "clusters.csv")
+        self.table, self.ctable = self.steps.table, self.clusters.table
+        self.reporters: list[Reporter] = [self.steps, self.clusters,
+                                          Snapshots(self.sdir / "snapshots"), MissLog(self.rd)]
+        if progress is not None:
+            self.reporters.append(progress)
         self.ckpt = self.sdir / "checkpoint.npz"
 
     # -- set-up and checkpoints -------------------------------------------------------------
@@ -154,9 +129,9 @@ class SeedRun:
         self.last_ckpt = time.perf_counter()
 
     def flush(self) -> None:
-        """Write the buffered table rows (before a checkpoint that counts them)."""
-        self.table.flush()
-        self.ctable.flush()
+        """Write what the reporters buffer (before a checkpoint that counts it)."""
+        for r in self.reporters:
+            r.flush()
 
     def checkpoint(self) -> None:
         cur = self.cur
@@ -309,50 +284,40 @@ class SeedRun:
         return measure_packing(self.sim, self.walls, self.cfg, getattr(self, "_start", None))
 
     def _record(self, out: StepOutcome, meas: dict, end: bool) -> None:
-        """The step's row (and its slip clusters and snapshot)."""
+        """The step's record, handed to the reporters (table, clusters, snapshot, log,
+        progress)."""
         cfg, cur = self.cfg, self.cur
         cycle, direction, step = cur["cycle"], cur["direction"], cur["step"]
         clusters = measure.slip_clusters(self.state)
         snap = ""
         if end or self._snapshot_due(step, meas["pressure"]):
             snap = f"c{cycle}_{direction}_{step:05d}"
-            _write_snapshot(self.sdir / "snapshots" / snap, self.sim)
             cur["p_snapshot"] = meas["pressure"]
         res, d = out.relax, out.relax.diagnosis
-        row = {"seed": self.seed, "cycle": cycle,
-               "measured": int(cycle >= cfg.protocol.discard_cycles),
-               "direction": direction, "step": step,
-               "strain": 1.0 - self.walls.height / cur["h0"], "strain_step": out.strain,
-               "height": self.walls.height, **meas,
-               "clusters": len(clusters), "largest_cluster": int(clusters.size.max(initial=0)),
-               "relax_steps": out.timesteps, "refinements": meas["refinements"],
-               "jump": meas["jump"], "events": out.events,
-               "linear_solves": out.linear_solves, "perturbation": out.perturbation,
-               "force_tol": out.force_tol, "converged": int(res.converged),
-               "unjammed": int(res.unjammed), "ke": res.ke, "ke_rot": d.ke_rot,
-               "force_residual": res.force_residual, "torque_residual": res.torque_residual,
-               "sliding_contacts": d.sliding, "worst_particle": d.worst_tag,
-               "miss_cause": "" if res.converged or res.unjammed else d.cause,
-               "snapshot": snap, "wall_time": time.perf_counter() - self._t_step,
-               "dynamics_time": self.sim.dynamics_seconds - self._dyn0}
-        self.table.append(row)
-        if direction == "decompress" and len(clusters):
-            self.ctable.append_columns(
-                {"size": clusters.size, "particles": clusters.particles, "rg": clusters.rg,
-                 "x": clusters.centre[:, 0], "y": clusters.centre[:, 1]},
-                shared={"seed": self.seed, "cycle": cycle, "direction": direction,
-                        "step": step, "pressure": meas["pressure"]})
-        if row["miss_cause"]:
-            self.rd.log(f"seed {self.seed} cycle {cycle} {direction} step {step}: relaxation "
-                        f"did not converge in {res.steps} timesteps (force residual "
-                        f"{res.force_residual:.2g}, torque {res.torque_residual:.2g}): "
-                        f"{d.sentence()}")
-        if self.progress:
-            rate = (self.sim.force_evaluations - self._evals0) / max(row["wall_time"], 1e-9)
-            p_target = (cfg.protocol.p_max or math.inf) if direction == "compress" else \
-                cur["p_turn"]
-            leg_index = self.leg_offset + 2 * cycle + (direction == "decompress")
-            self.progress.step(leg_index, row, p_target, rate)
+        wall = time.perf_counter() - self._t_step
+        record = StepRecord(
+            seed=self.seed, cycle=cycle, measured=int(cycle >= cfg.protocol.discard_cycles),
+            direction=direction, step=step, strain=1.0 - self.walls.height / cur["h0"],
+            strain_step=out.strain, height=self.walls.height,
+            **{k: meas[k] for k in MEASURED},
+            clusters=len(clusters), largest_cluster=int(clusters.size.max(initial=0)),
+            relax_steps=out.timesteps, refinements=meas["refinements"], jump=meas["jump"],
+            events=out.events, linear_solves=out.linear_solves,
+            perturbation=out.perturbation, force_tol=out.force_tol,
+            converged=int(res.converged), unjammed=int(res.unjammed), ke=res.ke,
+            ke_rot=d.ke_rot, force_residual=res.force_residual,
+            torque_residual=res.torque_residual, sliding_contacts=d.sliding,
+            worst_particle=d.worst_tag,
+            miss_cause="" if res.converged or res.unjammed else d.cause, snapshot=snap,
+            wall_time=wall, dynamics_time=self.sim.dynamics_seconds - self._dyn0)
+        p_target = (cfg.protocol.p_max or math.inf) if direction == "compress" else \
+            cur["p_turn"]
+        report = StepReport(
+            record, clusters, self.sim, d.sentence(), res.steps,
+            self.leg_offset + 2 * cycle + (direction == "decompress"), p_target,
+            (self.sim.force_evaluations - self._evals0) / max(wall, 1e-9))
+        for r in self.reporters:
+            r.report(report)
         cur["p_last"] = meas["pressure"]
         cur["step"] += 1
 
@@ -378,13 +343,6 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
              leg_offset: int = 0) -> Path:
     """Run (or resume) every cycle of one packing. Returns the seed's table path."""
     return SeedRun(cfg, seed, run_dir, progress, leg_offset).run()
-
-
-def _write_snapshot(stem: Path, sim: Simulation) -> None:
-    st = sim.state
-    lammps.atomic_write_text(stem.with_suffix(".particles.dump"), lammps.dump_custom_frame(st))
-    lammps.atomic_write_text(stem.with_suffix(".contacts.dump"),
-                             lammps.dump_local_frame(st, measure.contacts(sim)))
 
 
 def _seed_worker(cfg_data: dict, seed: int, run_dir: str, show_progress: bool) -> str:
@@ -496,7 +454,7 @@ def _run(cfg, rd: RunDir, resume: bool, stream, workers: int | None) -> Path:
                           [(data, seed, str(run_dir), show) for seed in cfg.seeds], workers)
     joined = join_tables(paths, rd.path / "steps.csv")
     join_tables([Path(p).with_name("clusters.csv") for p in paths], rd.path / "clusters.csv")
-    progress.message(f"done in {_fmt_time(time.perf_counter() - t_start)} "
+    progress.message(f"done in {fmt_time(time.perf_counter() - t_start)} "
                      f"({workers} worker(s)): {joined}")
     return joined
 

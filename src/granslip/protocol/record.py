@@ -1,0 +1,133 @@
+"""One quasistatic step as a typed record: the step table's schema in one place.
+
+`StepRecord` has one field per column of ``steps.csv``, in the table's order, each with what
+it holds (the documentation's column reference is generated from these). The experiment
+builds one record per step and hands it to its reporters (`granslip.io.reporters`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+
+
+def _column(doc: str):
+    return field(metadata={"doc": doc})
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """A row of the step table."""
+
+    seed: int = _column("the packing's seed")
+    cycle: int = _column("compression-decompression cycle, from 0")
+    measured: int = _column(
+        "1 if the cycle is measured, 0 in the conditioning cycles "
+        "(discard_cycles)")
+    direction: str = _column("'compress' or 'decompress': the leg")
+    step: int = _column("quasistatic step within the leg, from 0")
+    strain: float = _column("compressive strain of the walls' gap since the start, 1 - h/h0")
+    strain_step: float = _column(
+        "the strain the step applied (compressive > 0, so < 0 on decompression)")
+    height: float = _column("gap between the compression walls' centre lines (length)")
+    phi: float = _column(
+        "packing fraction: disk area of the free disks over the area between "
+        "the walls")
+    pressure: float = _column("P = tr(sigma)/2 from the contact stress tensor (force per length)")
+    p_over_p0: float = _column("P / P0 with P0 = kn, the theory's dimensionless pressure")
+    sxx: float = _column("stress tensor sigma_xx (force per length)")
+    syy: float = _column("stress tensor sigma_yy")
+    sxy: float = _column("(sigma_xy + sigma_yx)/2")
+    z: float = _column("mean coordination of the free non-rattler disks")
+    z_all: float = _column("mean coordination of all free disks (rattlers included)")
+    rattlers: int = _column(
+        "free disks with fewer than slips.rattler_contacts contacts (removed "
+        "recursively)")
+    contacts: int = _column("touching contacts (free-free and free-wall)")
+    mean_overlap: float = _column("mean overlap of the load-bearing contacts (length)")
+    overlap_change: float = _column(
+        "relative fall of the total overlap of the load-bearing contacts the "
+        "step started from")
+    mobilized: int = _column(
+        "free-free contacts at the Coulomb limit, |F_t| >= mu F_n (1 - "
+        "slips.mobilized_eps), at the end of the step")
+    slips_contacts: int = _column(
+        "distinct contacts Coulomb-truncated at some timestep of the step")
+    slips_onsets: int = _column("stick-to-slip transitions in the step")
+    slips_new: int = _column("slipped contacts that were not mobilized when the step started")
+    slips_moved: int = _column("contacts whose plastic slip in the step exceeds slips.moved_length")
+    slips_repeated: int = _column("slipped contacts that had slipped in the previous step too")
+    slipped_fraction: float = _column(
+        "slips_contacts over the contacts that touched during the step")
+    slip_distance: float = _column("plastic slip of the step summed over contacts (length)")
+    friction_work: float = _column(
+        "energy friction dissipated in the step, sum of mu F_n times the slip")
+    clusters: int = _column("slip clusters of the step (slipped contacts sharing a free disk)")
+    largest_cluster: int = _column("slipped contacts in the largest cluster")
+    relax_steps: int = _column("timesteps the step took (relaxations, correctors, undone attempts)")
+    refinements: int = _column("times the step was undone and redone at half the strain")
+    jump: int = _column("1 if the step stayed beyond its band after the refinements (a jump)")
+    events: int = _column("contact events crossed (event stepper)")
+    linear_solves: int = _column("solves with the tangent stiffness (event stepper)")
+    perturbation: float = _column("largest net force right after the strain, over <F_c>")
+    force_tol: float = _column("the force tolerance the step was settled to, over <F_c>")
+    converged: int = _column("1 if the relaxation reached static equilibrium within its budget")
+    unjammed: int = _column("1 if the packing unjammed in the step (P or Z below the floors)")
+    ke: float = _column("translational kinetic energy per free disk at the end, over <F_c> a")
+    ke_rot: float = _column("rotational kinetic energy per free disk at the end, over <F_c> a")
+    force_residual: float = _column(
+        "largest net contact force on a free disk at the end, over <F_c>")
+    torque_residual: float = _column("largest net contact torque on a free disk, over <F_c> <R>")
+    sliding_contacts: int = _column("contacts Coulomb-truncated at the last evaluation")
+    worst_particle: int = _column(
+        "tag of the free disk with the largest residual over its tolerance")
+    miss_cause: str = _column(
+        "why a relaxation missed its budget (spin, rattler, sliding, slow); "
+        "empty when it did not")
+    top_wall_force: float = _column("push of the packing on the top wall along +y (force)")
+    snapshot: str = _column("name of the step's snapshot files under snapshots/ (empty: none)")
+    wall_time: float = _column("wall-clock seconds of the step (not reproducible)")
+    dynamics_time: float = _column(
+        "of them, seconds inside the compiled timestep loops (not reproducible)")
+    sliding_end: int = _column(
+        "contacts (wall contacts included) at the Coulomb limit at the end of "
+        "the step, within slips.mobilized_eps: n_sl, the sliding population")
+    started_sliding: int = _column(
+        "of them, contacts that were not at the limit when the step started")
+    stopped_sliding: int = _column(
+        "contacts at the limit when the step started that are no longer (below "
+        "it, or opened)")
+
+    def as_row(self) -> dict:
+        return asdict(self)
+
+
+COLUMNS = tuple(f.name for f in fields(StepRecord))
+COLUMN_DOCS = {f.name: f.metadata["doc"] for f in fields(StepRecord)}
+# wall-clock seconds of the step, and of them inside the compiled timestep loops
+TIMING_COLUMNS = ("wall_time", "dynamics_time")
+
+# clusters.csv: one row per slip cluster of a decompression step
+CLUSTER_COLUMNS = ("seed", "cycle", "direction", "step", "pressure", "size", "particles", "rg",
+                   "x", "y")
+CLUSTER_DOCS = {
+    "seed": "the packing's seed", "cycle": "cycle", "direction": "'decompress'",
+    "step": "the step", "pressure": "P at the end of the step",
+    "size": "slipped contacts in the cluster", "particles": "free disks in the cluster",
+    "rg": "radius of gyration of its contact points (length)",
+    "x": "centre of its contact points, x", "y": "centre, y",
+}
+
+
+def columns_markdown() -> str:
+    """The step-table and cluster-table reference of the documentation
+    (``docs/reference/columns.md``)."""
+    out = ["# Table columns", "",
+           "Generated from `granslip.protocol.record` (`python docs/generate.py` regenerates "
+           "this page; a test checks it is current).",
+           "", "## steps.csv: one row per quasistatic step", "", "| column | meaning |",
+           "| --- | --- |"]
+    out += [f"| `{c}` | {COLUMN_DOCS[c]} |" for c in COLUMNS]
+    out += ["", "## clusters.csv: one row per slip cluster of a decompression step", "",
+            "| column | meaning |", "| --- | --- |"]
+    out += [f"| `{c}` | {CLUSTER_DOCS[c]} |" for c in CLUSTER_COLUMNS]
+    return "\n".join(out) + "\n"
