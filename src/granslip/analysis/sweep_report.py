@@ -233,13 +233,8 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
                           "x_ci95_bootstrap", "x_theory", "A_over_C")) + "</tr>" for r in rows)
     imgs = "".join(f"<figure><img src='data:image/png;base64,{b}' alt='{n}'></figure>"
                    for n, b in pngs.items())
-    summary = html.escape(json.dumps({k: results[k] for k in ("A_vs_N", "A_vs_Pmax",
-                                                              "strain_step")},
-                                     indent=1, default=float))
-    aval = html.escape(json.dumps([{k: v for k, v in av.items() if k in
-                                    ("point", "clusters", "largest", "d_s", "zeta",
-                                     "zeta_theory")} for av in results["avalanches"]],
-                                  indent=1, default=float))
+    summary = _fits_html(results)
+    aval = _avalanches_html(results["avalanches"])
     atomic_write_text(out / "report.html", f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>granslip sweep report</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}
@@ -248,8 +243,8 @@ img{{max-width:100%}}pre{{background:#f4f4f4;padding:1em;font-size:75%;overflow:
 </head><body><h1>Sweep {html.escape(sweep_dir.name)}</h1>
 <table><tr><th>point</th><th>N</th><th>law</th><th>μ</th><th>Pmax</th><th>legs</th><th>C</th>
 <th>x</th><th>x 95% (bootstrap)</th><th>x theory</th><th>A (of N_s/C)</th></tr>{table}</table>
-<h2>Scaling fits</h2><pre>{summary}</pre>
-<h2>Avalanches (d_s: theory 1; zeta: theory nu/psi)</h2><pre>{aval}</pre>
+<h2>Scaling fits</h2>{summary}
+<h2>Slip clusters (d_s: theory 1; ζ: theory ν/ψ)</h2>{aval}
 {study["html"] if study else ""}
 {_left_out_html(left_out)}
 {imgs}</body></html>
@@ -310,6 +305,10 @@ def _quasistatic_study(points) -> dict | None:
                 end = qs.mean_interval(qs.leg_totals(legs, measure))
                 row["measures"][measure] = {"N_s_half": half, "N_s_end": end,
                                             **qs.measure_fit(legs, measure, 100)}
+            # the paper's quantity: the count of a whole leg over its number of steps C
+            row["ns_over_c"] = qs.mean_interval(
+                qs.leg_totals(legs, "contacts") / np.array([len(leg["pressure"])
+                                                            for leg in legs], float))
             rows.append(row)
         for ax in axes[1:]:
             fg.log_axis(ax, "xy" if ax is not axes[1] else "x")
@@ -336,6 +335,11 @@ def _quasistatic_study(points) -> dict | None:
                                                 [r["measures"][measure]["N_s_end"][0]
                                                  for r in steps]),
                 }
+            summary["convergence"]["contacts per step (N_s/C)"] = {
+                "etas": [small["eta"], smaller["eta"]], "separation_half": None,
+                "separation_end": qs.separation(small["ns_over_c"], smaller["ns_over_c"]),
+                "beta_end": qs.step_scaling([r["eta"] for r in steps],
+                                            [r["ns_over_c"][0] for r in steps])}
         results.append(summary)
         parts.append(_study_html(summary))
     html_text = ("<h2>The quasistatic limit</h2><p>Per point: legs, steps per leg, the slipped "
@@ -355,7 +359,8 @@ def _study_html(summary) -> str:
         return "n/a" if v is None else f"[{v[0]:.4g}, {v[1]:.4g}]"
 
     head = ("<tr><th>point</th><th>eta</th><th>legs</th><th>steps/leg</th>"
-            "<th>slipped frac (med, max)</th><th>N_s(0.5)</th><th>N_s(end)</th><th>x</th>"
+            "<th>slipped frac (med, max)</th><th>N_s(0.5)</th><th>N_s(end)</th>"
+            "<th>N_s(end)/C</th><th>x</th>"
             "<th>x_loc</th><th>psi</th><th>gamma</th><th>CPU s</th></tr>")
     body = ""
     for r in summary["rows"]:
@@ -365,6 +370,7 @@ def _study_html(summary) -> str:
                  f"<td>{r['slipped_fraction_median']:.3f}, {r['slipped_fraction_max']:.3f}</td>"
                  f"<td>{m['N_s_half'][0]:.4g} {ci(m['N_s_half'][1])}</td>"
                  f"<td>{m['N_s_end'][0]:.4g} {ci(m['N_s_end'][1])}</td>"
+                 f"<td>{r['ns_over_c'][0]:.4g} {ci(r['ns_over_c'][1])}</td>"
                  f"<td>{_num(m['x'])} {ci(m['x_ci95_bootstrap'])}</td>"
                  f"<td>{_num(m['x_local'])} {ci(m['x_local_ci95_bootstrap'])}</td>"
                  f"<td>{_num(r['psi'])} {ci(r['psi_ci95'])}</td>"
@@ -394,6 +400,7 @@ def _verdict(summary) -> str:
              and abs(v["beta_end"]) < 0.2]
     grows = [f"{m} (eta^{v['beta_end']:.2f})" for m, v in conv.items()
              if v["beta_end"] is not None and v["beta_end"] < -0.5]
+    per_step = conv.get("contacts per step (N_s/C)")
     text = []
     if limit:
         text.append("Converged as eta -> 0 (the two smallest step fractions within 2 "
@@ -403,6 +410,16 @@ def _verdict(summary) -> str:
                     f"nearly as 1/eta; {100 * repeated:.0f} % of the contacts that slipped in "
                     "a step at the smallest eta had slipped in the step before, so these "
                     "counts count sliding that continues from step to step, not new events.")
+    if per_step and per_step["beta_end"] is not None:
+        sep = per_step["separation_end"]
+        text.append(f"The paper's quantity, N_s/C (slipped contacts per step), goes as "
+                    f"eta^{per_step['beta_end']:.2f} and its two smallest eta lie "
+                    f"{_num(sep)} half-widths apart: "
+                    + ("it has reached a limit" if sep is not None and sep < 2 else
+                       "it is still moving")
+                    + " (a quarter to a third of the contacts slide in every step as the "
+                    "packing unloads, so N_s/C is a strain average of the sliding "
+                    "population).")
     return " ".join(text) or "No measure converged and none grows as 1/eta."
 
 
@@ -431,3 +448,42 @@ def _left_out_html(left_out) -> str:
     items = "".join(f"<li><b>{html.escape(n)}</b>: {html.escape(why)}</li>" for n, why in left_out)
     return (f"<p style='background:#fff6e0;border:1px solid #d9a400;padding:8px'>"
             f"<b>{len(left_out)} point(s) left out of this report:</b></p><ul>{items}</ul>")
+
+
+def _ci(v) -> str:
+    return f"[{_fmt(v[0])}, {_fmt(v[1])}]" if v else "–"
+
+
+def _html_table(head: list[str], rows: list[list]) -> str:
+    if not rows:
+        return "<p>none (no group with two or more points)</p>"
+    th = "".join(f"<th>{html.escape(h)}</th>" for h in head)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(c) if not isinstance(c, str) else c)}"
+                                    "</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{th}</tr>{body}</table>"
+
+
+def _fits_html(results: dict) -> str:
+    """The power-law fits of the sweep as one table (results.json holds every number)."""
+    rows = []
+    for what, label in (("A_vs_N", "A against N"), ("A_vs_Pmax", "A against Pmax"),
+                        ("strain_step", "N_s against the strain step")):
+        for entry in results.get(what, []):
+            fit = entry.get("N_s_total_vs_step", entry)  # the strain-step entries nest theirs
+            group = ", ".join(str(g) for g in entry.get("group", []))
+            rows.append([label, group, fit.get("points", ""), fit.get("slope", float("nan")),
+                         _ci(fit.get("slope_ci95_bootstrap")), _ci(fit.get("slope_ci95_cov"))])
+    return _html_table(["fit", "group (law, μ, ...)", "points", "slope",
+                        "95 % (bootstrap over points)", "95 % (covariance)"], rows)
+
+
+def _avalanches_html(avalanches: list[dict]) -> str:
+    rows = []
+    for av in avalanches:
+        ds, zeta = av.get("d_s", {}), av.get("zeta", {})
+        rows.append([av["point"], av.get("clusters", ""), av.get("largest", ""),
+                     ds.get("slope", float("nan")), _ci(ds.get("slope_ci95_bootstrap")),
+                     zeta.get("zeta", float("nan")), _ci(zeta.get("zeta_ci95_bootstrap")),
+                     av.get("zeta_theory", float("nan"))])
+    return _html_table(["point", "clusters", "largest (contacts)", "d_s", "d_s 95 %", "ζ",
+                        "ζ 95 %", "ζ theory"], rows)
