@@ -4,6 +4,7 @@ import json
 import re
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -229,3 +230,12 @@ def test_psi_gamma_and_the_local_exponent_tie_as_the_theory_says(x, psi):
     lo, hi = ex["gamma_ci95_bootstrap"]
     assert lo <= x - 1 / psi <= hi  # dN/d eps ~ P^(x - 1/psi)
     assert ex["x_from_psi_gamma"] == pytest.approx(ex["x_local"], abs=0.02)
+
+
+def test_importing_the_analysis_leaves_the_plotting_backend_alone():
+    """A notebook user keeps the backend they chose (the command line picks Agg itself)."""
+    code = ("import matplotlib; matplotlib.use('svg'); import granslip.analysis.report, "
+            "granslip.analysis.sweep_report; print(matplotlib.get_backend())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "svg"

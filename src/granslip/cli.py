@@ -186,11 +186,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _headless_plots() -> None:
-    """The command writes figures to files: the non-interactive backend (the library
-    leaves the choice to its user, so that a notebook can show its figures)."""
-    import matplotlib
+    """The command writes figures to files: the non-interactive backend, for this process
+    and the workers it starts (the library leaves the choice to its user, so that a
+    notebook can show its figures). Set, not imported: a run without a report never loads
+    matplotlib."""
+    import os
 
-    matplotlib.use("Agg")
+    os.environ["MPLBACKEND"] = "Agg"
 
 
 def main(argv=None) -> int:
