@@ -105,25 +105,49 @@ def _cundall_factor(f, w, gamma):
     return 1.0 - gamma if f * w >= 0.0 else 1.0 + gamma
 
 
+@nb.njit(cache=True, inline="always")
+def damped(fx, fy, t, vx, vy, w, damping):
+    """The post-force damping of one free particle (`Damping`), in LAMMPS' order: the force
+    and torque ``fx, fy, t`` at velocity ``vx, vy`` and spin ``w`` after ``fix viscous``,
+    ``fix viscous/sphere`` and ``fix damping/cundall``."""
+    gl = damping[CUNDALL_LINEAR]
+    ga = damping[CUNDALL_ANGULAR]
+    fx = fx - damping[VISCOUS] * vx
+    fy = fy - damping[VISCOUS] * vy
+    t = t - damping[VISCOUS_ROTATION] * w
+    if gl > 0.0:
+        fx *= _cundall_factor(fx, vx, gl)
+        fy *= _cundall_factor(fy, vy, gl)
+    if ga > 0.0:
+        t *= _cundall_factor(t, w, ga)
+    return fx, fy, t
+
+
+@nb.njit(cache=True, inline="always")
+def undamped(fx, fy, t, vx, vy, w, damping):
+    """`damped` inverted: the contact force and torque from the damped ones (a Cundall factor
+    1 -+ gamma keeps the sign of F v, so the sign is read off the damped force)."""
+    gl = damping[CUNDALL_LINEAR]
+    ga = damping[CUNDALL_ANGULAR]
+    if gl > 0.0:
+        fx /= (1.0 - gl) if fx * vx >= 0.0 else (1.0 + gl)
+        fy /= (1.0 - gl) if fy * vy >= 0.0 else (1.0 + gl)
+    if ga > 0.0:
+        t /= (1.0 - ga) if t * w >= 0.0 else (1.0 + ga)
+    return (fx + damping[VISCOUS] * vx, fy + damping[VISCOUS] * vy,
+            t + damping[VISCOUS_ROTATION] * w)
+
+
 @nb.njit(cache=True)
 def post_force(damping, v, omega, ft, wall):
     """Step 4 on the forces and torques in ``ft`` (see `Damping`)."""
-    gv = damping[VISCOUS]
-    gr = damping[VISCOUS_ROTATION]
-    gl = damping[CUNDALL_LINEAR]
-    ga = damping[CUNDALL_ANGULAR]
-    if gv == 0.0 and gr == 0.0 and gl == 0.0 and ga == 0.0:
+    if damping[VISCOUS] == 0.0 and damping[VISCOUS_ROTATION] == 0.0 and \
+            damping[CUNDALL_LINEAR] == 0.0 and damping[CUNDALL_ANGULAR] == 0.0:
         return
     for i in range(v.shape[0]):
         if wall[i] < 0:
-            ft[i, 0] -= gv * v[i, 0]
-            ft[i, 1] -= gv * v[i, 1]
-            ft[i, 2] -= gr * omega[i]
-            if gl > 0.0:
-                ft[i, 0] *= _cundall_factor(ft[i, 0], v[i, 0], gl)
-                ft[i, 1] *= _cundall_factor(ft[i, 1], v[i, 1], gl)
-            if ga > 0.0:
-                ft[i, 2] *= _cundall_factor(ft[i, 2], omega[i], ga)
+            ft[i, 0], ft[i, 1], ft[i, 2] = damped(ft[i, 0], ft[i, 1], ft[i, 2], v[i, 0],
+                                                  v[i, 1], omega[i], damping)
 
 
 @nb.njit(cache=True)
@@ -155,21 +179,11 @@ def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_buil
     opening half kick and drift of the next, in one pass; the forces are then cleared for
     the next evaluation to add into. Returns the largest squared displacement since the
     last neighbor build."""
-    gv = damping[VISCOUS]
-    gr = damping[VISCOUS_ROTATION]
-    gl = damping[CUNDALL_LINEAR]
-    ga = damping[CUNDALL_ANGULAR]
     maxd2 = 0.0
     for i in range(a, b):
         if wall[i] < 0:
-            fx = ft[i, 0] - gv * v[i, 0]
-            fy = ft[i, 1] - gv * v[i, 1]
-            t = ft[i, 2] - gr * omega[i]
-            if gl > 0.0:
-                fx *= _cundall_factor(fx, v[i, 0], gl)
-                fy *= _cundall_factor(fy, v[i, 1], gl)
-            if ga > 0.0:
-                t *= _cundall_factor(t, omega[i], ga)
+            fx, fy, t = damped(ft[i, 0], ft[i, 1], ft[i, 2], v[i, 0], v[i, 1], omega[i],
+                               damping)
             m = dtfm[i]
             w = dtfi[i]
             v[i, 0] += m * fx  # closing half kick of this step ...
@@ -191,22 +205,11 @@ def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall
     `final_integrate`, and per free particle what `measure.step_residuals` reads of the
     result, in its arithmetic: ``quick[i]`` = (kinetic energy, |net contact force|^2,
     |net torque|), the contact force and torque recovered from the damped ones."""
-    gv = damping[VISCOUS]
-    gr = damping[VISCOUS_ROTATION]
-    gl = damping[CUNDALL_LINEAR]
-    ga = damping[CUNDALL_ANGULAR]
     dtf = 0.5 * dt
     for i in range(a, b):
         if wall[i] >= 0:
             continue
-        fx = ft[i, 0] - gv * v[i, 0]
-        fy = ft[i, 1] - gv * v[i, 1]
-        t = ft[i, 2] - gr * omega[i]
-        if gl > 0.0:
-            fx *= _cundall_factor(fx, v[i, 0], gl)
-            fy *= _cundall_factor(fy, v[i, 1], gl)
-        if ga > 0.0:
-            t *= _cundall_factor(t, omega[i], ga)
+        fx, fy, t = damped(ft[i, 0], ft[i, 1], ft[i, 2], v[i, 0], v[i, 1], omega[i], damping)
         ft[i, 0] = fx
         ft[i, 1] = fy
         ft[i, 2] = t
@@ -219,14 +222,7 @@ def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall
         vx = v[i, 0] - dtf * fx / mass[i]
         vy = v[i, 1] - dtf * fy / mass[i]
         w = omega[i] - dtf * t / moment[i]
-        if gl > 0.0:
-            fx /= (1.0 - gl) if fx * vx >= 0.0 else (1.0 + gl)
-            fy /= (1.0 - gl) if fy * vy >= 0.0 else (1.0 + gl)
-        if ga > 0.0:
-            t /= (1.0 - ga) if t * w >= 0.0 else (1.0 + ga)
-        fx += gv * vx
-        fy += gv * vy
-        t += gr * w
+        fx, fy, t = undamped(fx, fy, t, vx, vy, w, damping)
         quick[i, 1] = fx * fx + fy * fy
         quick[i, 2] = abs(t)
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from granslip.engine.integrate import undamped
 from granslip.engine.state import MOBILIZED0, SLIPPED, TRUNCATED
 
 
@@ -672,7 +673,6 @@ def step_residuals(v, omega, ft, mass, moment, wall, damping, dt):
     `residuals` of a read-only evaluation: a cheap pre-test, confirmed by `residuals` before a
     relaxation is called converged.
     """
-    gv, gr, gl, ga = damping[0], damping[1], damping[2], damping[3]
     dtf = 0.5 * dt
     ke = 0.0
     fmax2 = 0.0
@@ -683,15 +683,7 @@ def step_residuals(v, omega, ft, mass, moment, wall, damping, dt):
             vx = v[i, 0] - dtf * ft[i, 0] / mass[i]
             vy = v[i, 1] - dtf * ft[i, 1] / mass[i]
             w = omega[i] - dtf * ft[i, 2] / moment[i]
-            fx, fy, t = ft[i, 0], ft[i, 1], ft[i, 2]
-            if gl > 0.0:
-                fx /= (1.0 - gl) if fx * vx >= 0.0 else (1.0 + gl)
-                fy /= (1.0 - gl) if fy * vy >= 0.0 else (1.0 + gl)
-            if ga > 0.0:
-                t /= (1.0 - ga) if t * w >= 0.0 else (1.0 + ga)
-            fx += gv * vx
-            fy += gv * vy
-            t += gr * w
+            fx, fy, t = undamped(ft[i, 0], ft[i, 1], ft[i, 2], vx, vy, w, damping)
             f2 = fx * fx + fy * fy
             if f2 > fmax2:
                 fmax2 = f2
