@@ -7,6 +7,7 @@ import tomllib
 import pytest
 
 from granslip import config
+from granslip.engine.timestep import stable_timestep
 
 
 def test_presets_load_and_print_round_trip():
@@ -43,8 +44,8 @@ def test_timestep_bound_scales_with_stiffness():
     soft = config.from_dict({"contact": {"kn": 1e3}})
     stiff = config.from_dict({"contact": {"kn": 1e5}})
     assert soft.dt > stiff.dt
-    b_soft = config.stable_timestep(soft.contact.law(), 0.05)
-    b_stiff = config.stable_timestep(stiff.contact.law(), 0.05)
+    b_soft = stable_timestep(soft.contact.law(), 0.05)
+    b_stiff = stable_timestep(stiff.contact.law(), 0.05)
     assert b_soft / b_stiff == pytest.approx(10.0)  # dt ~ kn^-1/2
     assert soft.dt < b_soft
 

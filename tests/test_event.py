@@ -9,10 +9,10 @@ from conftest import compressed_walled_packing, tiny
 from granslip.engine import Box, Simulation, State, measure
 from granslip.engine.simulation import ProbeTooFar
 from granslip.engine.state import SLIPPED
-from granslip.protocol.event import EventStepper, TangentSolver
 from granslip.protocol.packing import BOTTOM, TOP, Walls
 from granslip.protocol.quasistatic import Tolerances, relax
 from granslip.protocol.steppers import RelaxStepper, strain_perturbation
+from granslip.protocol.steppers.event import EventStepper, TangentSolver
 
 TIGHT = {"force_tol": 1e-11, "torque_tol": 1e-11, "ke_tol": 1e-26, "max_steps": 400_000,
          "viscous_rotation": 0.5}
@@ -176,7 +176,7 @@ def test_events_update_the_factorization_as_a_fresh_one_would(static_packing):
     the response of the tangent system assembled and factorized afresh with them."""
     import copy
 
-    from granslip.protocol.event import _subset
+    from granslip.protocol.steppers.event import _subset
 
     cfg, base, walls_array = static_packing
     sim, walls = _sim(cfg, base, walls_array)

@@ -30,6 +30,7 @@ import numpy as np
 from granslip.engine.contact import EMPTY_REC, MODE_STEP, pair_forces
 from granslip.engine.integrate import NO_DAMPING, final_integrate, initial_integrate
 from granslip.engine.measure import largest_overlap
+from granslip.engine.timestep import contact_time, damping_time
 
 # FIRE state vector (kept between calls so that a rebuild or a check does not reset it)
 DT, ALPHA, NPOS = 0, 1, 2
@@ -98,12 +99,10 @@ def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x,
 def adaptive_timestep(sim, fraction: float, base_dt: float,
                       min_overlap: float = 1e-3) -> float:
     """``fraction`` of the shortest of the two-disk contact time and damping time
-    (`config.contact_time`, `config.damping_time`) at the current largest overlap (at least
+    (`timestep.contact_time`, `timestep.damping_time`) at the current largest overlap (at least
     ``min_overlap`` diameters, so that contacts forming in a loose packing stay resolved) and
     of the decay times m/gamma_v and I/gamma_r of the simulation's global damping (explicit
     too), never below ``base_dt``. A function of the state alone, so runs resume exactly."""
-    from granslip.config import contact_time, damping_time
-
     m, r2_over_i, moment = sim.free_particle_extremes()
     worst = max(largest_overlap(sim.state), min_overlap)
     t = min(contact_time(sim.law, worst, m), damping_time(sim.law, worst, r2_over_i))

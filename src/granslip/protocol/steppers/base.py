@@ -1,19 +1,5 @@
-"""How a quasistatic step is applied and settled: one interface, ``advance(strain)``.
-
-* `RelaxStepper` (``protocol.stepper = "relax"``, the paper's method): strain the packing by
-  the step (walls, and with ``strain_mode = "affine"`` the free disks too), then relax to
-  static equilibrium with damped dynamics (or FIRE).
-* `granslip.protocol.event.EventStepper` (``"event"``): follow the linear response of the
-  static packing to the next contact event, and use damped dynamics only for what the linear
-  path cannot follow.
-
-Both leave the packing static at the new strain with the step's slips marked in the state.
-With ``relax.tolerance = "step"`` the relaxation's force and torque tolerances follow the
-step: ``step_tolerance`` times the largest net force the strain itself caused (over <F_c>),
-so that a tiny step is relaxed to well below its own perturbation instead of being accepted
-at once (and ``ke_tol`` with the square of that ratio). The event stepper settles to the same
-tolerances, probing the perturbation the relax stepper would meet (`strain_perturbation`).
-"""
+"""What every stepper shares: the outcome of a step, the strain's displacement, and the
+tolerance policy that settles a step (see the package's docstring)."""
 
 from __future__ import annotations
 
@@ -25,7 +11,7 @@ import numpy as np
 from granslip.engine import measure
 from granslip.engine.simulation import ProbeTooFar
 from granslip.protocol.packing import BOTTOM, TOP, Walls
-from granslip.protocol.quasistatic import Relaxer, RelaxResult, Tolerances, relax
+from granslip.protocol.quasistatic import RelaxResult, Tolerances
 
 
 @dataclass
@@ -99,50 +85,3 @@ def strain_perturbation(sim, walls: Walls, strain: float, cfg) -> float:
             return largest_net_force(sim)
     except ProbeTooFar:
         return math.nan
-
-
-class RelaxStepper:
-    """Strain step, then relaxation (see the module docstring)."""
-
-    def __init__(self, sim, walls: Walls, cfg, relaxer: Relaxer | None = None):
-        self.sim = sim
-        self.walls = walls
-        self.cfg = cfg
-        self.relaxer = relaxer or Relaxer(sim, cfg)
-
-    def apply_strain(self, strain: float) -> None:
-        """Move walls (and disks) by the step; with ``protocol.affine_shear`` the move loads
-        the tangential springs as the same motion integrated in time would (the quasistatic
-        path), else it only moves positions (as LAMMPS ``fix deform ... remap x``)."""
-        pc = self.cfg.protocol
-        du = strain_displacement(self.sim.state, self.walls, strain, pc.strain_mode,
-                                 pc.moving_walls)
-        if pc.affine_shear:
-            self.sim.displace(du)
-        else:
-            self.sim.state.x += du
-
-    def tolerances(self) -> tuple[Tolerances, float]:
-        """The relaxation's tolerances for the state just strained, and the step's
-        perturbation (largest net force on a free particle over <F_c>)."""
-        self._strained = measure.equilibrium(self.sim)
-        perturbation = self._strained.force_residual
-        return step_tolerances(self.cfg.relax, perturbation), perturbation
-
-    def advance(self, strain: float, p_unjam: float | None,
-                max_time: float | None = None) -> StepOutcome:
-        self.apply_strain(strain)
-        tol, perturbation = self.tolerances()
-        res = relax(self.sim, self.walls, self.cfg, p_unjam, self.relaxer, max_time=max_time,
-                    tolerances=tol, start=self._strained)
-        return StepOutcome(res, strain, perturbation, tol.force, res.steps)
-
-
-def make_stepper(sim, walls: Walls, cfg, relaxer: Relaxer | None = None):
-    """The stepper of ``protocol.stepper``."""
-    if cfg.protocol.stepper == "event":
-        from granslip.protocol.event import EventStepper
-
-        return EventStepper(sim, walls, cfg, relaxer)
-    return RelaxStepper(sim, walls, cfg, relaxer)
-

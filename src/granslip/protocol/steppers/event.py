@@ -51,12 +51,8 @@ from granslip.engine.neighbor import pair_keys
 from granslip.engine.tangent import ContactRates, assemble, contact_jacobians, contact_rates
 from granslip.protocol.packing import BOTTOM, TOP, Walls
 from granslip.protocol.quasistatic import Relaxer, RelaxResult, diagnose, relax
-from granslip.protocol.steppers import (
-    RelaxStepper,
-    StepOutcome,
-    step_tolerances,
-    strain_perturbation,
-)
+from granslip.protocol.steppers.base import StepOutcome, step_tolerances, strain_perturbation
+from granslip.protocol.steppers.relax import RelaxStepper
 
 PAST = 1e-6  # move this fraction past a predicted event (and at least this fraction of the
 # step), so that it has happened
