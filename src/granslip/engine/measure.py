@@ -61,6 +61,13 @@ class Contacts:
         return len(self.i)
 
 
+@nb.njit(cache=True, inline="always")
+def branch_vector(x, shift, i, j, p):
+    """The branch vector r_ij = x_i - (x_j + image shift) of pair ``p`` (i, j), as the numpy
+    expressions of this module compute it."""
+    return x[i, 0] - (x[j, 0] + shift[p, 0]), x[i, 1] - (x[j, 1] + shift[p, 1])
+
+
 @nb.njit(cache=True)
 def max_pair_overlap(x, radius, pi, pj, shift):
     """The largest overlap R_i + R_j - r over the neighbor pairs (0 without a touching one)."""
@@ -68,8 +75,7 @@ def max_pair_overlap(x, radius, pi, pj, shift):
     for p in range(pi.shape[0]):
         i = pi[p]
         j = pj[p]
-        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
-        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        bx, by = branch_vector(x, shift, i, j, p)
         ov = (radius[i] + radius[j]) - np.hypot(bx, by)  # as `pair_overlaps`, bit for bit
         if ov > worst:
             worst = ov
@@ -102,8 +108,7 @@ def _touching(x, radius, wall, tag, pi, pj, shift, shear, flags, rec, xmu):
     for p in range(npair):
         i = pi[p]
         j = pj[p]
-        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
-        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        bx, by = branch_vector(x, shift, i, j, p)
         r = np.sqrt(bx * bx + by * by)
         keep[p] = (radius[i] + radius[j]) - r > 0.0
         rr[p] = r
@@ -262,8 +267,7 @@ def _equilibrium(x, v, mass, radius, wall, pi, pj, shift, rec, contact_ft, area,
     for p in range(npair):
         i = pi[p]
         j = pj[p]
-        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
-        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        bx, by = branch_vector(x, shift, i, j, p)
         r = np.sqrt(bx * bx + by * by)
         if (radius[i] + radius[j]) - r > 0.0:
             fx = rec[p, 0] * (bx / r) + rec[p, 1]
@@ -338,8 +342,7 @@ def _worst_particle(x, v, omega, mass, moment, radius, wall, pi, pj, shift, flag
     for p in range(npair):
         i = pi[p]
         j = pj[p]
-        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
-        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        bx, by = branch_vector(x, shift, i, j, p)
         if (radius[i] + radius[j]) - np.sqrt(bx * bx + by * by) > 0.0:
             ci[c] = i
             cj[c] = j
@@ -426,8 +429,7 @@ def _packing(x, radius, wall, tag, pi, pj, shift, flags, rec, contact_ft, xmu, a
     for p in range(npair):
         i = pi[p]
         j = pj[p]
-        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
-        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        bx, by = branch_vector(x, shift, i, j, p)
         r = np.sqrt(bx * bx + by * by)
         ov = (radius[i] + radius[j]) - r
         if ov <= 0.0:
@@ -779,8 +781,7 @@ def _slip_clusters(x, radius, wall, pi, pj, shift, flags, lx, ly, px, py):
         i = pi[p]
         j = pj[p]
         lab[q] = label[i] if wall[i] < 0 else label[j]
-        bx = x[i, 0] - (x[j, 0] + shift[p, 0])
-        by = x[i, 1] - (x[j, 1] + shift[p, 1])
+        bx, by = branch_vector(x, shift, i, j, p)
         w = radius[i] / (radius[i] + radius[j])
         px_[q] = x[i, 0] - bx * w
         py_[q] = x[i, 1] - by * w

@@ -131,8 +131,7 @@ def _overlaps_now(sorted_keys, order, tag, x, radius, pi, pj, shift):
         key = (np.int64(min(a, b)) << 32) | np.int64(max(a, b))
         k = np.searchsorted(sorted_keys, key)
         if k < sorted_keys.shape[0] and sorted_keys[k] == key:
-            bx = x[i, 0] - (x[j, 0] + shift[p, 0])
-            by = x[i, 1] - (x[j, 1] + shift[p, 1])
+            bx, by = measure.branch_vector(x, shift, i, j, p)
             now[order[k]] = max((radius[i] + radius[j]) - np.hypot(bx, by), 0.0)
     return now
 
