@@ -56,3 +56,82 @@ def test_momentum_conserved(packing):
     p0 = np.sum(packing.mass[:, None] * packing.v, axis=0)
     p1 = np.sum(st.mass[:, None] * st.v, axis=0)
     assert np.allclose(p0, p1, atol=1e-13)
+
+
+# -- the energy bookkeeping: dissipation booked in the kernel and the kicks ----------------------
+
+def energy_balance(st0, law, dt, t_total, damping=None):
+    """Run ``t_total`` of dynamics from a copy of ``st0``; return (residual of the balance
+    -d(elastic + kinetic) - dissipated, dissipated (dashpots, damping, sliding), slips)."""
+    from granslip.engine.integrate import Damping
+
+    st = st0.copy()
+    sim = Simulation(st, law, dt, skin=0.3, damping=damping or Damping())
+    sim.setup()
+    st.reset_slip_marks()
+
+    def total():
+        return measure.elastic_energy(sim) + sum(measure.kinetic_energy(st))
+
+    e0 = total()
+    sim.run(int(round(t_total / dt)))
+    dissipated = st.energy[:, :3].sum(axis=0)
+    return -(total() - e0) - dissipated.sum(), dissipated, st.slip_counts()["contacts"]
+
+
+def test_energy_balance_of_damped_sticking_dynamics_is_second_order(packing):
+    """Dashpots, viscous and Cundall damping, all contacts stuck: each kick books its
+    dissipative forces' work at its mean velocity, so what is left is velocity Verlet's
+    O(dt^2) error of the springs' work."""
+    from granslip.engine.integrate import Damping
+
+    law = ContactLaw("hooke", kn=1.0e3, kt=300.0, gamman=5.0, xmu=100.0)
+    damping = Damping(viscous=0.5, cundall_linear=0.3)
+    tc = np.pi * np.sqrt(0.5 / 1.0e3)
+    r1, dis1, slips = energy_balance(packing, law, tc / 50, 5 * tc, damping)
+    r2, dis2, _ = energy_balance(packing, law, tc / 100, 5 * tc, damping)
+    assert slips == 0 and dis1[0] > 0 and dis1[1] > 0  # dashpots and damping both work
+    assert abs(r1) / dis1.sum() < 1e-4  # measured 2.7e-5
+    assert 3.5 < r1 / r2 < 4.5  # measured 4.0
+
+
+def test_energy_balance_with_sliding_contacts_converges(packing):
+    """Fast disks at mu = 0.02 slide and stick in turn: the truncations' dissipation is the
+    work done on a sliding contact less what its spring stored, exact while it slides; each
+    stick-slip switch leaves an O(dt) share (LAMMPS' history update is first order there)."""
+    law = ContactLaw("hooke", kn=1.0e3, kt=300.0, gamman=5.0, xmu=0.02)
+    fast = packing.copy()
+    fast.v *= 100.0
+    fast.omega *= 100.0
+    tc = np.pi * np.sqrt(0.5 / 1.0e3)
+    r1, dis1, slips = energy_balance(fast, law, tc / 50, 5 * tc)
+    r2, _, _ = energy_balance(fast, law, tc / 100, 5 * tc)
+    assert slips > 100 and dis1[2] > 0.3 * dis1.sum()  # sliding dissipates a good share
+    assert abs(r1) / dis1.sum() < 1e-3  # measured 3.5e-4
+    assert 1.6 < r1 / r2 < 2.4  # measured 1.9: first order
+
+
+def test_oblique_collision_books_the_kinetic_energy_lost():
+    """Two spinning disks in an oblique collision slide, stick, and part: the kinetic energy
+    they lose is what the dashpots and the sliding dissipated (a Hooke spring that opens
+    loaded gives its energy up too)."""
+    law = ContactLaw("hooke", kn=1.0e4, kt=2.0e3, gamman=20.0, xmu=0.3)
+    x = np.array([[0.0, 0.0], [1.15, 0.35]])
+    st0 = State(x, [0.5, 0.7], Box([-10, -10], [10, 10], (False, False)),
+                v=[[0.5, 0.0], [-0.5, 0.0]], omega=[3.0, -1.0])
+    tc = np.pi * np.sqrt(0.5 / 1.0e4)
+    out = []
+    for dt in (tc / 50, tc / 100):
+        st = st0.copy()
+        sim = Simulation(st, law, dt, skin=0.3)
+        sim.setup()
+        st.reset_slip_marks()
+        k0 = sum(measure.kinetic_energy(st))
+        sim.run(int(round(1.0 / dt)))
+        assert measure.elastic_energy(sim) == 0.0  # parted
+        lost = k0 - sum(measure.kinetic_energy(st))
+        dissipated = st.energy[:, :3].sum(axis=0)
+        out.append((lost - dissipated.sum()) / lost)
+        assert st.slip_counts()["contacts"] == 1 and dissipated[2] > 0  # it slid
+    assert abs(out[0]) < 5e-3  # measured 3.0e-3: the contact's entry and exit, O(dt)
+    assert 1.6 < out[0] / out[1] < 2.6  # measured 2.3

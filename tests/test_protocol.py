@@ -199,3 +199,22 @@ def test_a_turnaround_far_above_p_max_is_an_error_in_the_log(tmp_path):
     assert p_turn > 1.05 * cfg.protocol.p_max
     log = (tmp_path / "coarse" / "log.txt").read_text()
     assert "ERROR" in log and "turned around" in log and "compress_strain_step" in log
+
+
+def test_energy_columns_balance_for_hooke_steps(tmp_path):
+    """Each quasistatic step of a Hooke run: the work of its strain equals the change of the
+    elastic and kinetic energy plus what sliding and damping dissipated, to the integrator's
+    error; decompression returns energy (negative imposed work) and sliding dissipates it."""
+    cfg = tiny(contact={"model": "hooke"}, protocol={"p_max": 2.0, "decompress_strain_step": 2e-5})
+    with open(os.devnull, "w") as devnull:
+        experiment.run(cfg, tmp_path / "run", stream=devnull)
+    t = read_table(tmp_path / "run" / "steps.csv")
+    scale = np.abs(t["work_imposed"]) + t["energy_truncated"] + t["energy_damped"]
+    static = t["converged"] == 1
+    assert static.sum() > 20
+    rel = np.abs(t["energy_residual"][static]) / scale[static]
+    assert np.max(rel) < 5e-3 and np.median(rel) < 1e-3  # measured 1.3e-3, 2e-4
+    dec = static & (t["direction"] == "decompress")
+    assert np.all(t["work_imposed"][dec] < 0) and np.all(t["energy_truncated"][dec] > 0)
+    assert np.all(t["energy_dashpots"] <= t["energy_damped"] + 1e-15)
+    assert np.all(t["elastic_tangential"] <= t["elastic_energy"])

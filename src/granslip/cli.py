@@ -116,7 +116,12 @@ def _cmd_sweep(args) -> int:
     if not args.no_report:
         from granslip.analysis.sweep_report import sweep_report
 
-        print(f"report: {sweep_report(args.out)}")
+        path = sweep_report(args.out)
+        for name in ("schedules.md", "avalanches.md"):
+            table = path.parent / name
+            if table.exists():
+                print(table.read_text())
+        print(f"report: {path}")
     return 1 if failed else 0
 
 

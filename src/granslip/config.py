@@ -275,6 +275,11 @@ class Slips(Strict):
                                  "mu F_n (1 - eps)")
     rattler_contacts: int = Field(2, ge=1, description="free particles with fewer contacts "
                                   "are rattlers (removed recursively)")
+    avalanche_length: float = Field(
+        1e-3, gt=0, description="an avalanche (a decompression step that jumped) moves the "
+        "free disks whose non-affine displacement in the step exceeds this (in diameters): "
+        "on the quasistatic path a step of relative size eta moves them by about eta times "
+        "an overlap, far below it")
 
 
 class Output(Strict):

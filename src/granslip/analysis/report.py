@@ -385,6 +385,8 @@ class Analysis:
         q = r["quasistatic"]
         warning = ""
         if q["warning"]:
+            key = ("protocol.decompress_strain_step"
+                   if self.cfg.protocol.decompress_step == "strain" else "protocol.step_fraction")
             step = (f"uniform strain steps of {self.cfg.protocol.decompress_strain_step:g}, "
                     "which grow against the overlaps as P falls"
                     if self.cfg.protocol.decompress_step == "strain" else
@@ -396,10 +398,15 @@ class Analysis:
                 f"({100 * q['share_of_steps_above']:.0f} % of the fitted steps): there up to "
                 f"{100 * q['max_slipped_fraction_in_fit_window']:.0f} % of the contacts "
                 f"slipped in one step, against about {100 * q['quasistatic_path_fraction']:.0f}"
-                " % on the quasistatic path, so N<sub>s</sub>/C counts contacts that a "
-                f"smaller step would have left sticking. This run took {step}; "
-                "protocol.decompress_step = 'overlap' with step_fraction ≤ 0.01 keeps every "
-                "step in the limit (see 'How quasistatic was this?' below).</p>")
+                " % on the quasistatic path. In the limit the slips of a step are the sliding "
+                "population n<sub>sl</sub>(P), the contacts that slide on while the packing "
+                "unloads, and N<sub>s</sub>/C converges to their average over the leg; a "
+                "step that slips more also slips contacts a smaller step would have left "
+                "sticking, so N<sub>s</sub>/C lies above its limit at these pressures and "
+                f"the fitted x is not yet the schedule's. This run took {step}; a smaller "
+                f"{key} approaches the limit (about 3000 steps per leg in the schedules "
+                "study of the documentation), and protocol.decompress_step picks the "
+                "schedule, which sets x.</p>")
         psi_ci = ex["psi_ci95_bootstrap"]
         gamma_ci = ex["gamma_ci95_bootstrap"]
         x_check = ex["x_from_psi_gamma"]
@@ -445,7 +452,10 @@ slips counted as <b>{html.escape(r['definitions']['slip_count'])}</b>
 <th>theory</th><th>paper</th></tr>{table}</table>
 <p>With x fixed at the theory value {r['fit_at_theory_x']['x']:.3f}, the fitted amplitude is
 A/C = {r['fit_at_theory_x']['A_over_C']:.4g}. The amplitude of N<sub>s</sub> itself is
-{f['A_of_N_s']:.4g} (in the quasistatic limit C, the number of steps, has no meaning).</p>
+{f['A_of_N_s']:.4g}. As the step shrinks N<sub>s</sub>/C converges (the slips of a step
+tend to the sliding population n<sub>sl</sub>(P)); its exponent is then set by how the steps
+are spaced in P: x = 1/ψ + γ for uniform strain steps, 1 + γ for uniform pressure drops and γ
+for uniform relative steps, with n<sub>sl</sub> ∝ P<sup>γ</sup>.</p>
 {exps}
 {imgs}
 <h2>Configuration</h2><pre>{cfg_text}</pre>

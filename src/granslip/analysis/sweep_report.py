@@ -212,10 +212,20 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
     fig.tight_layout()
     figs["avalanches"] = fig
 
-    study = _quasistatic_study(points)
+    schedules = _schedule_study(points)
+    study = None if schedules else _quasistatic_study(points)
     if study:
         results["quasistatic"] = study["results"]
         figs.update(study["figures"])
+    if schedules:
+        results["schedules"] = schedules["results"]
+        figs.update(schedules["figures"])
+        atomic_write_text(out / "schedules.md", schedules["markdown"])
+    avalanches = _avalanche_study(sweep_dir, points)
+    if avalanches:
+        results["avalanches_of_the_path"] = avalanches["results"]
+        figs.update(avalanches["figures"])
+        atomic_write_text(out / "avalanches.md", avalanches["markdown"])
 
     pngs = {}
     for name, f in figs.items():
@@ -246,10 +256,74 @@ img{{max-width:100%}}pre{{background:#f4f4f4;padding:1em;font-size:75%;overflow:
 <h2>Scaling fits</h2>{summary}
 <h2>Slip clusters (d_s: theory 1; ζ: theory ν/ψ)</h2>{aval}
 {study["html"] if study else ""}
+{schedules["html"] if schedules else ""}
+{avalanches["html"] if avalanches else ""}
 {_left_out_html(left_out)}
 {imgs}</body></html>
 """)
     return out / "report.html"
+
+
+def _schedule_study(points) -> dict | None:
+    """The schedule test (`granslip.analysis.schedules`), for a sweep whose points
+    decompress with more than one kind of step."""
+    from granslip.analysis.schedules import ScheduleStudy
+
+    if len({a.cfg.protocol.decompress_step for _, a, _ in points}) < 2:
+        return None
+    st = ScheduleStudy().compute([(name, a) for name, a, _ in points])
+    figs = {}
+    for law, n in st.groups:
+        fig, ax = plt.subplots(figsize=(6, 4.2))
+        st.draw(ax, law, n)
+        figs[f"schedules_{law}_{n}"] = fig
+    head, rows = st.table()
+    chead, crows = st.convergence_table()
+    shead, srows = st.sliding_table()
+    text = ("<h2>The step schedule and the exponent of N_s/C</h2><p>Per point: N_s/C (slips "
+            "of the leg from Pmax down to P over its steps C) with 95 % bootstrap intervals "
+            "over legs; x and A of the paper's fit N_s/C = A [1 - (P/Pmax)^x] over the whole "
+            "leg (x may be zero or negative: see SignedPowerLawFit); psi of P ~ (strain - "
+            "end)^psi and gamma of the slips of a step ~ P^gamma, each fitted per leg for "
+            f"{_window_html()}; the exponent the schedule predicts from them; and x fitted "
+            "with a free offset over the window where psi and gamma are measured.</p>"
+            + _html_table(head, rows) + "<h3>Convergence in the step</h3>"
+            + _html_table(chead, crows) + "<h3>The sliding population at the steps' ends</h3>"
+            + _html_table(shead, srows))
+    return {"results": st.results(), "figures": figs, "html": text,
+            "markdown": st.table_markdown()}
+
+
+def _avalanche_study(sweep_dir: Path, points) -> dict | None:
+    """The avalanches of the quasistatic path (`granslip.analysis.avalanches`), for the
+    points that recorded them (relative steps, avalanches.csv)."""
+    from granslip.analysis.avalanches import AvalancheStudy
+
+    chosen = [(name, sweep_dir / "points" / name, a) for name, a, _ in points
+              if a.cfg.protocol.decompress_step in ("overlap", "pressure")
+              and (sweep_dir / "points" / name / "avalanches.csv").exists()]
+    if not chosen:
+        return None
+    st = AvalancheStudy().compute(chosen)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    st.draw(ax1, ax2)
+    head, rows = st.table()
+    text = ("<h2>Avalanches of the quasistatic path</h2><p>An avalanche is a decompression "
+            "step whose overlap change stayed beyond its band after the refinements (the "
+            "path jumped); per point, with 95 % bootstrap intervals over legs: avalanches "
+            "per leg, their rate per unit ln P by band of P/Pmax at the onset, the exponent "
+            "τ of the distribution of the disks they move non-affinely, the largest, d_s of "
+            "disks ~ R_g^d_s, ν from ξ(P) ~ P^(-ν/ψ), the theory's x = ν (2 - d_s)/ψ and the "
+            "measured x of N_aval(P), the disks moved by avalanches from Pmax down to P.</p>"
+            + _html_table(head, rows))
+    return {"results": st.results(), "figures": {"avalanches_of_the_path": fig},
+            "html": text, "markdown": st.table_markdown()}
+
+
+def _window_html() -> str:
+    from granslip.analysis.quasistatic import WINDOW
+
+    return f"{WINDOW[0]:g} &lt; P/Pmax &lt; {WINDOW[1]:g}"
 
 
 def _quasistatic_study(points) -> dict | None:

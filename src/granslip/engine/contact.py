@@ -59,12 +59,15 @@ import numba as nb
 import numpy as np
 
 from granslip.engine.state import (
+    DASHPOT_FORCE,
+    FRICTION_FORCE,
     MOBILIZED0,
     SLIPPED,
     SLIPPED_BEFORE,
     TOUCHED,
     TOUCHING,
     TRUNCATED,
+    TRUNCATIONS,
 )
 
 # per-step marks, kept until `State.reset_slip_marks`
@@ -164,13 +167,30 @@ class ContactLaw:
         return s + (" limit_damping" if self.limit_damping else "")
 
 
+@nb.njit(cache=True, inline="always")
+def _take_from(energy, column, j, fx, fy, torque):
+    """Particle j's share (minus i's) of a pair's dissipative force and torque."""
+    energy[j, column] -= fx
+    energy[j, column + 1] -= fy
+    energy[j, column + 2] -= torque
+
+
 @nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
 def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip, work, pc,
               x, v, omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode,
-              rec, out):
+              rec, out, energy):
     """Evaluate the pairs (i, j) of particles i = r0..r1-1 with jlo <= j < jhi (rows of the
     CSR list: the pairs (i, j > i) of each i), adding forces and torques into ``out``
     (N, 3); i's own force is summed in registers over its row and written once.
+
+    The energy bookkeeping (``energy``, `state.ENERGY_COLUMNS` per particle), in committing
+    modes, added like ``out``: the dashpot part of each particle's force and torque
+    (`state.DASHPOT_FORCE`: normal dashpots, and the tangential ones of sticking contacts)
+    and the tangential force of its truncated contacts (`state.FRICTION_FORCE`: a sliding
+    contact's spring and dashpot act as one element capped at mu F_n), whose work the kicks
+    book; and per row i the change p kt (|t0|^2 - |t|^2) / 2 of its truncated springs'
+    energy since their last commit (`state.TRUNCATIONS`), so that a sliding contact's
+    dissipation is the work done on it less what its spring stored.
 
     ``pc`` holds the pairs' constants (`pair_constants`). ``rec`` (P, 3), if not empty,
     receives per pair the signed normal force ``c r`` and the tangential force vector.
@@ -191,6 +211,13 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
         fxi = 0.0
         fyi = 0.0
         tori = 0.0
+        dxi = 0.0
+        dyi = 0.0
+        dti = 0.0
+        gxi = 0.0
+        gyi = 0.0
+        gti = 0.0
+        truncations = 0.0
         for p in range(row_start[i], row_start[i + 1]):
             j = pj[p]
             if j < jlo or j >= jhi:
@@ -201,7 +228,11 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
             radsum = pc[2, p]
             if rsq >= radsum * radsum:
                 if commit and flags[p] & TOUCHING:
-                    # a pair that opens loses its history (slip marks stay until reset)
+                    # a pair that opens loses its history (slip marks stay until reset), and
+                    # a Hooke spring its energy (a Mindlin spring's stiffness is 0 by then)
+                    if not hertz:
+                        truncations += 0.5 * kt * (shear[p, 0] * shear[p, 0]
+                                                   + shear[p, 1] * shear[p, 1])
                     shear[p, 0] = 0.0
                     shear[p, 1] = 0.0
                     flags[p] &= MARKS
@@ -235,6 +266,7 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
             vtr2 = vt2 - delx * wr3
             s1 = shear[p, 0]
             s2 = shear[p, 1]
+            spring0 = s1 * s1 + s2 * s2  # the history as committed
             if step:
                 s1 += vtr1 * dt
                 s2 += vtr2 * dt
@@ -268,6 +300,31 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
                     fs1 = 0.0
                     fs2 = 0.0
             if commit:
+                # the dissipative forces, whose work the kicks book: the normal dashpot; the
+                # tangential dashpot of a sticking contact; the whole tangential force of a
+                # truncated one (sliding), whose spring energy change is booked here
+                nd = -damp * poly
+                if limit_damping and ccel == 0.0:  # the dashpot cancels the spring
+                    nd = -kn * (radsum - r) * rinv * poly
+                dx = delx * nd
+                dy = dely * nd
+                if truncated:
+                    ftor = rinv * (delx * fs2 - dely * fs1)
+                    gxi += fs1
+                    gyi += fs2
+                    gti += ftor
+                    _take_from(energy, FRICTION_FORCE, j, fs1, fs2, radj * ftor)
+                    truncations += 0.5 * poly * kt * (spring0 - (s1 * s1 + s2 * s2))
+                    dtor = 0.0
+                else:
+                    tdamp = poly * meff * gammat
+                    dx -= tdamp * vtr1
+                    dy -= tdamp * vtr2
+                    dtor = rinv * (dely * tdamp * vtr1 - delx * tdamp * vtr2)
+                dxi += dx
+                dyi += dy
+                dti += dtor
+                _take_from(energy, DASHPOT_FORCE, j, dx, dy, radj * dtor)
                 shear[p, 0] = s1
                 shear[p, 1] = s2
                 fl = flags[p]
@@ -293,17 +350,29 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
         out[i, 0] += fxi
         out[i, 1] += fyi
         out[i, 2] -= radi * tori
+        if commit:
+            energy[i, DASHPOT_FORCE] += dxi
+            energy[i, DASHPOT_FORCE + 1] += dyi
+            energy[i, DASHPOT_FORCE + 2] -= radi * dti
+            energy[i, FRICTION_FORCE] += gxi
+            energy[i, FRICTION_FORCE + 1] += gyi
+            energy[i, FRICTION_FORCE + 2] -= radi * gti
+            energy[i, TRUNCATIONS] += truncations
 
 
 @nb.njit(cache=True)
 def pair_forces(pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, radius, law,
-                kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out, row_start):
+                kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out, row_start,
+                energy):
     """All pair forces into ``out`` (overwritten); see `pair_rows`."""
     out[:, :] = 0.0
+    if mode != MODE_MEASURE:
+        energy[:, DASHPOT_FORCE:DASHPOT_FORCE + 3] = 0.0
+        energy[:, FRICTION_FORCE:FRICTION_FORCE + 3] = 0.0
     n = row_start.shape[0] - 1
     pair_rows(0, n, 0, n, row_start, pj, shift, shear, flags, onsets, slip, work, pc, x, v,
               omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
-              out)
+              out, energy)
 
 
 EMPTY_REC = np.zeros((0, 3))

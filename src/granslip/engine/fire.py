@@ -30,17 +30,25 @@ import numpy as np
 from granslip.engine.contact import EMPTY_REC, MODE_STEP, pair_forces
 from granslip.engine.integrate import NO_DAMPING, final_integrate, initial_integrate
 from granslip.engine.measure import largest_overlap
+from granslip.engine.state import DAMPING
 from granslip.engine.timestep import contact_time, damping_time
 
 # FIRE state vector (kept between calls so that a rebuild or a check does not reset it)
 DT, ALPHA, NPOS = 0, 1, 2
 
 
+@nb.njit(cache=True, inline="always")
+def _kinetic(i, v, omega, mass, moment):
+    return 0.5 * (mass[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+                  + moment[i] * omega[i] * omega[i])
+
+
 @nb.njit(cache=True)
 def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_delay, f_inc,
-               f_dec, alpha0, f_alpha, dt_min):
-    """Second half kick, then FIRE's mixing and timestep control. Returns the dt used."""
-    final_integrate(dt, NO_DAMPING, v, omega, ft, mass, moment, wall)
+               f_dec, alpha0, f_alpha, dt_min, energy):
+    """Second half kick, then FIRE's mixing and timestep control. Returns the dt used. The
+    kinetic energy the mixing and the stops remove is FIRE's damping (`state.DAMPING`)."""
+    final_integrate(dt, NO_DAMPING, v, omega, ft, mass, moment, wall, energy)
     power = 0.0
     vnorm2 = 0.0
     fnorm2 = 0.0
@@ -55,9 +63,11 @@ def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_dela
             scale = alpha * math.sqrt(vnorm2 / fnorm2)
             for i in range(v.shape[0]):
                 if wall[i] < 0:
+                    ke = _kinetic(i, v, omega, mass, moment)
                     v[i, 0] = (1.0 - alpha) * v[i, 0] + scale * ft[i, 0]
                     v[i, 1] = (1.0 - alpha) * v[i, 1] + scale * ft[i, 1]
                     omega[i] = (1.0 - alpha) * omega[i] + scale * ft[i, 2] / (rbar * rbar)
+                    energy[i, DAMPING] += ke - _kinetic(i, v, omega, mass, moment)
         state[NPOS] += 1
         if state[NPOS] > n_delay:
             state[DT] = min(state[DT] * f_inc, dt_max)
@@ -68,6 +78,7 @@ def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_dela
         state[ALPHA] = alpha0
         for i in range(v.shape[0]):
             if wall[i] < 0:
+                energy[i, DAMPING] += _kinetic(i, v, omega, mass, moment)
                 v[i, 0] = 0.0
                 v[i, 1] = 0.0
                 omega[i] = 0.0
@@ -77,7 +88,8 @@ def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_dela
 @nb.njit(cache=True)
 def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x, v, omega,
              ft, radius, mass, moment, wall, x_build, pj, shift, shear, flags, onsets, slip,
-             work, pc, law, kn, kt, gamman, gammat, xmu, limit_damping, row_start, rec):
+             work, pc, law, kn, kt, gamman, gammat, xmu, limit_damping, row_start, rec,
+             energy):
     """Up to ``nsteps`` FIRE steps. Returns (steps done, rebuild needed, time advanced)."""
     dt_max, n_delay, f_inc, f_dec, alpha0, f_alpha, dt_min = (
         params[0], params[1], params[2], params[3], params[4], params[5], params[6])
@@ -85,14 +97,15 @@ def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x,
     for s in range(nsteps):
         dt = fire_state[DT]
         if not (s == 0 and resume_at_force):
-            maxd2 = initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build)
+            maxd2 = initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build,
+                                      energy)
             if maxd2 > half_skin_sq:
                 return s, True, elapsed
         pair_forces(pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, radius,
                     law, kn, kt, gamman, gammat, xmu, limit_damping, dt, MODE_STEP, rec, ft,
-                    row_start)
+                    row_start, energy)
         elapsed += _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, fire_state, dt_max,
-                              n_delay, f_inc, f_dec, alpha0, f_alpha, dt_min)
+                              n_delay, f_inc, f_dec, alpha0, f_alpha, dt_min, energy)
     return nsteps, False, elapsed
 
 
@@ -168,7 +181,7 @@ class Fire:
                 left, resume, self.state, params, half_skin_sq, rbar, s.x, s.v, s.omega,
                 s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.j,
                 c.shift, c.shear, c.flags, c.onsets, c.slip, c.work, sim.pair_constants(),
-                *sim.law.kernel_args(), c.row_start, EMPTY_REC)
+                *sim.law.kernel_args(), c.row_start, EMPTY_REC, s.energy)
             sim.force_evaluations += done
             s.step += done
             s.time += elapsed

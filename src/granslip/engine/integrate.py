@@ -1,4 +1,4 @@
-"""Velocity Verlet for translation and rotation, as LAMMPS ``fix nve/sphere``, with LAMMPS'
+r"""Velocity Verlet for translation and rotation, as LAMMPS ``fix nve/sphere``, with LAMMPS'
 post-force damping fixes.
 
 One timestep, in LAMMPS' order:
@@ -11,6 +11,12 @@ One timestep, in LAMMPS' order:
 4. post-force damping of free particles (`Damping`), in the order a deck that defines
    ``fix viscous``, ``fix viscous/sphere`` and ``fix damping/cundall`` in that order applies it;
 5. second half kick.
+
+The energy bookkeeping (`State.energy`): the force evaluation leaves each particle's dashpot
+force and torque, the post-force damping its own, and every kick books their work with the
+kick's mean velocity and spin, :math:`-\mathbf F_d\cdot(\mathbf v_a + \mathbf v_b)/2\,
+\Delta t`: an exact share of the kick's change of kinetic energy, so what is left of the
+energy balance is the integrator's O(dt^2) error of the springs' work.
 
 2D is enforced by construction: positions and velocities have two components, spins one.
 The whole loop of many steps runs compiled; it leaves Python only for a neighbor rebuild.
@@ -29,6 +35,14 @@ import numpy as np
 
 from granslip.engine.contact import MODE_STEP, pair_rows
 from granslip.engine.parallel import barrier, grab
+from granslip.engine.state import (
+    DAMPING,
+    DAMPING_FORCE,
+    DASHPOT_FORCE,
+    DASHPOTS,
+    FRICTION_FORCE,
+    TRUNCATIONS,
+)
 
 # layout of the damping array the compiled loops take
 VISCOUS, VISCOUS_ROTATION, CUNDALL_LINEAR, CUNDALL_ANGULAR = 0, 1, 2, 3
@@ -85,17 +99,45 @@ def _drift(i, dt, x, v, x_build):
     return d0 * d0 + d1 * d1
 
 
+@nb.njit(cache=True, inline="always")
+def _book(energy, i, vx0, vy0, w0, vx1, vy1, w1, span):
+    """Book the work of particle i's dashpot and damping forces (left in ``energy``) over a
+    kick of ``span`` that took its velocity and spin from (vx0, vy0, w0) to (vx1, vy1, w1)."""
+    mx = 0.5 * (vx0 + vx1)
+    my = 0.5 * (vy0 + vy1)
+    mw = 0.5 * (w0 + w1)
+    energy[i, DASHPOTS] -= span * (energy[i, DASHPOT_FORCE] * mx
+                                   + energy[i, DASHPOT_FORCE + 1] * my
+                                   + energy[i, DASHPOT_FORCE + 2] * mw)
+    energy[i, DAMPING] -= span * (energy[i, DAMPING_FORCE] * mx
+                                  + energy[i, DAMPING_FORCE + 1] * my
+                                  + energy[i, DAMPING_FORCE + 2] * mw)
+    energy[i, TRUNCATIONS] -= span * (energy[i, FRICTION_FORCE] * mx
+                                      + energy[i, FRICTION_FORCE + 1] * my
+                                      + energy[i, FRICTION_FORCE + 2] * mw)
+
+
+@nb.njit(cache=True, inline="always")
+def _clear_dissipative(energy, i):
+    """Clear particle i's dashpot and friction forces for the next evaluation to add into."""
+    for k in range(3):
+        energy[i, DASHPOT_FORCE + k] = 0.0
+        energy[i, FRICTION_FORCE + k] = 0.0
+
+
 @nb.njit(cache=True)
-def initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build):
+def initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build, energy):
     """Step 1; returns the largest squared displacement since the last neighbor build."""
     dtf = 0.5 * dt
     maxd2 = 0.0
     for i in range(x.shape[0]):
         if wall[i] < 0:
+            vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
             dtfm = dtf / mass[i]
             v[i, 0] += dtfm * ft[i, 0]
             v[i, 1] += dtfm * ft[i, 1]
             omega[i] += (dtf / moment[i]) * ft[i, 2]
+            _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
         maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2
 
@@ -138,29 +180,43 @@ def undamped(fx, fy, t, vx, vy, w, damping):
             t + damping[VISCOUS_ROTATION] * w)
 
 
+@nb.njit(cache=True, inline="always")
+def _keep_damping_force(energy, i, fx, fy, t, f0, f1, f2):
+    """The post-force damping's force and torque on particle i: the damped ``fx, fy, t``
+    less the contact's ``f0, f1, f2``."""
+    energy[i, DAMPING_FORCE] = fx - f0
+    energy[i, DAMPING_FORCE + 1] = fy - f1
+    energy[i, DAMPING_FORCE + 2] = t - f2
+
+
 @nb.njit(cache=True)
-def post_force(damping, v, omega, ft, wall):
+def post_force(damping, v, omega, ft, wall, energy):
     """Step 4 on the forces and torques in ``ft`` (see `Damping`)."""
     if damping[VISCOUS] == 0.0 and damping[VISCOUS_ROTATION] == 0.0 and \
             damping[CUNDALL_LINEAR] == 0.0 and damping[CUNDALL_ANGULAR] == 0.0:
+        energy[:, DAMPING_FORCE:DAMPING_FORCE + 3] = 0.0
         return
     for i in range(v.shape[0]):
         if wall[i] < 0:
-            ft[i, 0], ft[i, 1], ft[i, 2] = damped(ft[i, 0], ft[i, 1], ft[i, 2], v[i, 0],
-                                                  v[i, 1], omega[i], damping)
+            f0, f1, f2 = ft[i, 0], ft[i, 1], ft[i, 2]
+            ft[i, 0], ft[i, 1], ft[i, 2] = damped(f0, f1, f2, v[i, 0], v[i, 1], omega[i],
+                                                  damping)
+            _keep_damping_force(energy, i, ft[i, 0], ft[i, 1], ft[i, 2], f0, f1, f2)
 
 
 @nb.njit(cache=True)
-def final_integrate(dt, damping, v, omega, ft, mass, moment, wall):
+def final_integrate(dt, damping, v, omega, ft, mass, moment, wall, energy):
     """Steps 4 and 5."""
-    post_force(damping, v, omega, ft, wall)
+    post_force(damping, v, omega, ft, wall, energy)
     dtf = 0.5 * dt
     for i in range(v.shape[0]):
         if wall[i] < 0:
+            vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
             dtfm = dtf / mass[i]
             v[i, 0] += dtfm * ft[i, 0]
             v[i, 1] += dtfm * ft[i, 1]
             omega[i] += (dtf / moment[i]) * ft[i, 2]
+            _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
 
 
 NO_DAMPING = np.zeros(4)
@@ -174,7 +230,7 @@ def half_kicks(dt, mass, moment):
 
 
 @nb.njit(cache=True)
-def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_build):
+def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_build, energy):
     """Particles a..b-1: post-force damping and the closing half kick of one step, then the
     opening half kick and drift of the next, in one pass; the forces are then cleared for
     the next evaluation to add into. Returns the largest squared displacement since the
@@ -184,6 +240,8 @@ def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_buil
         if wall[i] < 0:
             fx, fy, t = damped(ft[i, 0], ft[i, 1], ft[i, 2], v[i, 0], v[i, 1], omega[i],
                                damping)
+            _keep_damping_force(energy, i, fx, fy, t, ft[i, 0], ft[i, 1], ft[i, 2])
+            vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
             m = dtfm[i]
             w = dtfi[i]
             v[i, 0] += m * fx  # closing half kick of this step ...
@@ -192,15 +250,18 @@ def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_buil
             v[i, 0] += m * fx  # ... and opening half kick of the next, both with the damped
             v[i, 1] += m * fy  # forces (as the unfused loop leaves them in ft)
             omega[i] += w * t
+            _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dt)
         ft[i, 0] = 0.0
         ft[i, 1] = 0.0
         ft[i, 2] = 0.0
+        _clear_dissipative(energy, i)
         maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2
 
 
 @nb.njit(cache=True)
-def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall, quick):
+def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall, quick,
+                 energy):
     """Particles a..b-1: post-force damping (left in ``ft``) and the closing half kick, as
     `final_integrate`, and per free particle what `measure.step_residuals` reads of the
     result, in its arithmetic: ``quick[i]`` = (kinetic energy, |net contact force|^2,
@@ -210,13 +271,16 @@ def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall
         if wall[i] >= 0:
             continue
         fx, fy, t = damped(ft[i, 0], ft[i, 1], ft[i, 2], v[i, 0], v[i, 1], omega[i], damping)
+        _keep_damping_force(energy, i, fx, fy, t, ft[i, 0], ft[i, 1], ft[i, 2])
         ft[i, 0] = fx
         ft[i, 1] = fy
         ft[i, 2] = t
+        vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
         m = dtfm[i]
         v[i, 0] += m * fx
         v[i, 1] += m * fy
         omega[i] += dtfi[i] * t
+        _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
         # `measure.step_residuals`, operation for operation
         quick[i, 0] = 0.5 * mass[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
         vx = v[i, 0] - dtf * fx / mass[i]
@@ -228,19 +292,22 @@ def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall
 
 
 @nb.njit(cache=True)
-def opening_kick(a, b, dt, x, v, omega, ft, dtfm, dtfi, wall, x_build):
+def opening_kick(a, b, dt, x, v, omega, ft, dtfm, dtfi, wall, x_build, energy):
     """Particles a..b-1: the opening half kick and drift of a step from the forces in
     ``ft`` (as `initial_integrate`), which are then cleared; returns the largest squared
     displacement since the last neighbor build."""
     maxd2 = 0.0
     for i in range(a, b):
         if wall[i] < 0:
+            vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
             v[i, 0] += dtfm[i] * ft[i, 0]
             v[i, 1] += dtfm[i] * ft[i, 1]
             omega[i] += dtfi[i] * ft[i, 2]
+            _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], 0.5 * dt)
         ft[i, 0] = 0.0
         ft[i, 1] = 0.0
         ft[i, 2] = 0.0
+        _clear_dissipative(energy, i)
         maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2
 
@@ -269,7 +336,7 @@ def _settled(quick, wall, tol):
 def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, radius, mass,
                moment, wall, x_build, pj, shift, shear, flags, onsets, slip, work, pc,
                law, kn, kt, gamman, gammat, xmu, limit_damping, row_start, strips, wrap_start,
-               rec, sync, counters, strip_d2, result, chunk, done0, tol, quick):
+               rec, sync, counters, strip_d2, result, chunk, done0, tol, quick, energy):
     """Up to ``nsteps`` timesteps from the force evaluation on (the caller has done the
     first step's drift and cleared ``ft``), in one parallel region of ``nthreads``.
 
@@ -307,7 +374,7 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                 jhi = wrap_start if (k == 0 and wrap_start >= 0) else n
                 pair_rows(a, b, 0, jhi, row_start, pj, shift, shear, flags, onsets, slip,
                           work, pc, x, v, omega, radius, law, kn, kt, gamman, gammat, xmu,
-                          limit_damping, dt, MODE_STEP, rec, ft)
+                          limit_damping, dt, MODE_STEP, rec, ft, energy)
             barrier(sync, nthreads, counters, 2)
             while True:  # odd strips (and strip 0's pairs across the periodic boundary)
                 k = grab(counters, 1)
@@ -317,12 +384,12 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                 a, b = strips[st, 0], strips[st, 1]
                 pair_rows(a, b, 0, n, row_start, pj, shift, shear, flags, onsets, slip,
                           work, pc, x, v, omega, radius, law, kn, kt, gamman, gammat, xmu,
-                          limit_damping, dt, MODE_STEP, rec, ft)
+                          limit_damping, dt, MODE_STEP, rec, ft, energy)
                 if st == nstrips - 1 and wrap_start >= 0:
                     pair_rows(strips[0, 0], strips[0, 1], wrap_start, n, row_start, pj,
                               shift, shear, flags, onsets, slip, work, pc, x, v, omega,
                               radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt,
-                              MODE_STEP, rec, ft)
+                              MODE_STEP, rec, ft, energy)
             barrier(sync, nthreads, counters, 0)
             if chunk > 0 and (done0 + s + 1) % chunk == 0:
                 while True:  # close the chunk: damping, half kick, the quick test's values
@@ -330,7 +397,7 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                     if k >= nstrips:
                         break
                     closing_kick(strips[k, 0], strips[k, 1], dt, damping, v, omega, ft, dtfm,
-                                 dtfi, mass, moment, wall, quick)
+                                 dtfi, mass, moment, wall, quick, energy)
                 barrier(sync, nthreads, counters, 2)
                 settled = _settled(quick, wall, tol)  # every thread, the same answer
                 if settled or s == nsteps - 1:
@@ -344,7 +411,7 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                     if k >= nstrips:
                         break
                     strip_d2[k] = opening_kick(strips[k, 0], strips[k, 1], dt, x, v, omega,
-                                               ft, dtfm, dtfi, wall, x_build)
+                                               ft, dtfm, dtfi, wall, x_build, energy)
                 barrier(sync, nthreads, counters, 1)
             elif s == nsteps - 1:
                 if t == 0:
@@ -358,7 +425,8 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                     if k >= nstrips:
                         break
                     strip_d2[k] = kick_kick_drift(strips[k, 0], strips[k, 1], dt, damping, x,
-                                                  v, omega, ft, dtfm, dtfi, wall, x_build)
+                                                  v, omega, ft, dtfm, dtfi, wall, x_build,
+                                                  energy)
                 barrier(sync, nthreads, counters, 1)
             worst = 0.0
             for k in range(nstrips):

@@ -700,24 +700,45 @@ def wall_forces(state, contact_ft: np.ndarray) -> dict[int, np.ndarray]:
     return {int(g): contact_ft[state.wall == g, :2].sum(axis=0) for g in groups}
 
 
-def elastic_energy(sim, con: Contacts | None = None) -> float:
-    """Energy stored in the contact springs.
+@nb.njit(cache=True)
+def _elastic(x, pi, pj, shift, shear, pc, hertz, kn, kt):
+    normal = 0.0
+    tangential = 0.0
+    for p in range(pi.shape[0]):
+        bx, by = branch_vector(x, shift, pi[p], pj[p], p)
+        d = pc[2, p] - np.sqrt(bx * bx + by * by)
+        if d <= 0.0:
+            # a Hooke spring keeps its history, and its energy, until the next evaluation
+            # sees the pair open (and books the energy as lost); a Mindlin spring has none
+            if not hertz:
+                tangential += 0.5 * kt * (shear[p, 0] * shear[p, 0] + shear[p, 1] * shear[p, 1])
+            continue
+        stiff = np.sqrt(d * pc[1, p]) if hertz else 1.0
+        normal += (0.4 if hertz else 0.5) * kn * d * d * stiff
+        tangential += 0.5 * stiff * kt * (shear[p, 0] * shear[p, 0] + shear[p, 1] * shear[p, 1])
+    return normal, tangential
 
-    Normal: kn d^2/2 (Hooke) or 2/5 kn sqrt(R_ij) d^(5/2) (Hertz). Tangential: kt |t|^2/2
-    (Hooke) or kt sqrt(R_ij d) |t|^2/2 (Hertz, at the current stiffness: the Mindlin spring has
-    no potential, so this is exact only at fixed overlap).
+
+def elastic_energies(sim) -> tuple[float, float]:
+    """(normal, tangential) energy stored in the contact springs at the current positions and
+    shear history.
+
+    Normal: kn d^2/2 (Hooke) or 2/5 kn sqrt(R_ij) d^(5/2) (Hertz), the potentials of the
+    springs. Tangential: kt |t|^2/2 (Hooke) or kt sqrt(R_ij d) |t|^2/2 (Hertz, at the current
+    stiffness: the Mindlin spring has no potential, its energy changes with the overlap at a
+    fixed history).
     """
     s = sim.state
-    con = contacts(sim) if con is None else con
-    shear2 = np.sum(con.shear**2, axis=1)
-    d = con.overlap
+    c = s.contacts
     law = sim.law
-    if law.model == "hooke":
-        return float(0.5 * law.kn * np.sum(d**2) + 0.5 * law.kt_value * np.sum(shear2))
-    ri, rj = s.radius[con.i], s.radius[con.j]
-    reff = ri * rj / (ri + rj)
-    return float(np.sum(0.4 * law.kn * np.sqrt(reff) * d**2.5)
-                 + 0.5 * law.kt_value * np.sum(np.sqrt(reff * d) * shear2))
+    normal, tangential = _elastic(s.x, c.i, c.j, c.shift, c.shear, sim.pair_constants(),
+                                  law.model == "hertz", float(law.kn), law.kt_value)
+    return float(normal), float(tangential)
+
+
+def elastic_energy(sim) -> float:
+    """Energy stored in the contact springs (`elastic_energies`, summed)."""
+    return sum(elastic_energies(sim))
 
 
 @dataclass

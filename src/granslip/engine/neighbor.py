@@ -246,6 +246,5 @@ def pair_keys(tag_i: np.ndarray, tag_j: np.ndarray) -> np.ndarray:
 
 
 def _permute(state: State, order: np.ndarray) -> None:
-    for name in ("x", "v", "omega", "force_torque", "radius", "mass", "moment", "wall", "tag",
-                 "ptype", "image", "x_build"):
+    for name in State.ARRAYS:  # every per-particle array
         setattr(state, name, np.ascontiguousarray(getattr(state, name)[order]))

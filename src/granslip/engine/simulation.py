@@ -15,7 +15,7 @@ import time
 import numba
 import numpy as np
 
-from granslip.engine import neighbor
+from granslip.engine import measure, neighbor
 from granslip.engine.contact import (
     EMPTY_REC,
     MODE_MEASURE,
@@ -32,7 +32,7 @@ from granslip.engine.integrate import (
     post_force,
     run_verlet,
 )
-from granslip.engine.state import State
+from granslip.engine.state import DASHPOT_FORCE, FRICTION_FORCE, State
 
 _NO_TOL = np.zeros(6)
 _NO_QUICK = np.zeros((0, 3))
@@ -160,7 +160,8 @@ class Simulation:
         self.rebuild()
         self._evaluate(MODE_SETUP, EMPTY_REC, self.state.force_torque)
         s = self.state
-        post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall)  # LAMMPS' setup
+        post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall,
+                   s.energy)  # LAMMPS' setup
         self._ready = True
 
     def resume(self) -> None:
@@ -200,7 +201,7 @@ class Simulation:
         self._advance(int(nsteps), 0, None)
         s = self.state
         final_integrate(self.dt, self.damping.array(), s.v, s.omega, s.force_torque, s.mass,
-                        s.moment, s.wall)
+                        s.moment, s.wall, s.energy)
         s.time += nsteps * self.dt
 
     def run_checked(self, chunks: int, chunk: int, tol: np.ndarray) -> tuple[int, bool]:
@@ -234,20 +235,23 @@ class Simulation:
         done = 0
         t0 = time.perf_counter()
         if initial_integrate(self.dt, s.x, s.v, s.omega, s.force_torque, s.mass,
-                             s.moment, s.wall, s.x_build) > half_skin_sq:
+                             s.moment, s.wall, s.x_build, s.energy) > half_skin_sq:
             self.rebuild()
         result = np.zeros(3, np.int64)
         while left > 0:
             c = s.contacts
             strips, wrap_start = self.strips()
             s.force_torque[:] = 0.0
+            # the dashpot and friction forces are added to, as force_torque
+            s.energy[:, DASHPOT_FORCE:DASHPOT_FORCE + 3] = 0.0
+            s.energy[:, FRICTION_FORCE:FRICTION_FORCE + 3] = 0.0
             run_verlet(threads, left, self.dt, damping, half_skin_sq, s.x, s.v, s.omega,
                        s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build,
                        c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
                        self.pair_constants(), *law, c.row_start, strips, wrap_start,
                        EMPTY_REC, self._sync, np.zeros(3, np.int64),
                        self._buffer("strip_d2", (len(strips),)), result, chunk, done, tol,
-                       quick)
+                       quick, s.energy)
             step = int(result[0])
             self.force_evaluations += step
             s.step += step
@@ -304,12 +308,25 @@ class Simulation:
         c = s.contacts
         dtheta = np.zeros(s.n) if dtheta is None else np.asarray(dtheta, dtype=np.float64)
         du = np.ascontiguousarray(du, dtype=np.float64)
+        before = measure.elastic_energy(self)
         load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, dtheta, s.radius)
         s.x += du
         if self._past_half_skin(s.x):
             self.rebuild()
+        # the work of the move: the energy it stores in the springs, before the truncations
+        # of the evaluation below dissipate some of it (`State.energy`)
+        s.imposed_work += measure.elastic_energy(self) - before
         self._evaluate(MODE_SETUP, EMPTY_REC, s.force_torque)
-        post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall)
+        post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall, s.energy)
+
+    def translate(self, du: np.ndarray) -> None:
+        """Move every particle by ``du`` (N, 2) without touching the springs or the forces
+        (LAMMPS ``fix deform ... remap x``); its work, the change of the elastic energy, is
+        booked as `displace`'s."""
+        s = self.state
+        before = measure.elastic_energy(self)
+        s.x += du
+        s.imposed_work += measure.elastic_energy(self) - before
 
     def pair_constants(self) -> np.ndarray:
         """Effective mass, effective radius and contact distance of each listed pair
@@ -344,7 +361,7 @@ class Simulation:
         self.single_evaluations += 1
         pair_forces(c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
                     self.pair_constants(), s.x, s.v, s.omega, s.radius, *self.law.kernel_args(),
-                    self.dt, mode, rec, out, c.row_start)
+                    self.dt, mode, rec, out, c.row_start, s.energy)
 
     def _past_half_skin(self, x: np.ndarray) -> bool:
         """Whether some particle at ``x`` has drifted from where the neighbor list was built by

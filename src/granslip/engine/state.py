@@ -28,6 +28,15 @@ SLIPPED_BEFORE = np.uint8(32)  # slipped in the step before the current one
 DISK_INERTIA = 0.5  # I = m r^2 / 2, a disk (LAMMPS `fix nve/sphere disc`)
 SPHERE_INERTIA = 0.4  # I = 2/5 m r^2, LAMMPS' default even in 2D
 
+# Columns of `State.energy`, per particle: the energy dissipated since the last reset by
+# the contact dashpots, by the post-force damping and by sliding contacts (Coulomb-truncated)
+# of the particle; then the dissipative forces and torques (fx, fy, tau) of the last
+# evaluation: the dashpots', the post-force damping's and the truncated contacts'. The kicks
+# that apply those forces book their work (`granslip.engine.integrate`).
+DASHPOTS, DAMPING, TRUNCATIONS = 0, 1, 2
+DASHPOT_FORCE, DAMPING_FORCE, FRICTION_FORCE = 3, 6, 9
+ENERGY_COLUMNS = 12
+
 
 @dataclass
 class Box:
@@ -95,7 +104,7 @@ class State:
     """
 
     ARRAYS = ("x", "v", "omega", "force_torque", "radius", "mass", "moment", "wall", "tag",
-              "ptype", "image", "x_build")
+              "ptype", "image", "x_build", "energy")
 
     def __init__(self, x, radius, box: Box, *, v=None, omega=None, mass=None, moment=None,
                  inertia: float = DISK_INERTIA, wall=None, tag=None, ptype=None):
@@ -124,6 +133,10 @@ class State:
         self.force_torque = np.zeros((n, 3))  # fx, fy, torque_z of the last evaluation
         self.image = np.zeros((n, 2), np.int32)
         self.x_build = self.x.copy()
+        # the energy bookkeeping (`DASHPOTS` ... columns), and the work of the imposed moves
+        # (`Simulation.displace`, `Simulation.translate`) since the last reset
+        self.energy = np.zeros((n, ENERGY_COLUMNS))
+        self.imposed_work = 0.0
         self.contacts = ContactHistory()
         self.step = 0
         self.time = 0.0
@@ -154,7 +167,8 @@ class State:
 
     # -- slip bookkeeping ---------------------------------------------------------------------
     def reset_slip_marks(self, mobilized_pairs: np.ndarray | None = None) -> None:
-        """Start a new slip count (at the start of a quasistatic step). ``mobilized_pairs``
+        """Start a new slip count and energy tally (at the start of a quasistatic step).
+        ``mobilized_pairs``
         (indices into the pair list) are the contacts mobilized in the equilibrium the step
         starts from: a slip of one of them is not a new slip (`slip_counts`)."""
         c = self.contacts
@@ -167,6 +181,8 @@ class State:
         c.onsets[:] = 0
         c.slip[:] = 0.0
         c.work[:] = 0.0
+        self.energy[:, :DASHPOT_FORCE] = 0.0  # the forces of the last evaluation stay
+        self.imposed_work = 0.0
         self.lost = LostPairs()
         self.lost_onsets = 0
 
@@ -211,7 +227,7 @@ class State:
                    lost_slip=self.lost.slip, lost_work=self.lost.work,
                    lost_mobilized=self.lost.mobilized, lost_before=self.lost.before,
                    counters=np.array([self.step, self.lost_onsets], dtype=np.int64),
-                   time=np.array([self.time]))
+                   time=np.array([self.time]), imposed_work=np.array([self.imposed_work]))
         return out
 
     @classmethod
@@ -220,7 +236,11 @@ class State:
         s = cls.__new__(cls)
         s.box = box
         for name in cls.ARRAYS:
+            if name == "energy" and name not in a:  # a checkpoint of granslip <= 0.2
+                s.energy = np.zeros((len(a["x"]), ENERGY_COLUMNS))
+                continue
             setattr(s, name, np.array(a[name]))
+        s.imposed_work = float(a["imposed_work"][0]) if "imposed_work" in a else 0.0
         npair = len(a["c_i"])
         s.contacts = ContactHistory(np.array(a["c_i"]), np.array(a["c_j"]),
                                     np.array(a["c_shift"]), np.array(a["c_shear"]),

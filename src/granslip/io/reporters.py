@@ -17,7 +17,7 @@ from pathlib import Path
 from granslip.engine import measure
 from granslip.io import lammps
 from granslip.io.rundir import RunDir, Table
-from granslip.protocol.record import CLUSTER_COLUMNS, COLUMNS, StepRecord
+from granslip.protocol.record import AVALANCHE_COLUMNS, CLUSTER_COLUMNS, COLUMNS, StepRecord
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,7 @@ class StepReport:
     leg_index: int
     p_target: float
     evaluations_per_s: float
+    avalanche: dict | None = None  # `protocol.avalanche.avalanche_record` of a jump
 
 
 class Reporter:
@@ -71,6 +72,23 @@ class ClusterTable(Reporter):
                  "y": c.centre[:, 1]},
                 shared={"seed": r.seed, "cycle": r.cycle, "direction": r.direction,
                         "step": r.step, "pressure": r.pressure})
+
+    def flush(self) -> None:
+        self.table.flush()
+
+
+class AvalancheTable(Reporter):
+    """``avalanches.csv``: one row per avalanche (`granslip.protocol.avalanche`)."""
+
+    def __init__(self, path: Path):
+        self.table = Table(path, AVALANCHE_COLUMNS)
+
+    def report(self, step: StepReport) -> None:
+        if step.avalanche is not None:
+            r = step.record
+            self.table.append({"seed": r.seed, "cycle": r.cycle, "step": r.step,
+                               "pressure": r.pressure, "strain": r.strain,
+                               "strain_step": r.strain_step, **step.avalanche})
 
     def flush(self) -> None:
         self.table.flush()

@@ -22,6 +22,7 @@ from granslip.engine.simulation import Simulation
 from granslip.engine.state import DISK_INERTIA, SPHERE_INERTIA, State
 from granslip.io import lammps
 from granslip.io.reporters import (
+    AvalancheTable,
     ClusterTable,
     MissLog,
     Progress,
@@ -32,6 +33,7 @@ from granslip.io.reporters import (
     fmt_time,
 )
 from granslip.io.rundir import RunDir, load_checkpoint, save_checkpoint
+from granslip.protocol.avalanche import avalanche_record
 from granslip.protocol.packing import Walls, walled_packing
 from granslip.protocol.quasistatic import (
     Relaxer,
@@ -49,7 +51,9 @@ MEASURED = ("phi", "pressure", "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "
             "contacts", "mean_overlap", "overlap_change", "mobilized", "slips_contacts",
             "slips_onsets", "slips_new", "slips_moved", "slips_repeated", "slipped_fraction",
             "slip_distance", "friction_work", "top_wall_force", "sliding_end",
-            "started_sliding", "stopped_sliding")
+            "started_sliding", "stopped_sliding", "elastic_energy", "elastic_tangential",
+            "work_imposed", "energy_truncated", "energy_damped", "energy_dashpots",
+            "energy_residual")
 
 
 def _make_sim(cfg, state) -> Simulation:
@@ -83,8 +87,9 @@ class SeedRun:
         self.sdir = self.rd.seed_dir(seed)
         self.steps = StepTable(self.sdir / "steps.csv")
         self.clusters = ClusterTable(self.sdir / "clusters.csv")
+        self.avalanches = AvalancheTable(self.sdir / "avalanches.csv")
         self.table, self.ctable = self.steps.table, self.clusters.table
-        self.reporters: list[Reporter] = [self.steps, self.clusters,
+        self.reporters: list[Reporter] = [self.steps, self.clusters, self.avalanches,
                                           Snapshots(self.sdir / "snapshots"), MissLog(self.rd)]
         if progress is not None:
             self.reporters.append(progress)
@@ -102,18 +107,22 @@ class SeedRun:
             cur.setdefault("jammed", cur["p_last"] >= pc.p_floor * (pc.p_max or 0))  # 0.1
             cur.setdefault("history", None)
             cur.setdefault("p_snapshot", None)
+            cur.setdefault("avalanche_rows", 0)  # 0.2
             self.table.truncate(cur["rows"])
             self.ctable.truncate(cur["cluster_rows"])
+            self.avalanches.table.truncate(cur["avalanche_rows"])
             self.rd.log(f"seed {self.seed}: resumed at cycle {cur['cycle']} "
                         f"{cur['direction']} step {cur['step']} ({cur['rows']} rows)")
         else:
             self.table.truncate(0)
             self.ctable.truncate(0)
+            self.avalanches.table.truncate(0)
             self.state, self.walls = _prepare(cfg, self.seed)
             self.sim = _make_sim(cfg, self.state)
             self.sim.setup()
             cur = {"cycle": 0, "direction": "compress", "step": 0, "rows": 0,
-                   "cluster_rows": 0, "h0": self.walls.height, "p_turn": None, "p_last": 0.0,
+                   "cluster_rows": 0, "avalanche_rows": 0, "h0": self.walls.height,
+                   "p_turn": None, "p_last": 0.0,
                    "jammed": False, "force_evaluations": 0, "history": None,
                    "p_snapshot": None}
             lammps.write_data(self.sdir / "initial.data", self.state,
@@ -139,6 +148,7 @@ class SeedRun:
         cur["history"] = self.history.to_json() if self.history is not None else None
         cur["rows"] = self.table.rows()
         cur["cluster_rows"] = self.ctable.rows()
+        cur["avalanche_rows"] = self.avalanches.table.rows()
         cur["force_evaluations"] = self.sim.force_evaluations
         arrays = self.state.to_arrays()
         arrays["walls"] = self.walls.to_array()
@@ -276,7 +286,7 @@ class SeedRun:
             self._t_step = time.perf_counter()
             self._evals0 = self.sim.force_evaluations
             self._dyn0 = self.sim.dynamics_seconds
-        self._start = start_step(self.sim, self.cfg)
+        self._start = start_step(self.sim, self.cfg, self.walls)
         return self.stepper.advance(strain, p_unjam, max_time)
 
     def _measure(self) -> dict:
@@ -312,10 +322,14 @@ class SeedRun:
             wall_time=wall, dynamics_time=self.sim.dynamics_seconds - self._dyn0)
         p_target = (cfg.protocol.p_max or math.inf) if direction == "compress" else \
             cur["p_turn"]
+        avalanche = None
+        if direction == "decompress" and meas["jump"]:
+            avalanche = avalanche_record(self.sim, self.walls, self._start, meas, cfg,
+                                         cur["p_last"])
         report = StepReport(
             record, clusters, self.sim, d.sentence(), res.steps,
             self.leg_offset + 2 * cycle + (direction == "decompress"), p_target,
-            (self.sim.force_evaluations - self._evals0) / max(wall, 1e-9))
+            (self.sim.force_evaluations - self._evals0) / max(wall, 1e-9), avalanche)
         for r in self.reporters:
             r.report(report)
         cur["p_last"] = meas["pressure"]
@@ -453,7 +467,8 @@ def _run(cfg, rd: RunDir, resume: bool, stream, workers: int | None) -> Path:
         paths = run_tasks("granslip.protocol.experiment:_seed_worker",
                           [(data, seed, str(run_dir), show) for seed in cfg.seeds], workers)
     joined = join_tables(paths, rd.path / "steps.csv")
-    join_tables([Path(p).with_name("clusters.csv") for p in paths], rd.path / "clusters.csv")
+    for name in ("clusters.csv", "avalanches.csv"):
+        join_tables([Path(p).with_name(name) for p in paths], rd.path / name)
     progress.message(f"done in {fmt_time(time.perf_counter() - t_start)} "
                      f"({workers} worker(s)): {joined}")
     return joined

@@ -23,6 +23,7 @@ from granslip.engine import measure
 from granslip.engine.fire import Fire, adaptive_timestep
 from granslip.engine.integrate import NO_DAMPING
 from granslip.engine.simulation import Simulation
+from granslip.engine.state import DAMPING, DASHPOTS, TRUNCATIONS
 from granslip.protocol.packing import TOP, Walls
 from granslip.protocol.record import TIMING_COLUMNS
 
@@ -139,10 +140,19 @@ def _overlaps_now(sorted_keys, order, tag, x, radius, pi, pj, shift):
 @dataclass(frozen=True)
 class StepStart:
     """The load-bearing contacts of the equilibrium a step starts from (by pair key) and their
-    overlaps: what the step's overlap change is measured on."""
+    overlaps, what the step's overlap change is measured on; its elastic and kinetic
+    energy, the start of the step's energy balance; and what an avalanche is measured
+    against (`protocol.avalanche`): the particles' tags and unwrapped positions in tag order,
+    the walls' gap (bottom y, height) and the keys of the touching contacts."""
 
     keys: np.ndarray
     overlap: np.ndarray
+    elastic: float = 0.0
+    kinetic: float = 0.0
+    tags: np.ndarray | None = None
+    x: np.ndarray | None = None
+    gap: tuple[float, float] | None = None
+    contact_keys: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         order = np.argsort(self.keys, kind="stable")
@@ -190,7 +200,30 @@ def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None 
         "top_wall_force": pk.wall_force_y,
         "sliding_end": pk.at_cap, "started_sliding": pk.started,
         "stopped_sliding": pk.stopped,
+        **energy_balance(sim, start),
     }
+
+
+def energy_balance(sim: Simulation, start: StepStart | None) -> dict:
+    """The step's energy bookkeeping (`State.energy`): the elastic energy at its end (and of
+    it the tangential springs'), the work of its imposed moves, the spring energy its
+    Coulomb truncations removed, the energy damped (of it by the contact dashpots), and the
+    balance's residual, imposed work - d(elastic) - d(kinetic) - truncated - damped."""
+    st = sim.state
+    normal, tangential = measure.elastic_energies(sim)
+    elastic = normal + tangential
+    kinetic = sum(measure.kinetic_energy(st))
+    dashpots = float(st.energy[:, DASHPOTS].sum())
+    damped = dashpots + float(st.energy[:, DAMPING].sum())
+    truncated = float(st.energy[:, TRUNCATIONS].sum())
+    residual = math.nan
+    if start is not None:
+        residual = (st.imposed_work - (elastic - start.elastic) - (kinetic - start.kinetic)
+                    - truncated - damped)
+    return {"elastic_energy": elastic, "elastic_tangential": tangential,
+            "work_imposed": st.imposed_work, "energy_truncated": truncated,
+            "energy_damped": damped, "energy_dashpots": dashpots,
+            "energy_residual": residual}
 
 
 def affine_overlap_rate(sim: Simulation, cfg) -> float:
@@ -205,14 +238,21 @@ def affine_overlap_rate(sim: Simulation, cfg) -> float:
     return float(np.sum(branch[:, 1] ** 2 / r) / np.sum(con.overlap[bearing]))
 
 
-def start_step(sim: Simulation, cfg) -> StepStart:
+def start_step(sim: Simulation, cfg, walls: Walls | None = None) -> StepStart:
     """Reset the slip marks for a new step, remembering which contacts are mobilized in the
     equilibrium it starts from (so that `slips_new` counts only contacts the step brought to
-    the Coulomb limit), and return the step's start (`StepStart`)."""
+    the Coulomb limit), and return the step's start (`StepStart`; with ``walls``, what an
+    avalanche is measured against too)."""
     st = sim.state
     pk = measure.packing(sim, 1.0, cfg.slips.rattler_contacts, cfg.slips.mobilized_eps)
     st.reset_slip_marks(pk.pair[pk.mobilized_mask])
-    return StepStart(pk.keys[pk.load_bearing], pk.overlap[pk.load_bearing])
+    extra = {}
+    if walls is not None:
+        order = np.argsort(st.tag, kind="stable")
+        extra = {"tags": st.tag[order], "x": st.unwrapped()[order],
+                 "gap": (walls.y_bottom, walls.height), "contact_keys": pk.keys}
+    return StepStart(pk.keys[pk.load_bearing], pk.overlap[pk.load_bearing],
+                     measure.elastic_energy(sim), sum(measure.kinetic_energy(st)), **extra)
 
 
 class Relaxer:

@@ -96,6 +96,27 @@ class StepRecord:
     stopped_sliding: int = _column(
         "contacts at the limit when the step started that are no longer (below "
         "it, or opened)")
+    elastic_energy: float = _column(
+        "energy stored in the contact springs at the end of the step, normal and "
+        "tangential (force x length)")
+    elastic_tangential: float = _column(
+        "of it, in the tangential springs (Hertz: at the current stiffness, which has no "
+        "potential)")
+    work_imposed: float = _column(
+        "work of the step's imposed moves (the strain; the event stepper's moves): the "
+        "elastic energy each move stored before its truncations")
+    energy_truncated: float = _column(
+        "spring energy the Coulomb truncations of the step removed: what sliding "
+        "dissipated (friction_work is mu F_n times the slip, the same to first order)")
+    energy_damped: float = _column(
+        "energy the contact dashpots and the relaxation's damping (viscous, Cundall, or "
+        "FIRE's velocity mixing) dissipated in the step")
+    energy_dashpots: float = _column("of it, by the contact dashpots (gamman, gammat)")
+    energy_residual: float = _column(
+        "work_imposed - change of elastic_energy - change of kinetic energy - "
+        "energy_truncated - energy_damped: zero up to the integrator's O(dt^2) for Hooke "
+        "contacts; for Hertz also the work of the Mindlin stiffness changing under a "
+        "loaded spring")
 
     def as_row(self) -> dict:
         return asdict(self)
@@ -118,6 +139,34 @@ CLUSTER_DOCS = {
 }
 
 
+# avalanches.csv: one row per avalanche (a decompression step that jumped)
+AVALANCHE_COLUMNS = ("seed", "cycle", "step", "p_start", "pressure", "strain", "strain_step",
+                     "jump_size", "energy_released", "energy_truncated", "energy_damped",
+                     "started_sliding", "stopped_sliding", "opened", "closed", "grains",
+                     "rg", "largest_cluster", "max_nonaffine", "x", "y")
+AVALANCHE_DOCS = {
+    "seed": "the packing's seed", "cycle": "cycle", "step": "the decompression step",
+    "p_start": "P at the start of the step (the onset)",
+    "pressure": "P at its end", "strain": "compressive strain at its end",
+    "strain_step": "the strain the step applied (< 0)",
+    "jump_size": "the step's measured change over the policy's target (overlap change / eta,"
+                 " or pressure change / eta)",
+    "energy_released": "elastic energy lost beyond the work of the strain: work_imposed - "
+                       "change of elastic_energy",
+    "energy_truncated": "of it, dissipated by sliding contacts",
+    "energy_damped": "of it, removed by the dashpots and the relaxation's damping",
+    "started_sliding": "contacts at the Coulomb limit at the end that were not at the start",
+    "stopped_sliding": "contacts at the limit at the start that are no longer",
+    "opened": "contacts touching at the start and not at the end",
+    "closed": "contacts touching at the end and not at the start",
+    "grains": "free disks whose non-affine displacement exceeds slips.avalanche_length",
+    "rg": "radius of gyration of those disks (their start positions; length)",
+    "largest_cluster": "disks in the largest cluster of them connected by contacts",
+    "max_nonaffine": "the largest non-affine displacement of a free disk (length)",
+    "x": "centre of the moved disks, x", "y": "centre, y",
+}
+
+
 def columns_markdown() -> str:
     """The step-table and cluster-table reference of the documentation
     (``docs/reference/columns.md``)."""
@@ -130,4 +179,7 @@ def columns_markdown() -> str:
     out += ["", "## clusters.csv: one row per slip cluster of a decompression step", "",
             "| column | meaning |", "| --- | --- |"]
     out += [f"| `{c}` | {CLUSTER_DOCS[c]} |" for c in CLUSTER_COLUMNS]
+    out += ["", "## avalanches.csv: one row per avalanche (a decompression step that jumped)",
+            "", "| column | meaning |", "| --- | --- |"]
+    out += [f"| `{c}` | {AVALANCHE_DOCS[c]} |" for c in AVALANCHE_COLUMNS]
     return "\n".join(out) + "\n"

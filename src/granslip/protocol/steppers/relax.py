@@ -28,7 +28,7 @@ class RelaxStepper:
         if pc.affine_shear:
             self.sim.displace(du)
         else:
-            self.sim.state.x += du
+            self.sim.translate(du)
 
     def tolerances(self) -> tuple[Tolerances, float]:
         """The relaxation's tolerances for the state just strained, and the step's

@@ -1,0 +1,268 @@
+r"""Avalanches of the quasistatic path against the theory (`granslip.protocol.avalanche`).
+
+Per sweep point (``avalanches.csv`` and the step table), over its measured decompression
+legs, with 95 % bootstrap intervals over legs:
+
+* avalanches per leg, and their rate per unit ln P in bands of P/Pmax (their onsets);
+* the size distribution :math:`p(s) \propto s^{-\tau}` of the disks an avalanche moves
+  (maximum likelihood above ``s_min``), and the largest avalanche of a leg;
+* the theory's exponents: :math:`d_s` of the mass–extent relation
+  :math:`s \propto R_g^{d_s}`; :math:`\xi(P)`, the mean extent of the avalanches in a band,
+  :math:`\xi \propto P^{-\nu/\psi}` with :math:`\psi` of P(strain) per leg, hence
+  :math:`\nu`; the predicted :math:`x = \nu (d - d_s)/\psi` (d = 2) against the measured x of
+  :math:`N_{\rm aval}(P)`, the disks moved by avalanches from Pmax down to P per leg
+  (`schedules.SignedPowerLawFit`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from granslip.analysis import quasistatic as qs
+from granslip.analysis.schedules import SignedPowerLawFit
+from granslip.io.rundir import read_table
+
+BANDS = ((0.3, 1.0), (0.1, 0.3), (0.03, 0.1), (0.001, 0.03))  # of P/Pmax at the onset
+
+
+def size_exponent(sizes: np.ndarray, s_min: int = 2) -> float:
+    """tau of p(s) ~ s^-tau for integer sizes >= s_min (the discrete maximum likelihood in
+    its continuous approximation, Clauset et al. 2009); NaN with fewer than 5."""
+    s = np.asarray(sizes, float)
+    s = s[s >= s_min]
+    if len(s) < 5:
+        return float("nan")
+    return float(1.0 + len(s) / np.sum(np.log(s / (s_min - 0.5))))
+
+
+def _slope(x, y) -> float:
+    ok = (np.asarray(x) > 0) & (np.asarray(y) > 0)
+    if ok.sum() < 3 or np.ptp(np.log(np.asarray(x)[ok])) == 0:
+        return float("nan")
+    return float(np.polyfit(np.log(np.asarray(x)[ok]), np.log(np.asarray(y)[ok]), 1)[0])
+
+
+def _boot(legs, stat, samples=500, seed=0):
+    """(value, 95 % interval over legs resampled) of ``stat(list of legs)``."""
+    value = stat(legs)
+    if len(legs) < 2:
+        return value, None
+    rng = np.random.default_rng(seed)
+    vals = np.array([stat([legs[k] for k in rng.integers(0, len(legs), len(legs))])
+                     for _ in range(samples)])
+    vals = vals[np.isfinite(vals)]
+    if len(vals) < samples // 2:
+        return value, None
+    return value, [float(v) for v in np.percentile(vals, [2.5, 97.5])]
+
+
+class AvalancheStudy:
+    """The avalanches of a sweep's points (freud style: ``compute()``, then read ``rows``).
+
+    ``points`` are ``(name, run directory, analysis)`` triples (`report.Analysis`,
+    computed); a point without ``avalanches.csv`` is left out."""
+
+    def __init__(self, samples: int = 500, s_min: int = 2):
+        self.samples = samples
+        self.s_min = s_min
+
+    def _legs(self, run_dir, a) -> list[dict]:
+        table = read_table(run_dir / "avalanches.csv")
+        legs = []
+        for leg in a.legs:
+            sel = (table["seed"] == leg["seed"]) & (table["cycle"] == leg["cycle"]) \
+                if table else np.zeros(0, bool)
+            aval = {k: v[sel] for k, v in table.items()} if table else {}
+            legs.append({**leg, "aval": aval})
+        return legs
+
+    def compute(self, points) -> AvalancheStudy:
+        rows = []
+        for name, run_dir, a in points:
+            if not (run_dir / "avalanches.csv").exists():
+                continue
+            legs = self._legs(run_dir, a)
+            cfg = a.cfg
+            psi = np.nanmean([qs.pressure_exponent(leg) for leg in legs])
+            row = {"point": name, "law": cfg.contact.model, "N": cfg.system.n,
+                   "eta": cfg.protocol.step_fraction, "stepper": cfg.protocol.stepper,
+                   "legs": len(legs), "psi": float(psi)}
+            row["per_leg"] = _boot(legs, lambda ls: np.mean([_n(leg) for leg in ls]),
+                                   self.samples)
+            row["rate_per_ln_p"] = [
+                {"band": list(b), **dict(zip(("rate", "ci95"),
+                                             _boot(legs, _band_rate(b), self.samples)))}
+                for b in BANDS]
+            row["tau"] = _boot(legs, lambda ls: size_exponent(_cat(ls, "grains"),
+                                                              self.s_min), self.samples)
+            row["largest"] = float(max((_cat([leg], "grains").max(initial=0)
+                                        for leg in legs), default=0))
+            row["largest_per_leg"] = _boot(legs, lambda ls: np.mean(
+                [_cat([leg], "grains").max(initial=0) for leg in ls]), self.samples)
+            row["d_s"] = _boot(legs, _mass_extent, self.samples)
+            row["xi_slope"] = _boot(legs, _xi_slope, self.samples)
+            slope = row["xi_slope"][0]
+            nu = -psi * slope if np.isfinite(slope) else float("nan")
+            d_s = row["d_s"][0]
+            row["nu"] = nu
+            row["x_predicted"] = nu * (2.0 - d_s) / psi if np.isfinite(nu) else float("nan")
+            row["x_measured"] = _aval_exponent(legs, self.samples)
+            row["energy_released_total"] = float(np.sum(_cat(legs, "energy_released")))
+            row["cpu_seconds"] = float(sum(np.sum(t["wall_time"]) for t in a.tables))
+            row["_sizes"] = _cat(legs, "grains")
+            rows.append(row)
+        rows.sort(key=lambda r: (r["law"], r["N"], r["stepper"], -r["eta"]))
+        self.rows = rows
+        self.convergence = []
+        groups: dict = {}
+        for r in rows:
+            groups.setdefault((r["law"], r["N"], r["stepper"]), []).append(r)
+        for key, rs in groups.items():
+            if len(rs) >= 2:
+                a, b = rs[-2], rs[-1]
+                self.convergence.append({
+                    "group": list(key), "etas": [a["eta"], b["eta"]],
+                    "per_leg_separation": qs.separation(a["per_leg"], b["per_leg"]),
+                    "band_separations": [qs.separation((x["rate"], x["ci95"]),
+                                                       (y["rate"], y["ci95"]))
+                                         for x, y in zip(a["rate_per_ln_p"],
+                                                         b["rate_per_ln_p"])],
+                    "tau_separation": qs.separation(a["tau"], b["tau"])})
+        return self
+
+    def results(self) -> dict:
+        return {"rows": [{k: v for k, v in r.items() if not k.startswith("_")}
+                         for r in self.rows], "convergence": self.convergence}
+
+    def table(self) -> tuple[list[str], list[list[str]]]:
+        head = ["law, N", "η", "legs", "avalanches per leg"] + [
+            f"rate per ln P, P/Pmax in [{lo:g}, {hi:g}]" for lo, hi in BANDS] + [
+            "τ (disks moved)", "largest (disks)", "d_s", "ν", "ψ", "x predicted",
+            "x of N_aval", "CPU time"]
+        rows = []
+        for r in self.rows:
+            rows.append([f"{r['law']}, {r['N']}", f"{r['eta']:g}", str(r["legs"]),
+                         _ci(r["per_leg"], 3)]
+                        + [_ci((b["rate"], b["ci95"]), 2) for b in r["rate_per_ln_p"]]
+                        + [_ci(r["tau"], 3), f"{r['largest']:.0f}", _ci(r["d_s"], 3),
+                           _num(r["nu"]), _num(r["psi"]), _num(r["x_predicted"]),
+                           _ci(r["x_measured"], 2),
+                           f"{int(r['cpu_seconds'] // 60)}m{int(r['cpu_seconds'] % 60):02d}s"])
+        return head, rows
+
+    def table_markdown(self) -> str:
+        head, rows = self.table()
+        out = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+        out += ["| " + " | ".join(r) + " |" for r in rows]
+        if self.convergence:
+            out += ["", "| law, N, stepper | two smallest η | per leg apart | rate apart, "
+                    "by band | τ apart |", "| --- | --- | --- | --- | --- |"]
+            for c in self.convergence:
+                bands = ", ".join(_num(s) for s in c["band_separations"])
+                out.append(f"| {', '.join(map(str, c['group']))} | {c['etas'][0]:g}, "
+                           f"{c['etas'][1]:g} | {_num(c['per_leg_separation'])} | {bands} | "
+                           f"{_num(c['tau_separation'])} |")
+        return "\n".join(out) + "\n"
+
+    def draw(self, ax_rate, ax_size) -> None:
+        """The rate per unit ln P against P/Pmax, and the size distributions."""
+        for r in self.rows:
+            label = f"{r['law']}, N = {r['N']}, η = {r['eta']:g}"
+            mids = [np.sqrt(b["band"][0] * b["band"][1]) for b in r["rate_per_ln_p"]]
+            rate = [b["rate"] for b in r["rate_per_ln_p"]]
+            ax_rate.plot(mids, rate, "o-", ms=3, label=label)
+            sizes = r.get("_sizes")
+            if sizes is not None and len(sizes):
+                edges = np.unique(np.geomspace(1, max(sizes.max(), 2) + 1, 15).astype(int))
+                h, e = np.histogram(sizes, bins=edges)
+                ok = h > 0
+                ax_size.loglog(np.sqrt(e[1:] * e[:-1])[ok], (h / np.diff(e) / r["legs"])[ok],
+                               "o-", ms=3, label=label)
+        ax_rate.set_xscale("log")
+        ax_rate.set_xlabel("P / Pmax at the onset")
+        ax_rate.set_ylabel("avalanches per leg per unit ln P")
+        ax_size.set_xlabel("disks moved non-affinely")
+        ax_size.set_ylabel("avalanches per leg per unit size")
+        for ax in (ax_rate, ax_size):
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=6, frameon=False)
+
+
+def _n(leg) -> int:
+    return len(leg["aval"].get("step", []))
+
+
+def _cat(legs, key) -> np.ndarray:
+    parts = [leg["aval"][key] for leg in legs if leg["aval"] and key in leg["aval"]]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def _band_rate(band):
+    lo, hi = band
+
+    def stat(legs):
+        count = 0
+        for leg in legs:
+            if leg["aval"]:
+                u = leg["aval"]["p_start"] / leg["p_max"]
+                count += int(np.count_nonzero((u >= lo) & (u < hi)))
+        return count / (len(legs) * np.log(hi / lo))
+    return stat
+
+
+def _mass_extent(legs) -> float:
+    s, rg = _cat(legs, "grains"), _cat(legs, "rg")
+    keep = s >= 3
+    return _slope(rg[keep], s[keep])
+
+
+def _xi_slope(legs) -> float:
+    """d ln xi / d ln P: xi the mean extent of the avalanches of a band (at least 3 disks)."""
+    p, rg, s = [], [], []
+    for leg in legs:
+        if leg["aval"]:
+            p.append(leg["aval"]["p_start"] / leg["p_max"])
+            rg.append(leg["aval"]["rg"])
+            s.append(leg["aval"]["grains"])
+    if not p:
+        return float("nan")
+    p, rg, s = np.concatenate(p), np.concatenate(rg), np.concatenate(s)
+    mids, xi = [], []
+    for lo, hi in BANDS:
+        sel = (p >= lo) & (p < hi) & (s >= 3)
+        if sel.sum() >= 2:
+            mids.append(np.sqrt(lo * hi))
+            xi.append(rg[sel].mean())
+    return _slope(mids, xi) if len(mids) >= 3 else float("nan")
+
+
+def _aval_exponent(legs, samples) -> tuple[float, list | None]:
+    """x of N_aval(P)/legs = A [1 - (P/Pmax)^x]: the disks moved by avalanches, cumulated
+    from Pmax down (per leg on a grid of P/Pmax, averaged)."""
+    u = np.linspace(1e-3, 0.999, 200)
+    curves = []
+    for leg in legs:
+        if leg["aval"]:
+            uo = leg["aval"]["p_start"] / leg["p_max"]
+            w = leg["aval"]["grains"]
+            curves.append(np.array([w[uo >= x].sum() for x in u], float))
+        else:
+            curves.append(np.zeros_like(u))
+    per_leg = np.array(curves)
+    if not per_leg.any():
+        return float("nan"), None
+    fit = SignedPowerLawFit(bootstrap=min(samples, 200)).compute(u, per_leg.mean(axis=0), 1.0,
+                                                                 per_leg)
+    return fit.x, fit.x_ci95
+
+
+def _num(v) -> str:
+    return "n/a" if v is None or not np.isfinite(v) else f"{v:.3g}"
+
+
+def _ci(v, digits) -> str:
+    mean, ci = v
+    if mean is None or not np.isfinite(mean):
+        return "n/a"
+    text = f"{mean:.{digits}g}"
+    return text if ci is None else f"{text} [{ci[0]:.{digits}g}, {ci[1]:.{digits}g}]"

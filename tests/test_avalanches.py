@@ -1,0 +1,70 @@
+"""Avalanches of the quasistatic path: the non-affine displacement, the records of a run, and
+the size exponent's estimator."""
+
+import os
+
+import numpy as np
+import pytest
+from conftest import tiny
+
+from granslip.analysis.avalanches import size_exponent
+from granslip.io.rundir import read_table
+from granslip.protocol import experiment
+from granslip.protocol.avalanche import nonaffine_displacement
+from granslip.protocol.record import AVALANCHE_COLUMNS
+
+
+def test_affine_motion_has_no_nonaffine_part():
+    rng = np.random.default_rng(1)
+    x0 = rng.uniform(0, 10, (50, 2))
+    free = np.ones(50, bool)
+    free[:5] = False
+    gap0, gap1 = (0.0, 10.0), (0.2, 9.5)  # bottom wall up by 0.2, gap to 9.5
+    x1 = x0.copy()
+    x1[:, 1] = 0.2 + x0[:, 1] * 0.95
+    assert np.max(nonaffine_displacement(x0, x1, free, gap0, gap1)) < 1e-12
+    x1[7] += [0.03, -0.04]  # one disk moved on top of the affine map
+    d = nonaffine_displacement(x0, x1, free, gap0, gap1)
+    assert d[7] == pytest.approx(0.05) and np.max(np.delete(d, 7)) < 1e-12
+    x1[2] += [1.0, 0.0]  # a wall particle is not counted
+    assert nonaffine_displacement(x0, x1, free, gap0, gap1)[2] == 0.0
+
+
+def test_size_exponent_recovers_a_power_law():
+    rng = np.random.default_rng(3)
+    tau = 1.8
+    # integer sizes >= 2 from the continuous law rounded: p(s) ~ s^-tau
+    s = np.floor((1.5) * (1 - rng.random(20000)) ** (-1 / (tau - 1)) + 0.5)
+    assert size_exponent(s, 2) == pytest.approx(tau, abs=0.05)
+    assert np.isnan(size_exponent(np.array([2, 3]), 2))
+
+
+def test_avalanche_records_of_a_run(tmp_path):
+    """Relative steps with a narrow band mark jumps: each is a row of avalanches.csv whose
+    released energy (work of the strain less the elastic energy gained) is what sliding and
+    damping dissipated, for Hooke contacts."""
+    cfg = tiny(contact={"model": "hooke"},
+               protocol={"p_max": 2.0, "decompress_step": "overlap", "step_fraction": 0.01,
+                         "step_fraction_band": 0.02, "affine_shear": True})
+    with open(os.devnull, "w") as devnull:
+        experiment.run(cfg, tmp_path / "run", stream=devnull)
+    aval = read_table(tmp_path / "run" / "avalanches.csv")
+    steps = read_table(tmp_path / "run" / "steps.csv")
+    jumps = (steps["direction"] == "decompress") & (steps["jump"] == 1)
+    assert jumps.sum() > 0 and len(aval["step"]) == jumps.sum()
+    assert list(aval) == list(AVALANCHE_COLUMNS)
+    assert np.all(aval["jump_size"] > 1.02)  # beyond the band, by definition
+    # the released energy is a small difference of the strain's work and the elastic
+    # energy's change: known to the balance's residual, a few per cent of the smallest
+    row = {(s, c, k): n for n, (s, c, k) in enumerate(zip(steps["seed"], steps["cycle"],
+                                                          steps["step"]))
+           if steps["direction"][n] == "decompress"}
+    at = np.array([row[key] for key in zip(aval["seed"], aval["cycle"], aval["step"])])
+    settled = (steps["converged"][at] == 1) & (steps["converged"][at - 1] == 1)
+    assert settled.sum() >= 3
+    dissipated = aval["energy_truncated"] + aval["energy_damped"]
+    gap = (np.abs(aval["energy_released"] - dissipated) / dissipated)[settled]
+    assert np.max(gap) < 0.1 and np.median(gap) < 0.03  # measured 0.057, 0.015
+    assert np.all(aval["grains"] >= aval["largest_cluster"])
+    assert np.all((aval["opened"] >= 0) & (aval["closed"] >= 0))
+    assert np.all(aval["p_start"] >= aval["pressure"])
