@@ -16,6 +16,8 @@ nav:
   - Studies:
       - The paper's ensemble: studies/paper-ensemble.md
       - The quasistatic limit: studies/quasistatic-limit.md
+      - The step schedule and the exponent: studies/schedules.md
+      - Avalanches of the quasistatic path: studies/avalanches.md
       - Event-driven stepping: studies/event-stepping.md
   - How-to: howto.md
   - Extending: extending.md

@@ -50,10 +50,10 @@ def state_bytes(st) -> int:
     return total
 
 
-def granslip_rate(datafile, pair, steps, threads, adaptive=False):
+def granslip_rate(datafile, pair, steps, threads, adaptive=False, energy=False):
     st = lammps.read_data(datafile, disc=True)
     sim = Simulation(st, ContactLaw.from_lammps(pair), DT, skin=SKIN, viscous=VISCOUS,
-                     threads=threads, adaptive_threads=adaptive)
+                     threads=threads, adaptive_threads=adaptive, energy=energy)
     sim.run(50)  # compile (cached after the first call) and settle
     best = float("inf")
     for _ in range(REPEATS):
@@ -189,9 +189,10 @@ def main() -> None:
                 pair = PAIRS[model]
                 g1, bpp = granslip_rate(data, pair, steps, 1)
                 g2, _ = granslip_rate(data, pair, steps, 2)
+                ge, _ = granslip_rate(data, pair, steps, 1, energy=True)
                 l1 = best_lammps_rate(tmp, data, pair, steps, 1) if have_lammps else math.nan
                 l2 = best_lammps_rate(tmp, data, pair, steps, 2) if have_lammps else math.nan
-                rows.append((n, model, steps, g1, g2, l1, l2, bpp))
+                rows.append((n, model, steps, g1, g2, l1, l2, bpp, ge))
                 print_row(rows[-1], header=len(rows) == 1, flush=True)
 
 
@@ -199,10 +200,12 @@ def print_row(r, header=False, flush=False):
     if header:
         print(f"{'N':>6} {'law':>5} {'steps':>6} {'gs 1thr':>9} {'gs 2thr':>9} "
               f"{'lmp 1rk':>9} {'lmp 2rk':>9} {'1thr/1rk':>8} {'2thr/1rk':>8} "
-              f"{'2thr/2rk':>8} {'B/part':>7}   (particle-steps/s)")
-    n, model, steps, g1, g2, l1, l2, bpp = r
+              f"{'2thr/2rk':>8} {'B/part':>7} {'+energy':>8}   (particle-steps/s; +energy: "
+              "1 thread with the energy bookkeeping, over without)")
+    n, model, steps, g1, g2, l1, l2, bpp, ge = r
     print(f"{n:>6} {model:>5} {steps:>6} {g1:9.3g} {g2:9.3g} {l1:9.3g} {l2:9.3g} "
-          f"{g1 / l1:8.2f} {g2 / l1:8.2f} {g2 / l2:8.2f} {bpp:7.0f}", flush=flush)
+          f"{g1 / l1:8.2f} {g2 / l1:8.2f} {g2 / l2:8.2f} {bpp:7.0f} {ge / g1:8.2f}",
+          flush=flush)
 
 
 if __name__ == "__main__":

@@ -60,61 +60,71 @@ def test_momentum_conserved(packing):
 
 # -- the energy bookkeeping: dissipation booked in the kernel and the kicks ----------------------
 
-def energy_balance(st0, law, dt, t_total, damping=None):
-    """Run ``t_total`` of dynamics from a copy of ``st0``; return (residual of the balance
-    -d(elastic + kinetic) - dissipated, dissipated (dashpots, damping, sliding), slips)."""
-    from granslip.engine.integrate import Damping
-
-    st = st0.copy()
-    sim = Simulation(st, law, dt, skin=0.3, damping=damping or Damping())
+def strained_relaxation(law, dt, damping):
+    """The crystal at rest, kicked out of equilibrium by an imposed move (`displace`, which
+    books its work), relaxed back to rest by damped dynamics; returns (the balance's residual
+    imposed work - d(elastic + kinetic) - dissipated, dissipated (dashpots, damping,
+    sliding), slipped contacts)."""
+    nx, ny, d = 10, 10, 0.99
+    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny))
+    x = np.column_stack([(ix + 0.5 * (iy % 2)).ravel() * d,
+                         iy.ravel() * d * np.sqrt(3) / 2])
+    st = State(x, 0.5, Box([-0.25, -0.25], [nx * d - 0.25, ny * d * np.sqrt(3) / 2 - 0.25]))
+    sim = Simulation(st, law, dt, skin=0.3, damping=damping)
     sim.setup()
+    tc = np.pi * np.sqrt(0.5 / law.kn)
+    sim.run(int(round(20 * tc / dt)))  # the crystal settles
     st.reset_slip_marks()
 
     def total():
         return measure.elastic_energy(sim) + sum(measure.kinetic_energy(st))
 
     e0 = total()
-    sim.run(int(round(t_total / dt)))
+    sim.displace(np.random.default_rng(4).normal(0, 2e-3, (st.n, 2)))
+    sim.run(int(round(30 * tc / dt)))
+    assert sum(measure.kinetic_energy(st)) < 1e-9  # at rest again
     dissipated = st.energy[:, :3].sum(axis=0)
-    return -(total() - e0) - dissipated.sum(), dissipated, st.slip_counts()["contacts"]
+    return (st.imposed_work - (total() - e0) - dissipated.sum(), dissipated,
+            st.slip_counts()["contacts"])
 
 
-def test_energy_balance_of_damped_sticking_dynamics_is_second_order(packing):
-    """Dashpots, viscous and Cundall damping, all contacts stuck: each kick books its
-    dissipative forces' work at its mean velocity, so what is left is velocity Verlet's
-    O(dt^2) error of the springs' work."""
+def test_energy_balance_of_a_sticking_relaxation_is_second_order():
+    """Dashpots, viscous and Cundall damping, all contacts stuck, from rest to rest: what is
+    left is velocity Verlet's O(dt^2) error of the springs' work (the dashpots' power, taken
+    at the half-step velocities, errs by a boundary term that vanishes at rest)."""
     from granslip.engine.integrate import Damping
 
     law = ContactLaw("hooke", kn=1.0e3, kt=300.0, gamman=5.0, xmu=100.0)
     damping = Damping(viscous=0.5, cundall_linear=0.3)
     tc = np.pi * np.sqrt(0.5 / 1.0e3)
-    r1, dis1, slips = energy_balance(packing, law, tc / 50, 5 * tc, damping)
-    r2, dis2, _ = energy_balance(packing, law, tc / 100, 5 * tc, damping)
+    r1, dis1, slips = strained_relaxation(law, tc / 50, damping)
+    r2, _, _ = strained_relaxation(law, tc / 100, damping)
     assert slips == 0 and dis1[0] > 0 and dis1[1] > 0  # dashpots and damping both work
-    assert abs(r1) / dis1.sum() < 1e-4  # measured 2.7e-5
+    assert abs(r1) / dis1.sum() < 2e-3  # measured 1.2e-3
     assert 3.5 < r1 / r2 < 4.5  # measured 4.0
 
 
-def test_energy_balance_with_sliding_contacts_converges(packing):
-    """Fast disks at mu = 0.02 slide and stick in turn: the truncations' dissipation is the
-    work done on a sliding contact less what its spring stored, exact while it slides; each
-    stick-slip switch leaves an O(dt) share (LAMMPS' history update is first order there)."""
-    law = ContactLaw("hooke", kn=1.0e3, kt=300.0, gamman=5.0, xmu=0.02)
-    fast = packing.copy()
-    fast.v *= 100.0
-    fast.omega *= 100.0
+def test_energy_balance_with_sliding_contacts_converges():
+    """At mu = 0.05 the kicked crystal slides and sticks in turn as it relaxes: a sliding
+    contact's dissipation is the work done on it less what its spring stored, exact while it
+    slides; each stick-slip switch leaves an O(dt) share (LAMMPS' history update is first
+    order there)."""
+    from granslip.engine.integrate import Damping
+
+    law = ContactLaw("hooke", kn=1.0e3, kt=300.0, gamman=5.0, xmu=0.05)
+    damping = Damping(viscous=0.5, cundall_linear=0.3)
     tc = np.pi * np.sqrt(0.5 / 1.0e3)
-    r1, dis1, slips = energy_balance(fast, law, tc / 50, 5 * tc)
-    r2, _, _ = energy_balance(fast, law, tc / 100, 5 * tc)
-    assert slips > 100 and dis1[2] > 0.3 * dis1.sum()  # sliding dissipates a good share
-    assert abs(r1) / dis1.sum() < 1e-3  # measured 3.5e-4
-    assert 1.6 < r1 / r2 < 2.4  # measured 1.9: first order
+    r1, dis1, slips = strained_relaxation(law, tc / 50, damping)
+    r2, _, _ = strained_relaxation(law, tc / 100, damping)
+    assert slips > 100 and dis1[2] > 0.2 * dis1.sum()  # sliding dissipates a good share
+    assert abs(r1) / dis1.sum() < 5e-3  # measured 3.4e-3
+    assert 1.8 < r1 / r2 < 2.8  # measured 2.4
 
 
 def test_oblique_collision_books_the_kinetic_energy_lost():
     """Two spinning disks in an oblique collision slide, stick, and part: the kinetic energy
     they lose is what the dashpots and the sliding dissipated (a Hooke spring that opens
-    loaded gives its energy up too)."""
+    loaded gives its energy up too), to first order in dt (they meet and part moving)."""
     law = ContactLaw("hooke", kn=1.0e4, kt=2.0e3, gamman=20.0, xmu=0.3)
     x = np.array([[0.0, 0.0], [1.15, 0.35]])
     st0 = State(x, [0.5, 0.7], Box([-10, -10], [10, 10], (False, False)),
@@ -133,5 +143,5 @@ def test_oblique_collision_books_the_kinetic_energy_lost():
         dissipated = st.energy[:, :3].sum(axis=0)
         out.append((lost - dissipated.sum()) / lost)
         assert st.slip_counts()["contacts"] == 1 and dissipated[2] > 0  # it slid
-    assert abs(out[0]) < 5e-3  # measured 3.0e-3: the contact's entry and exit, O(dt)
-    assert 1.6 < out[0] / out[1] < 2.6  # measured 2.3
+    assert abs(out[0]) < 1.5e-2  # measured 8.7e-3
+    assert 1.6 < out[0] / out[1] < 2.6  # measured 2.2

@@ -23,7 +23,7 @@ def _cmd_md(args) -> int:
     gl, ga = args.cundall or (0.0, 0.0)
     damping = Damping(viscous=args.viscous, viscous_rotation=args.viscous_sphere,
                       cundall_linear=gl, cundall_angular=ga)
-    sim = Simulation(state, law, dt=args.timestep, skin=args.skin, damping=damping,
+    sim = Simulation(state, law, dt=args.timestep, skin=args.skin, damping=damping, energy=False,
                      threads=args.threads, wall_takes_free_mass=args.fix_freeze)
     sim.setup()
     dump = open(args.dump, "w") if args.dump else None

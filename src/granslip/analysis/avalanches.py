@@ -110,6 +110,7 @@ class AvalancheStudy:
             row["energy_released_total"] = float(np.sum(_cat(legs, "energy_released")))
             row["cpu_seconds"] = float(sum(np.sum(t["wall_time"]) for t in a.tables))
             row["_sizes"] = _cat(legs, "grains")
+            row["_legs"] = legs
             rows.append(row)
         rows.sort(key=lambda r: (r["law"], r["N"], r["stepper"], -r["eta"]))
         self.rows = rows
@@ -128,11 +129,21 @@ class AvalancheStudy:
                                          for x, y in zip(a["rate_per_ln_p"],
                                                          b["rate_per_ln_p"])],
                     "tau_separation": qs.separation(a["tau"], b["tau"])})
+        self.scaling = []
+        by_n: dict = {}
+        for r in rows:
+            by_n.setdefault((r["law"], r["eta"], r["stepper"]), []).append(r)
+        for key, rs in by_n.items():
+            if len({r["N"] for r in rs}) >= 2:
+                self.scaling.append({"group": list(key), "N": [r["N"] for r in rs],
+                                     "per_leg_slope": _n_slope(rs, _per_leg, self.samples),
+                                     "largest_slope": _n_slope(rs, _largest, self.samples)})
         return self
 
     def results(self) -> dict:
         return {"rows": [{k: v for k, v in r.items() if not k.startswith("_")}
-                         for r in self.rows], "convergence": self.convergence}
+                         for r in self.rows], "convergence": self.convergence,
+                "scaling_with_N": self.scaling}
 
     def table(self) -> tuple[list[str], list[list[str]]]:
         head = ["law, N", "η", "legs", "avalanches per leg"] + [
@@ -162,30 +173,66 @@ class AvalancheStudy:
                 out.append(f"| {', '.join(map(str, c['group']))} | {c['etas'][0]:g}, "
                            f"{c['etas'][1]:g} | {_num(c['per_leg_separation'])} | {bands} | "
                            f"{_num(c['tau_separation'])} |")
+        if self.scaling:
+            out += ["", "| law, η, stepper | N | avalanches per leg ~ N^a: a | largest per leg "
+                    "~ N^b: b |", "| --- | --- | --- | --- |"]
+            for c in self.scaling:
+                out.append(f"| {', '.join(map(str, c['group']))} | "
+                           f"{', '.join(map(str, c['N']))} | {_ci(c['per_leg_slope'], 2)} | "
+                           f"{_ci(c['largest_slope'], 2)} |")
         return "\n".join(out) + "\n"
 
     def draw(self, ax_rate, ax_size) -> None:
-        """The rate per unit ln P against P/Pmax, and the size distributions."""
+        """The rate per unit ln P against P/Pmax, and the sizes (avalanches per leg of at
+        least s disks against s)."""
         for r in self.rows:
             label = f"{r['law']}, N = {r['N']}, η = {r['eta']:g}"
             mids = [np.sqrt(b["band"][0] * b["band"][1]) for b in r["rate_per_ln_p"]]
             rate = [b["rate"] for b in r["rate_per_ln_p"]]
             ax_rate.plot(mids, rate, "o-", ms=3, label=label)
-            sizes = r.get("_sizes")
-            if sizes is not None and len(sizes):
-                edges = np.unique(np.geomspace(1, max(sizes.max(), 2) + 1, 15).astype(int))
-                h, e = np.histogram(sizes, bins=edges)
-                ok = h > 0
-                ax_size.loglog(np.sqrt(e[1:] * e[:-1])[ok], (h / np.diff(e) / r["legs"])[ok],
-                               "o-", ms=3, label=label)
+            sizes = np.sort(r.get("_sizes", np.zeros(0)))[::-1]
+            sizes = sizes[sizes > 0]
+            if len(sizes):  # a handful of events: their rank plot, not a binned density
+                ax_size.loglog(sizes, np.arange(1, len(sizes) + 1) / r["legs"], "o-", ms=3,
+                               drawstyle="steps-post", label=label)
         ax_rate.set_xscale("log")
         ax_rate.set_xlabel("P / Pmax at the onset")
         ax_rate.set_ylabel("avalanches per leg per unit ln P")
-        ax_size.set_xlabel("disks moved non-affinely")
-        ax_size.set_ylabel("avalanches per leg per unit size")
+        ax_size.set_xlabel("disks moved non-affinely, s")
+        ax_size.set_ylabel("avalanches per leg moving at least s")
         for ax in (ax_rate, ax_size):
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=6, frameon=False)
+
+
+def _per_leg(legs) -> float:
+    return float(np.mean([_n(leg) for leg in legs]))
+
+
+def _largest(legs) -> float:
+    return float(np.mean([_cat([leg], "grains").max(initial=0) for leg in legs]))
+
+
+def _n_slope(rows, stat, samples, seed=0):
+    """The slope of log(stat) against log N over points, and its 95 % interval resampling
+    each point's legs (NaN where a stat is 0)."""
+    n = np.array([r["N"] for r in rows], float)
+
+    def slope(values):
+        v = np.asarray(values, float)
+        return float(np.polyfit(np.log(n), np.log(v), 1)[0]) if np.all(v > 0) else np.nan
+
+    value = slope([stat(r["_legs"]) for r in rows])
+    rng = np.random.default_rng(seed)
+    boots = []
+    for _ in range(samples):
+        boots.append(slope([stat([r["_legs"][k] for k in rng.integers(0, len(r["_legs"]),
+                                                                     len(r["_legs"]))])
+                            for r in rows]))
+    boots = np.array([b for b in boots if np.isfinite(b)])
+    ci = [float(v) for v in np.percentile(boots, [2.5, 97.5])] if len(boots) > samples // 2 \
+        else None
+    return value, ci
 
 
 def _n(leg) -> int:

@@ -59,7 +59,7 @@ import numba as nb
 import numpy as np
 
 from granslip.engine.state import (
-    DASHPOT_FORCE,
+    DASHPOTS,
     FRICTION_FORCE,
     MOBILIZED0,
     SLIPPED,
@@ -183,14 +183,15 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
     CSR list: the pairs (i, j > i) of each i), adding forces and torques into ``out``
     (N, 3); i's own force is summed in registers over its row and written once.
 
-    The energy bookkeeping (``energy``, `state.ENERGY_COLUMNS` per particle), in committing
-    modes, added like ``out``: the dashpot part of each particle's force and torque
-    (`state.DASHPOT_FORCE`: normal dashpots, and the tangential ones of sticking contacts)
-    and the tangential force of its truncated contacts (`state.FRICTION_FORCE`: a sliding
-    contact's spring and dashpot act as one element capped at mu F_n), whose work the kicks
-    book; and per row i the change p kt (|t0|^2 - |t|^2) / 2 of its truncated springs'
-    energy since their last commit (`state.TRUNCATIONS`), so that a sliding contact's
-    dissipation is the work done on it less what its spring stored.
+    The energy bookkeeping (``energy``, `state.ENERGY_COLUMNS` per particle; an empty array
+    switches it off), in committing modes: per row i what its dashpots dissipate over a
+    timestep at this evaluation's velocities (`state.DASHPOTS`: the normal ones, and the
+    tangential ones of sticking contacts); the tangential force of each truncated contact,
+    added like ``out`` (`state.FRICTION_FORCE`: a sliding contact's spring and dashpot act
+    as one element capped at mu F_n), whose work the kicks book; and per row i the change
+    p kt (|t0|^2 - |t|^2) / 2 of its truncated springs' energy since their last commit
+    (`state.TRUNCATIONS`), so that a sliding contact's dissipation is the work done on it
+    less what its spring stored.
 
     ``pc`` holds the pairs' constants (`pair_constants`). ``rec`` (P, 3), if not empty,
     receives per pair the signed normal force ``c r`` and the tangential force vector.
@@ -200,6 +201,8 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
     record = rec.shape[0] > 0
     step = mode == MODE_STEP
     commit = mode != MODE_MEASURE
+    book = commit and energy.shape[0] > 0  # an empty ``energy``: no bookkeeping
+    dtstep = dt if step else 0.0
     hertz = law == HERTZ
     for i in range(r0, r1):
         xi0 = x[i, 0]
@@ -211,9 +214,7 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
         fxi = 0.0
         fyi = 0.0
         tori = 0.0
-        dxi = 0.0
-        dyi = 0.0
-        dti = 0.0
+        dashpots = 0.0
         gxi = 0.0
         gyi = 0.0
         gti = 0.0
@@ -230,7 +231,7 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
                 if commit and flags[p] & TOUCHING:
                     # a pair that opens loses its history (slip marks stay until reset), and
                     # a Hooke spring its energy (a Mindlin spring's stiffness is 0 by then)
-                    if not hertz:
+                    if book and not hertz:
                         truncations += 0.5 * kt * (shear[p, 0] * shear[p, 0]
                                                    + shear[p, 1] * shear[p, 1])
                     shear[p, 0] = 0.0
@@ -299,15 +300,13 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
                 else:
                     fs1 = 0.0
                     fs2 = 0.0
-            if commit:
-                # the dissipative forces, whose work the kicks book: the normal dashpot; the
-                # tangential dashpot of a sticking contact; the whole tangential force of a
-                # truncated one (sliding), whose spring energy change is booked here
-                nd = -damp * poly
-                if limit_damping and ccel == 0.0:  # the dashpot cancels the spring
-                    nd = -kn * (radsum - r) * rinv * poly
-                dx = delx * nd
-                dy = dely * nd
+            if book:
+                # the dashpots' power at this evaluation's velocities (the normal one; the
+                # tangential one of a sticking contact: with limit_damping a clipped normal
+                # force is left in the residual); a truncated (sliding) contact's whole
+                # tangential force, whose work the kicks book, and its spring's change
+                dashpots += poly * (damp * vnnr + (0.0 if truncated else meff * gammat * (
+                    vtr1 * vtr1 + vtr2 * vtr2)))
                 if truncated:
                     ftor = rinv * (delx * fs2 - dely * fs1)
                     gxi += fs1
@@ -315,16 +314,7 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
                     gti += ftor
                     _take_from(energy, FRICTION_FORCE, j, fs1, fs2, radj * ftor)
                     truncations += 0.5 * poly * kt * (spring0 - (s1 * s1 + s2 * s2))
-                    dtor = 0.0
-                else:
-                    tdamp = poly * meff * gammat
-                    dx -= tdamp * vtr1
-                    dy -= tdamp * vtr2
-                    dtor = rinv * (dely * tdamp * vtr1 - delx * tdamp * vtr2)
-                dxi += dx
-                dyi += dy
-                dti += dtor
-                _take_from(energy, DASHPOT_FORCE, j, dx, dy, radj * dtor)
+            if commit:
                 shear[p, 0] = s1
                 shear[p, 1] = s2
                 fl = flags[p]
@@ -350,10 +340,8 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
         out[i, 0] += fxi
         out[i, 1] += fyi
         out[i, 2] -= radi * tori
-        if commit:
-            energy[i, DASHPOT_FORCE] += dxi
-            energy[i, DASHPOT_FORCE + 1] += dyi
-            energy[i, DASHPOT_FORCE + 2] -= radi * dti
+        if book:
+            energy[i, DASHPOTS] += dtstep * dashpots
             energy[i, FRICTION_FORCE] += gxi
             energy[i, FRICTION_FORCE + 1] += gyi
             energy[i, FRICTION_FORCE + 2] -= radi * gti
@@ -366,8 +354,7 @@ def pair_forces(pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, ra
                 energy):
     """All pair forces into ``out`` (overwritten); see `pair_rows`."""
     out[:, :] = 0.0
-    if mode != MODE_MEASURE:
-        energy[:, DASHPOT_FORCE:DASHPOT_FORCE + 3] = 0.0
+    if mode != MODE_MEASURE and energy.shape[0] > 0:
         energy[:, FRICTION_FORCE:FRICTION_FORCE + 3] = 0.0
     n = row_start.shape[0] - 1
     pair_rows(0, n, 0, n, row_start, pj, shift, shear, flags, onsets, slip, work, pc, x, v,

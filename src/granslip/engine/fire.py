@@ -67,7 +67,8 @@ def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_dela
                     v[i, 0] = (1.0 - alpha) * v[i, 0] + scale * ft[i, 0]
                     v[i, 1] = (1.0 - alpha) * v[i, 1] + scale * ft[i, 1]
                     omega[i] = (1.0 - alpha) * omega[i] + scale * ft[i, 2] / (rbar * rbar)
-                    energy[i, DAMPING] += ke - _kinetic(i, v, omega, mass, moment)
+                    if energy.shape[0] > 0:
+                        energy[i, DAMPING] += ke - _kinetic(i, v, omega, mass, moment)
         state[NPOS] += 1
         if state[NPOS] > n_delay:
             state[DT] = min(state[DT] * f_inc, dt_max)
@@ -78,7 +79,8 @@ def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_dela
         state[ALPHA] = alpha0
         for i in range(v.shape[0]):
             if wall[i] < 0:
-                energy[i, DAMPING] += _kinetic(i, v, omega, mass, moment)
+                if energy.shape[0] > 0:
+                    energy[i, DAMPING] += _kinetic(i, v, omega, mass, moment)
                 v[i, 0] = 0.0
                 v[i, 1] = 0.0
                 omega[i] = 0.0
@@ -181,7 +183,7 @@ class Fire:
                 left, resume, self.state, params, half_skin_sq, rbar, s.x, s.v, s.omega,
                 s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.j,
                 c.shift, c.shear, c.flags, c.onsets, c.slip, c.work, sim.pair_constants(),
-                *sim.law.kernel_args(), c.row_start, EMPTY_REC, s.energy)
+                *sim.law.kernel_args(), c.row_start, EMPTY_REC, sim.energy_tally())
             sim.force_evaluations += done
             s.step += done
             s.time += elapsed

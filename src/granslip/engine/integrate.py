@@ -12,11 +12,14 @@ One timestep, in LAMMPS' order:
    ``fix viscous``, ``fix viscous/sphere`` and ``fix damping/cundall`` in that order applies it;
 5. second half kick.
 
-The energy bookkeeping (`State.energy`): the force evaluation leaves each particle's dashpot
-force and torque, the post-force damping its own, and every kick books their work with the
-kick's mean velocity and spin, :math:`-\mathbf F_d\cdot(\mathbf v_a + \mathbf v_b)/2\,
-\Delta t`: an exact share of the kick's change of kinetic energy, so what is left of the
-energy balance is the integrator's O(dt^2) error of the springs' work.
+The energy bookkeeping (`State.energy`): the force evaluation books what the dashpots
+dissipate and leaves each particle's friction force (truncated contacts), the post-force
+damping its own force, and every kick books their work with the kick's mean velocity and
+spin, :math:`-\mathbf F_d\cdot(\mathbf v_a + \mathbf v_b)/2\,\Delta t`, an exact share of
+the kick's change of kinetic energy. The dashpots' power is taken at the evaluation's
+(half-step) velocities instead, which saves the kernel a scattered store per pair: its
+first-order error sums to a boundary term in the kinetic energy, which vanishes for a
+relaxation from rest to rest (a quasistatic step).
 
 2D is enforced by construction: positions and velocities have two components, spins one.
 The whole loop of many steps runs compiled; it leaves Python only for a neighbor rebuild.
@@ -38,8 +41,6 @@ from granslip.engine.parallel import barrier, grab
 from granslip.engine.state import (
     DAMPING,
     DAMPING_FORCE,
-    DASHPOT_FORCE,
-    DASHPOTS,
     FRICTION_FORCE,
     TRUNCATIONS,
 )
@@ -101,14 +102,11 @@ def _drift(i, dt, x, v, x_build):
 
 @nb.njit(cache=True, inline="always")
 def _book(energy, i, vx0, vy0, w0, vx1, vy1, w1, span):
-    """Book the work of particle i's dashpot and damping forces (left in ``energy``) over a
+    """Book the work of particle i's damping and friction forces (left in ``energy``) over a
     kick of ``span`` that took its velocity and spin from (vx0, vy0, w0) to (vx1, vy1, w1)."""
     mx = 0.5 * (vx0 + vx1)
     my = 0.5 * (vy0 + vy1)
     mw = 0.5 * (w0 + w1)
-    energy[i, DASHPOTS] -= span * (energy[i, DASHPOT_FORCE] * mx
-                                   + energy[i, DASHPOT_FORCE + 1] * my
-                                   + energy[i, DASHPOT_FORCE + 2] * mw)
     energy[i, DAMPING] -= span * (energy[i, DAMPING_FORCE] * mx
                                   + energy[i, DAMPING_FORCE + 1] * my
                                   + energy[i, DAMPING_FORCE + 2] * mw)
@@ -119,9 +117,8 @@ def _book(energy, i, vx0, vy0, w0, vx1, vy1, w1, span):
 
 @nb.njit(cache=True, inline="always")
 def _clear_dissipative(energy, i):
-    """Clear particle i's dashpot and friction forces for the next evaluation to add into."""
+    """Clear particle i's friction force for the next evaluation to add into."""
     for k in range(3):
-        energy[i, DASHPOT_FORCE + k] = 0.0
         energy[i, FRICTION_FORCE + k] = 0.0
 
 
@@ -130,6 +127,7 @@ def initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build, energy):
     """Step 1; returns the largest squared displacement since the last neighbor build."""
     dtf = 0.5 * dt
     maxd2 = 0.0
+    book = energy.shape[0] > 0
     for i in range(x.shape[0]):
         if wall[i] < 0:
             vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
@@ -137,7 +135,8 @@ def initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build, energy):
             v[i, 0] += dtfm * ft[i, 0]
             v[i, 1] += dtfm * ft[i, 1]
             omega[i] += (dtf / moment[i]) * ft[i, 2]
-            _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
+            if book:
+                _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
         maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2
 
@@ -194,14 +193,17 @@ def post_force(damping, v, omega, ft, wall, energy):
     """Step 4 on the forces and torques in ``ft`` (see `Damping`)."""
     if damping[VISCOUS] == 0.0 and damping[VISCOUS_ROTATION] == 0.0 and \
             damping[CUNDALL_LINEAR] == 0.0 and damping[CUNDALL_ANGULAR] == 0.0:
-        energy[:, DAMPING_FORCE:DAMPING_FORCE + 3] = 0.0
+        if energy.shape[0] > 0:
+            energy[:, DAMPING_FORCE:DAMPING_FORCE + 3] = 0.0
         return
+    book = energy.shape[0] > 0
     for i in range(v.shape[0]):
         if wall[i] < 0:
             f0, f1, f2 = ft[i, 0], ft[i, 1], ft[i, 2]
             ft[i, 0], ft[i, 1], ft[i, 2] = damped(f0, f1, f2, v[i, 0], v[i, 1], omega[i],
                                                   damping)
-            _keep_damping_force(energy, i, ft[i, 0], ft[i, 1], ft[i, 2], f0, f1, f2)
+            if book:
+                _keep_damping_force(energy, i, ft[i, 0], ft[i, 1], ft[i, 2], f0, f1, f2)
 
 
 @nb.njit(cache=True)
@@ -209,6 +211,7 @@ def final_integrate(dt, damping, v, omega, ft, mass, moment, wall, energy):
     """Steps 4 and 5."""
     post_force(damping, v, omega, ft, wall, energy)
     dtf = 0.5 * dt
+    book = energy.shape[0] > 0
     for i in range(v.shape[0]):
         if wall[i] < 0:
             vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
@@ -216,7 +219,8 @@ def final_integrate(dt, damping, v, omega, ft, mass, moment, wall, energy):
             v[i, 0] += dtfm * ft[i, 0]
             v[i, 1] += dtfm * ft[i, 1]
             omega[i] += (dtf / moment[i]) * ft[i, 2]
-            _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
+            if book:
+                _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
 
 
 NO_DAMPING = np.zeros(4)
@@ -236,11 +240,13 @@ def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_buil
     the next evaluation to add into. Returns the largest squared displacement since the
     last neighbor build."""
     maxd2 = 0.0
+    book = energy.shape[0] > 0
     for i in range(a, b):
         if wall[i] < 0:
             fx, fy, t = damped(ft[i, 0], ft[i, 1], ft[i, 2], v[i, 0], v[i, 1], omega[i],
                                damping)
-            _keep_damping_force(energy, i, fx, fy, t, ft[i, 0], ft[i, 1], ft[i, 2])
+            if book:
+                _keep_damping_force(energy, i, fx, fy, t, ft[i, 0], ft[i, 1], ft[i, 2])
             vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
             m = dtfm[i]
             w = dtfi[i]
@@ -250,11 +256,13 @@ def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_buil
             v[i, 0] += m * fx  # ... and opening half kick of the next, both with the damped
             v[i, 1] += m * fy  # forces (as the unfused loop leaves them in ft)
             omega[i] += w * t
-            _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dt)
+            if book:
+                _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dt)
         ft[i, 0] = 0.0
         ft[i, 1] = 0.0
         ft[i, 2] = 0.0
-        _clear_dissipative(energy, i)
+        if book:
+            _clear_dissipative(energy, i)
         maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2
 
@@ -267,11 +275,13 @@ def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall
     result, in its arithmetic: ``quick[i]`` = (kinetic energy, |net contact force|^2,
     |net torque|), the contact force and torque recovered from the damped ones."""
     dtf = 0.5 * dt
+    book = energy.shape[0] > 0
     for i in range(a, b):
         if wall[i] >= 0:
             continue
         fx, fy, t = damped(ft[i, 0], ft[i, 1], ft[i, 2], v[i, 0], v[i, 1], omega[i], damping)
-        _keep_damping_force(energy, i, fx, fy, t, ft[i, 0], ft[i, 1], ft[i, 2])
+        if book:
+            _keep_damping_force(energy, i, fx, fy, t, ft[i, 0], ft[i, 1], ft[i, 2])
         ft[i, 0] = fx
         ft[i, 1] = fy
         ft[i, 2] = t
@@ -280,7 +290,8 @@ def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall
         v[i, 0] += m * fx
         v[i, 1] += m * fy
         omega[i] += dtfi[i] * t
-        _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
+        if book:
+            _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
         # `measure.step_residuals`, operation for operation
         quick[i, 0] = 0.5 * mass[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
         vx = v[i, 0] - dtf * fx / mass[i]
@@ -297,17 +308,20 @@ def opening_kick(a, b, dt, x, v, omega, ft, dtfm, dtfi, wall, x_build, energy):
     ``ft`` (as `initial_integrate`), which are then cleared; returns the largest squared
     displacement since the last neighbor build."""
     maxd2 = 0.0
+    book = energy.shape[0] > 0
     for i in range(a, b):
         if wall[i] < 0:
             vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
             v[i, 0] += dtfm[i] * ft[i, 0]
             v[i, 1] += dtfm[i] * ft[i, 1]
             omega[i] += dtfi[i] * ft[i, 2]
-            _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], 0.5 * dt)
+            if book:
+                _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], 0.5 * dt)
         ft[i, 0] = 0.0
         ft[i, 1] = 0.0
         ft[i, 2] = 0.0
-        _clear_dissipative(energy, i)
+        if book:
+            _clear_dissipative(energy, i)
         maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2
 

@@ -32,10 +32,11 @@ from granslip.engine.integrate import (
     post_force,
     run_verlet,
 )
-from granslip.engine.state import DASHPOT_FORCE, FRICTION_FORCE, State
+from granslip.engine.state import ENERGY_COLUMNS, FRICTION_FORCE, State
 
 _NO_TOL = np.zeros(6)
 _NO_QUICK = np.zeros((0, 3))
+_NO_ENERGY = np.zeros((0, ENERGY_COLUMNS))
 
 
 class ThreadChooser:
@@ -107,6 +108,10 @@ class Simulation:
         that has been faster lately, one thread or all (`ThreadChooser`): on a machine where
         another process holds a core, more threads are slower than one. ``adaptive_threads``
         False always uses ``threads`` (benchmarks).
+    energy : keep the energy bookkeeping (`State.energy`: what the dashpots, the damping and
+        the sliding contacts dissipate, and the work of `displace` and `translate`); it costs
+        the timestep loop 20-30 % (`benchmarks/engine.py`), so plain dynamics (``granslip md``)
+        go without.
     wall_takes_free_mass : the effective mass of a contact with a wall particle is the free
         particle's mass (LAMMPS' rule for a ``fix freeze`` group; the default, as walls are
         immovable); False uses both masses, as LAMMPS does for a group that is only left out
@@ -115,7 +120,8 @@ class Simulation:
 
     def __init__(self, state: State, law: ContactLaw, dt: float, *, skin: float = 0.3,
                  viscous: float = 0.0, damping: Damping | None = None, threads: int = 1,
-                 wall_takes_free_mass: bool = True, adaptive_threads: bool = True):
+                 wall_takes_free_mass: bool = True, adaptive_threads: bool = True,
+                 energy: bool = True):
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt: the timestep must be a positive number, got {dt}")
         if skin <= 0:
@@ -131,6 +137,7 @@ class Simulation:
         self.chooser = ThreadChooser(self.threads)
         self.adaptive_threads = bool(adaptive_threads)
         self.wall_takes_free_mass = bool(wall_takes_free_mass)
+        self.energy = bool(energy)
         self.force_evaluations = 0  # inside timesteps
         self.single_evaluations = 0  # outside them: setup, `displace`, read-only measurements
         self.dynamics_seconds = 0.0  # wall time inside the compiled timestep loops
@@ -161,7 +168,7 @@ class Simulation:
         self._evaluate(MODE_SETUP, EMPTY_REC, self.state.force_torque)
         s = self.state
         post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall,
-                   s.energy)  # LAMMPS' setup
+                   self.energy_tally())  # LAMMPS' setup
         self._ready = True
 
     def resume(self) -> None:
@@ -171,6 +178,11 @@ class Simulation:
         if len(s.contacts.row_start) != s.n + 1:
             raise ValueError("resume: the state has no neighbor list; call setup() instead")
         self._ready = True
+
+    def energy_tally(self) -> np.ndarray:
+        """The array the compiled loops book energy into: the state's, or an empty one
+        (which they skip) without the bookkeeping."""
+        return self.state.energy if self.energy else _NO_ENERGY
 
     def use_threads(self, threads: int | None = None) -> int:
         """Set numba's thread count for the kernels (default: ``threads``) and return it.
@@ -201,7 +213,7 @@ class Simulation:
         self._advance(int(nsteps), 0, None)
         s = self.state
         final_integrate(self.dt, self.damping.array(), s.v, s.omega, s.force_torque, s.mass,
-                        s.moment, s.wall, s.energy)
+                        s.moment, s.wall, self.energy_tally())
         s.time += nsteps * self.dt
 
     def run_checked(self, chunks: int, chunk: int, tol: np.ndarray) -> tuple[int, bool]:
@@ -235,23 +247,23 @@ class Simulation:
         done = 0
         t0 = time.perf_counter()
         if initial_integrate(self.dt, s.x, s.v, s.omega, s.force_torque, s.mass,
-                             s.moment, s.wall, s.x_build, s.energy) > half_skin_sq:
+                             s.moment, s.wall, s.x_build, self.energy_tally()) > half_skin_sq:
             self.rebuild()
         result = np.zeros(3, np.int64)
         while left > 0:
             c = s.contacts
             strips, wrap_start = self.strips()
             s.force_torque[:] = 0.0
-            # the dashpot and friction forces are added to, as force_torque
-            s.energy[:, DASHPOT_FORCE:DASHPOT_FORCE + 3] = 0.0
-            s.energy[:, FRICTION_FORCE:FRICTION_FORCE + 3] = 0.0
+            energy = self.energy_tally()
+            if len(energy):  # the friction forces are added to, as force_torque
+                energy[:, FRICTION_FORCE:FRICTION_FORCE + 3] = 0.0
             run_verlet(threads, left, self.dt, damping, half_skin_sq, s.x, s.v, s.omega,
                        s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build,
                        c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
                        self.pair_constants(), *law, c.row_start, strips, wrap_start,
                        EMPTY_REC, self._sync, np.zeros(3, np.int64),
                        self._buffer("strip_d2", (len(strips),)), result, chunk, done, tol,
-                       quick, s.energy)
+                       quick, energy)
             step = int(result[0])
             self.force_evaluations += step
             s.step += step
@@ -308,22 +320,27 @@ class Simulation:
         c = s.contacts
         dtheta = np.zeros(s.n) if dtheta is None else np.asarray(dtheta, dtype=np.float64)
         du = np.ascontiguousarray(du, dtype=np.float64)
-        before = measure.elastic_energy(self)
+        before = measure.elastic_energy(self) if self.energy else 0.0
         load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, dtheta, s.radius)
         s.x += du
         if self._past_half_skin(s.x):
             self.rebuild()
         # the work of the move: the energy it stores in the springs, before the truncations
         # of the evaluation below dissipate some of it (`State.energy`)
-        s.imposed_work += measure.elastic_energy(self) - before
+        if self.energy:
+            s.imposed_work += measure.elastic_energy(self) - before
         self._evaluate(MODE_SETUP, EMPTY_REC, s.force_torque)
-        post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall, s.energy)
+        post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall,
+                   self.energy_tally())
 
     def translate(self, du: np.ndarray) -> None:
         """Move every particle by ``du`` (N, 2) without touching the springs or the forces
         (LAMMPS ``fix deform ... remap x``); its work, the change of the elastic energy, is
         booked as `displace`'s."""
         s = self.state
+        if not self.energy:
+            s.x += du
+            return
         before = measure.elastic_energy(self)
         s.x += du
         s.imposed_work += measure.elastic_energy(self) - before
@@ -361,7 +378,7 @@ class Simulation:
         self.single_evaluations += 1
         pair_forces(c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
                     self.pair_constants(), s.x, s.v, s.omega, s.radius, *self.law.kernel_args(),
-                    self.dt, mode, rec, out, c.row_start, s.energy)
+                    self.dt, mode, rec, out, c.row_start, self.energy_tally())
 
     def _past_half_skin(self, x: np.ndarray) -> bool:
         """Whether some particle at ``x`` has drifted from where the neighbor list was built by

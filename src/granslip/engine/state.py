@@ -29,13 +29,13 @@ DISK_INERTIA = 0.5  # I = m r^2 / 2, a disk (LAMMPS `fix nve/sphere disc`)
 SPHERE_INERTIA = 0.4  # I = 2/5 m r^2, LAMMPS' default even in 2D
 
 # Columns of `State.energy`, per particle: the energy dissipated since the last reset by
-# the contact dashpots, by the post-force damping and by sliding contacts (Coulomb-truncated)
-# of the particle; then the dissipative forces and torques (fx, fy, tau) of the last
-# evaluation: the dashpots', the post-force damping's and the truncated contacts'. The kicks
-# that apply those forces book their work (`granslip.engine.integrate`).
+# the contact dashpots, by the post-force damping and by sliding (Coulomb-truncated)
+# contacts of the particle; then the force and torque (fx, fy, tau) of the last evaluation's
+# post-force damping and of its truncated contacts, whose work the kicks that apply them
+# book (`granslip.engine.integrate`).
 DASHPOTS, DAMPING, TRUNCATIONS = 0, 1, 2
-DASHPOT_FORCE, DAMPING_FORCE, FRICTION_FORCE = 3, 6, 9
-ENERGY_COLUMNS = 12
+DAMPING_FORCE, FRICTION_FORCE = 3, 6
+ENERGY_COLUMNS = 9
 
 
 @dataclass
@@ -181,7 +181,7 @@ class State:
         c.onsets[:] = 0
         c.slip[:] = 0.0
         c.work[:] = 0.0
-        self.energy[:, :DASHPOT_FORCE] = 0.0  # the forces of the last evaluation stay
+        self.energy[:, :DAMPING_FORCE] = 0.0  # the forces of the last evaluation stay
         self.imposed_work = 0.0
         self.lost = LostPairs()
         self.lost_onsets = 0

@@ -38,7 +38,7 @@ def relax_overlaps(state: State, max_overlap: float = 0.01, max_steps: int = 200
     state.mass[:] = 1.0
     state.moment[:] = 0.5 * state.radius**2
     law = ContactLaw("hooke", kn=1.0, kt=0.0, gamman=1.0, xmu=0.0, dampflag=0)
-    sim = Simulation(state, law, dt=0.1, viscous=0.5, skin=0.4, threads=threads)
+    sim = Simulation(state, law, dt=0.1, viscous=0.5, skin=0.4, threads=threads, energy=False)
     steps = 0
     try:
         while steps < max_steps:
