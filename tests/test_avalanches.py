@@ -64,7 +64,7 @@ def test_avalanche_records_of_a_run(tmp_path):
     assert settled.sum() >= 3
     dissipated = aval["energy_truncated"] + aval["energy_damped"]
     gap = (np.abs(aval["energy_released"] - dissipated) / dissipated)[settled]
-    assert np.max(gap) < 0.1 and np.median(gap) < 0.03  # measured 0.057, 0.015
+    assert np.max(gap) < 0.1 and np.median(gap) < 0.03  # measured 0.057, 0.0026
     assert np.all(aval["grains"] >= aval["largest_cluster"])
     assert np.all((aval["opened"] >= 0) & (aval["closed"] >= 0))
     assert np.all(aval["p_start"] >= aval["pressure"])

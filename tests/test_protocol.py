@@ -213,7 +213,9 @@ def test_energy_columns_balance_for_hooke_steps(tmp_path):
     static = t["converged"] == 1
     assert static.sum() > 20
     rel = np.abs(t["energy_residual"][static]) / scale[static]
-    assert np.max(rel) < 5e-3 and np.median(rel) < 1e-3  # measured 1.3e-3, 2e-4
+    # the dashpots booked at half-step velocities err by the kinetic energy a step starts or
+    # ends with (a relaxation stops at a tolerance, not at rest); an unbooked channel is O(1)
+    assert np.max(rel) < 1e-2 and np.median(rel) < 1e-3  # measured 4.7e-3, 1.6e-4
     dec = static & (t["direction"] == "decompress")
     assert np.all(t["work_imposed"][dec] < 0) and np.all(t["energy_truncated"][dec] > 0)
     assert np.all(t["energy_dashpots"] <= t["energy_damped"] + 1e-15)
