@@ -183,15 +183,15 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
     CSR list: the pairs (i, j > i) of each i), adding forces and torques into ``out``
     (N, 3); i's own force is summed in registers over its row and written once.
 
-    The energy bookkeeping (``energy``, `state.ENERGY_COLUMNS` per particle; an empty array
-    switches it off), in committing modes: per row i what its dashpots dissipate over a
-    timestep at this evaluation's velocities (`state.DASHPOTS`: the normal ones, and the
-    tangential ones of sticking contacts); the tangential force of each truncated contact,
-    added like ``out`` (`state.FRICTION_FORCE`: a sliding contact's spring and dashpot act
-    as one element capped at mu F_n), whose work the kicks book; and per row i the change
-    p kt (|t0|^2 - |t|^2) / 2 of its truncated springs' energy since their last commit
-    (`state.TRUNCATIONS`), so that a sliding contact's dissipation is the work done on it
-    less what its spring stored.
+    The energy bookkeeping (``energy``, `state.ENERGY_COLUMNS` per particle; None switches
+    it off and numba compiles the loop without it), in committing modes: per row i what its
+    dashpots dissipate over a timestep at this evaluation's velocities (`state.DASHPOTS`: the
+    normal ones, and the tangential ones of sticking contacts); the tangential force of each
+    truncated contact, added like ``out`` (`state.FRICTION_FORCE`: a sliding contact's
+    spring and dashpot act as one element capped at mu F_n), whose work the kicks book; and
+    per row i the change p kt (|t0|^2 - |t|^2) / 2 of its truncated springs' energy since
+    their last commit (`state.TRUNCATIONS`), so that a sliding contact's dissipation is the
+    work done on it less what its spring stored.
 
     ``pc`` holds the pairs' constants (`pair_constants`). ``rec`` (P, 3), if not empty,
     receives per pair the signed normal force ``c r`` and the tangential force vector.
@@ -201,7 +201,6 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
     record = rec.shape[0] > 0
     step = mode == MODE_STEP
     commit = mode != MODE_MEASURE
-    book = commit and energy.shape[0] > 0  # an empty ``energy``: no bookkeeping
     dtstep = dt if step else 0.0
     hertz = law == HERTZ
     for i in range(r0, r1):
@@ -231,7 +230,7 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
                 if commit and flags[p] & TOUCHING:
                     # a pair that opens loses its history (slip marks stay until reset), and
                     # a Hooke spring its energy (a Mindlin spring's stiffness is 0 by then)
-                    if book and not hertz:
+                    if energy is not None and not hertz:
                         truncations += 0.5 * kt * (shear[p, 0] * shear[p, 0]
                                                    + shear[p, 1] * shear[p, 1])
                     shear[p, 0] = 0.0
@@ -300,7 +299,7 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
                 else:
                     fs1 = 0.0
                     fs2 = 0.0
-            if book:
+            if energy is not None and commit:
                 # the dashpots' power at this evaluation's velocities (the normal one; the
                 # tangential one of a sticking contact: with limit_damping a clipped normal
                 # force is left in the residual); a truncated (sliding) contact's whole
@@ -340,7 +339,7 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
         out[i, 0] += fxi
         out[i, 1] += fyi
         out[i, 2] -= radi * tori
-        if book:
+        if energy is not None and commit:
             energy[i, DASHPOTS] += dtstep * dashpots
             energy[i, FRICTION_FORCE] += gxi
             energy[i, FRICTION_FORCE + 1] += gyi
@@ -354,7 +353,7 @@ def pair_forces(pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, ra
                 energy):
     """All pair forces into ``out`` (overwritten); see `pair_rows`."""
     out[:, :] = 0.0
-    if mode != MODE_MEASURE and energy.shape[0] > 0:
+    if energy is not None and mode != MODE_MEASURE:
         energy[:, FRICTION_FORCE:FRICTION_FORCE + 3] = 0.0
     n = row_start.shape[0] - 1
     pair_rows(0, n, 0, n, row_start, pj, shift, shear, flags, onsets, slip, work, pc, x, v,

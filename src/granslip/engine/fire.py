@@ -67,7 +67,7 @@ def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_dela
                     v[i, 0] = (1.0 - alpha) * v[i, 0] + scale * ft[i, 0]
                     v[i, 1] = (1.0 - alpha) * v[i, 1] + scale * ft[i, 1]
                     omega[i] = (1.0 - alpha) * omega[i] + scale * ft[i, 2] / (rbar * rbar)
-                    if energy.shape[0] > 0:
+                    if energy is not None:
                         energy[i, DAMPING] += ke - _kinetic(i, v, omega, mass, moment)
         state[NPOS] += 1
         if state[NPOS] > n_delay:
@@ -79,7 +79,7 @@ def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_dela
         state[ALPHA] = alpha0
         for i in range(v.shape[0]):
             if wall[i] < 0:
-                if energy.shape[0] > 0:
+                if energy is not None:
                     energy[i, DAMPING] += _kinetic(i, v, omega, mass, moment)
                 v[i, 0] = 0.0
                 v[i, 1] = 0.0

@@ -127,7 +127,6 @@ def initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build, energy):
     """Step 1; returns the largest squared displacement since the last neighbor build."""
     dtf = 0.5 * dt
     maxd2 = 0.0
-    book = energy.shape[0] > 0
     for i in range(x.shape[0]):
         if wall[i] < 0:
             vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
@@ -135,7 +134,7 @@ def initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build, energy):
             v[i, 0] += dtfm * ft[i, 0]
             v[i, 1] += dtfm * ft[i, 1]
             omega[i] += (dtf / moment[i]) * ft[i, 2]
-            if book:
+            if energy is not None:
                 _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
         maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2
@@ -193,16 +192,15 @@ def post_force(damping, v, omega, ft, wall, energy):
     """Step 4 on the forces and torques in ``ft`` (see `Damping`)."""
     if damping[VISCOUS] == 0.0 and damping[VISCOUS_ROTATION] == 0.0 and \
             damping[CUNDALL_LINEAR] == 0.0 and damping[CUNDALL_ANGULAR] == 0.0:
-        if energy.shape[0] > 0:
+        if energy is not None:
             energy[:, DAMPING_FORCE:DAMPING_FORCE + 3] = 0.0
         return
-    book = energy.shape[0] > 0
     for i in range(v.shape[0]):
         if wall[i] < 0:
             f0, f1, f2 = ft[i, 0], ft[i, 1], ft[i, 2]
             ft[i, 0], ft[i, 1], ft[i, 2] = damped(f0, f1, f2, v[i, 0], v[i, 1], omega[i],
                                                   damping)
-            if book:
+            if energy is not None:
                 _keep_damping_force(energy, i, ft[i, 0], ft[i, 1], ft[i, 2], f0, f1, f2)
 
 
@@ -211,7 +209,6 @@ def final_integrate(dt, damping, v, omega, ft, mass, moment, wall, energy):
     """Steps 4 and 5."""
     post_force(damping, v, omega, ft, wall, energy)
     dtf = 0.5 * dt
-    book = energy.shape[0] > 0
     for i in range(v.shape[0]):
         if wall[i] < 0:
             vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
@@ -219,7 +216,7 @@ def final_integrate(dt, damping, v, omega, ft, mass, moment, wall, energy):
             v[i, 0] += dtfm * ft[i, 0]
             v[i, 1] += dtfm * ft[i, 1]
             omega[i] += (dtf / moment[i]) * ft[i, 2]
-            if book:
+            if energy is not None:
                 _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
 
 
@@ -240,12 +237,11 @@ def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_buil
     the next evaluation to add into. Returns the largest squared displacement since the
     last neighbor build."""
     maxd2 = 0.0
-    book = energy.shape[0] > 0
     for i in range(a, b):
         if wall[i] < 0:
             fx, fy, t = damped(ft[i, 0], ft[i, 1], ft[i, 2], v[i, 0], v[i, 1], omega[i],
                                damping)
-            if book:
+            if energy is not None:
                 _keep_damping_force(energy, i, fx, fy, t, ft[i, 0], ft[i, 1], ft[i, 2])
             vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
             m = dtfm[i]
@@ -256,12 +252,12 @@ def kick_kick_drift(a, b, dt, damping, x, v, omega, ft, dtfm, dtfi, wall, x_buil
             v[i, 0] += m * fx  # ... and opening half kick of the next, both with the damped
             v[i, 1] += m * fy  # forces (as the unfused loop leaves them in ft)
             omega[i] += w * t
-            if book:
+            if energy is not None:
                 _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dt)
         ft[i, 0] = 0.0
         ft[i, 1] = 0.0
         ft[i, 2] = 0.0
-        if book:
+        if energy is not None:
             _clear_dissipative(energy, i)
         maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2
@@ -275,12 +271,11 @@ def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall
     result, in its arithmetic: ``quick[i]`` = (kinetic energy, |net contact force|^2,
     |net torque|), the contact force and torque recovered from the damped ones."""
     dtf = 0.5 * dt
-    book = energy.shape[0] > 0
     for i in range(a, b):
         if wall[i] >= 0:
             continue
         fx, fy, t = damped(ft[i, 0], ft[i, 1], ft[i, 2], v[i, 0], v[i, 1], omega[i], damping)
-        if book:
+        if energy is not None:
             _keep_damping_force(energy, i, fx, fy, t, ft[i, 0], ft[i, 1], ft[i, 2])
         ft[i, 0] = fx
         ft[i, 1] = fy
@@ -290,7 +285,7 @@ def closing_kick(a, b, dt, damping, v, omega, ft, dtfm, dtfi, mass, moment, wall
         v[i, 0] += m * fx
         v[i, 1] += m * fy
         omega[i] += dtfi[i] * t
-        if book:
+        if energy is not None:
             _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], dtf)
         # `measure.step_residuals`, operation for operation
         quick[i, 0] = 0.5 * mass[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
@@ -308,19 +303,18 @@ def opening_kick(a, b, dt, x, v, omega, ft, dtfm, dtfi, wall, x_build, energy):
     ``ft`` (as `initial_integrate`), which are then cleared; returns the largest squared
     displacement since the last neighbor build."""
     maxd2 = 0.0
-    book = energy.shape[0] > 0
     for i in range(a, b):
         if wall[i] < 0:
             vx0, vy0, w0 = v[i, 0], v[i, 1], omega[i]
             v[i, 0] += dtfm[i] * ft[i, 0]
             v[i, 1] += dtfm[i] * ft[i, 1]
             omega[i] += dtfi[i] * ft[i, 2]
-            if book:
+            if energy is not None:
                 _book(energy, i, vx0, vy0, w0, v[i, 0], v[i, 1], omega[i], 0.5 * dt)
         ft[i, 0] = 0.0
         ft[i, 1] = 0.0
         ft[i, 2] = 0.0
-        if book:
+        if energy is not None:
             _clear_dissipative(energy, i)
         maxd2 = max(maxd2, _drift(i, dt, x, v, x_build))
     return maxd2

@@ -32,11 +32,10 @@ from granslip.engine.integrate import (
     post_force,
     run_verlet,
 )
-from granslip.engine.state import ENERGY_COLUMNS, FRICTION_FORCE, State
+from granslip.engine.state import FRICTION_FORCE, State
 
 _NO_TOL = np.zeros(6)
 _NO_QUICK = np.zeros((0, 3))
-_NO_ENERGY = np.zeros((0, ENERGY_COLUMNS))
 
 
 class ThreadChooser:
@@ -110,8 +109,8 @@ class Simulation:
         False always uses ``threads`` (benchmarks).
     energy : keep the energy bookkeeping (`State.energy`: what the dashpots, the damping and
         the sliding contacts dissipate, and the work of `displace` and `translate`); it costs
-        the timestep loop 20-30 % (`benchmarks/engine.py`), so plain dynamics (``granslip md``)
-        go without.
+        the timestep loop about 20 % (`benchmarks/engine.py`), so plain dynamics
+        (``granslip md``) go without: the loops are then compiled without it.
     wall_takes_free_mass : the effective mass of a contact with a wall particle is the free
         particle's mass (LAMMPS' rule for a ``fix freeze`` group; the default, as walls are
         immovable); False uses both masses, as LAMMPS does for a group that is only left out
@@ -180,9 +179,9 @@ class Simulation:
         self._ready = True
 
     def energy_tally(self) -> np.ndarray:
-        """The array the compiled loops book energy into: the state's, or an empty one
-        (which they skip) without the bookkeeping."""
-        return self.state.energy if self.energy else _NO_ENERGY
+        """The array the compiled loops book energy into: the state's, or None without the
+        bookkeeping (the loops are then compiled without it)."""
+        return self.state.energy if self.energy else None
 
     def use_threads(self, threads: int | None = None) -> int:
         """Set numba's thread count for the kernels (default: ``threads``) and return it.
@@ -255,7 +254,7 @@ class Simulation:
             strips, wrap_start = self.strips()
             s.force_torque[:] = 0.0
             energy = self.energy_tally()
-            if len(energy):  # the friction forces are added to, as force_torque
+            if energy is not None:  # the friction forces are added to, as force_torque
                 energy[:, FRICTION_FORCE:FRICTION_FORCE + 3] = 0.0
             run_verlet(threads, left, self.dt, damping, half_skin_sq, s.x, s.v, s.omega,
                        s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build,
