@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from granslip.analysis import quasistatic as qs
-from granslip.analysis.schedules import SignedPowerLawFit
+from granslip.analysis.schedules import SignedPowerLawFit, interval_text
 from granslip.io.rundir import read_table
 
 BANDS = ((0.3, 1.0), (0.1, 0.3), (0.03, 0.1), (0.001, 0.03))  # of P/Pmax at the onset
@@ -40,20 +40,6 @@ def _slope(x, y) -> float:
     if ok.sum() < 3 or np.ptp(np.log(np.asarray(x)[ok])) == 0:
         return float("nan")
     return float(np.polyfit(np.log(np.asarray(x)[ok]), np.log(np.asarray(y)[ok]), 1)[0])
-
-
-def _boot(legs, stat, samples=500, seed=0):
-    """(value, 95 % interval over legs resampled) of ``stat(list of legs)``."""
-    value = stat(legs)
-    if len(legs) < 2:
-        return value, None
-    rng = np.random.default_rng(seed)
-    vals = np.array([stat([legs[k] for k in rng.integers(0, len(legs), len(legs))])
-                     for _ in range(samples)])
-    vals = vals[np.isfinite(vals)]
-    if len(vals) < samples // 2:
-        return value, None
-    return value, [float(v) for v in np.percentile(vals, [2.5, 97.5])]
 
 
 class AvalancheStudy:
@@ -87,20 +73,20 @@ class AvalancheStudy:
             row = {"point": name, "law": cfg.contact.model, "N": cfg.system.n,
                    "eta": cfg.protocol.step_fraction, "stepper": cfg.protocol.stepper,
                    "legs": len(legs), "psi": float(psi)}
-            row["per_leg"] = _boot(legs, lambda ls: np.mean([_n(leg) for leg in ls]),
+            row["per_leg"] = qs.bootstrap(legs, lambda ls: np.mean([_n(leg) for leg in ls]),
                                    self.samples)
             row["rate_per_ln_p"] = [
                 {"band": list(b), **dict(zip(("rate", "ci95"),
-                                             _boot(legs, _band_rate(b), self.samples)))}
+                                             qs.bootstrap(legs, _band_rate(b), self.samples)))}
                 for b in BANDS]
-            row["tau"] = _boot(legs, lambda ls: size_exponent(_cat(ls, "grains"),
+            row["tau"] = qs.bootstrap(legs, lambda ls: size_exponent(_cat(ls, "grains"),
                                                               self.s_min), self.samples)
             row["largest"] = float(max((_cat([leg], "grains").max(initial=0)
                                         for leg in legs), default=0))
-            row["largest_per_leg"] = _boot(legs, lambda ls: np.mean(
+            row["largest_per_leg"] = qs.bootstrap(legs, lambda ls: np.mean(
                 [_cat([leg], "grains").max(initial=0) for leg in ls]), self.samples)
-            row["d_s"] = _boot(legs, _mass_extent, self.samples)
-            row["xi_slope"] = _boot(legs, _xi_slope, self.samples)
+            row["d_s"] = qs.bootstrap(legs, _mass_extent, self.samples)
+            row["xi_slope"] = qs.bootstrap(legs, _xi_slope, self.samples)
             slope = row["xi_slope"][0]
             nu = -psi * slope if np.isfinite(slope) else float("nan")
             d_s = row["d_s"][0]
@@ -153,11 +139,12 @@ class AvalancheStudy:
         rows = []
         for r in self.rows:
             rows.append([f"{r['law']}, {r['N']}", f"{r['eta']:g}", str(r["legs"]),
-                         _ci(r["per_leg"], 3)]
-                        + [_ci((b["rate"], b["ci95"]), 2) for b in r["rate_per_ln_p"]]
-                        + [_ci(r["tau"], 3), f"{r['largest']:.0f}", _ci(r["d_s"], 3),
+                         interval_text(r["per_leg"], 3)]
+                        + [interval_text((b["rate"], b["ci95"]), 2) for b in r["rate_per_ln_p"]]
+                        + [interval_text(r["tau"], 3), f"{r['largest']:.0f}",
+                           interval_text(r["d_s"], 3),
                            _num(r["nu"]), _num(r["psi"]), _num(r["x_predicted"]),
-                           _ci(r["x_measured"], 2),
+                           interval_text(r["x_measured"], 2),
                            f"{int(r['cpu_seconds'] // 60)}m{int(r['cpu_seconds'] % 60):02d}s"])
         return head, rows
 
@@ -178,8 +165,9 @@ class AvalancheStudy:
                     "~ N^b: b |", "| --- | --- | --- | --- |"]
             for c in self.scaling:
                 out.append(f"| {', '.join(map(str, c['group']))} | "
-                           f"{', '.join(map(str, c['N']))} | {_ci(c['per_leg_slope'], 2)} | "
-                           f"{_ci(c['largest_slope'], 2)} |")
+                           f"{', '.join(map(str, c['N']))} | "
+                           f"{interval_text(c['per_leg_slope'], 2)} | "
+                           f"{interval_text(c['largest_slope'], 2)} |")
         return "\n".join(out) + "\n"
 
     def draw(self, ax_rate, ax_size) -> None:
@@ -305,11 +293,3 @@ def _aval_exponent(legs, samples) -> tuple[float, list | None]:
 
 def _num(v) -> str:
     return "n/a" if v is None or not np.isfinite(v) else f"{v:.3g}"
-
-
-def _ci(v, digits) -> str:
-    mean, ci = v
-    if mean is None or not np.isfinite(mean):
-        return "n/a"
-    text = f"{mean:.{digits}g}"
-    return text if ci is None else f"{text} [{ci[0]:.{digits}g}, {ci[1]:.{digits}g}]"

@@ -186,6 +186,13 @@ def leg_totals(legs: list[dict], measure: str, u: float | None = None) -> np.nda
     return np.array(out)
 
 
+def ns_over_c(legs: list[dict], u: float | None = None) -> tuple[float, list | None]:
+    """The paper's quantity per leg, N_s (slipped contacts from Pmax down to P = u Pmax, or
+    the whole leg) over the leg's number of steps C: its mean over legs and 95 % interval."""
+    c = np.array([leg["steps"] for leg in legs], float)
+    return mean_interval(leg_totals(legs, "contacts", u) / c)
+
+
 def mean_interval(values: np.ndarray, samples: int = 1000, seed: int = 0):
     """Mean over legs and its 95 % bootstrap interval (None with fewer than 2 legs)."""
     mean = float(np.mean(values))

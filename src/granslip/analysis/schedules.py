@@ -143,12 +143,6 @@ class SignedPowerLawFit:
         return self
 
 
-def _ns_over_c(legs: list[dict], u: float | None) -> tuple[float, list | None]:
-    """Mean over legs of N_s(P = u Pmax) / C (C: the leg's steps), with its interval."""
-    c = np.array([leg["steps"] for leg in legs], float)
-    return qs.mean_interval(qs.leg_totals(legs, "contacts", u) / c)
-
-
 def _step_size(cfg) -> str:
     pc = cfg.protocol
     if pc.decompress_step == "strain":
@@ -195,8 +189,8 @@ class ScheduleStudy:
                 "point": name, "law": cfg.contact.model, "N": cfg.system.n,
                 "schedule": schedule, "step": _step_size(cfg), "legs": len(legs),
                 "C": a.curve.c,
-                "ns_over_c": {f"{u:g}": _ns_over_c(legs, u) for u in LEVELS}
-                | {"end": _ns_over_c(legs, None)},
+                "ns_over_c": {f"{u:g}": qs.ns_over_c(legs, u) for u in LEVELS}
+                | {"end": qs.ns_over_c(legs)},
                 "x": fit.x, "x_ci95": fit.x_ci95, "A_over_C": fit.a,
                 "A_over_C_ci95": fit.a_ci95, "B_over_C": fit.b,
                 "x_window": local.x, "x_window_ci95": local.x_ci95,
@@ -248,13 +242,14 @@ class ScheduleStudy:
             rows.append([
                 f"{r['law']}, {r['N']}", SCHEDULES.get(r["schedule"], r["schedule"]),
                 r["step"], str(r["legs"]), f"{r['C']:.0f}",
-                _mean_ci(r["ns_over_c"]["0.5"], 3), _mean_ci(r["ns_over_c"]["end"], 3),
-                _mean_ci((r["x"], r["x_ci95"]), 2),
-                _mean_ci((r["A_over_C"], r["A_over_C_ci95"]), 3),
-                _mean_ci(r["psi"], 3), _mean_ci(r["gamma"], 2),
-                f"{r['prediction']} = " + _mean_ci((r["x_predicted"], r["x_predicted_ci95"]), 2),
+                interval_text(r["ns_over_c"]["0.5"], 3), interval_text(r["ns_over_c"]["end"], 3),
+                interval_text((r["x"], r["x_ci95"]), 2),
+                interval_text((r["A_over_C"], r["A_over_C_ci95"]), 3),
+                interval_text(r["psi"], 3), interval_text(r["gamma"], 2),
+                f"{r['prediction']} = "
+                + interval_text((r["x_predicted"], r["x_predicted_ci95"]), 2),
                 _YES[r["x_within_prediction"]],
-                _mean_ci((r["x_window"], r["x_window_ci95"]), 2),
+                interval_text((r["x_window"], r["x_window_ci95"]), 2),
                 _YES[r["x_window_within_prediction"]], _duration(r["cpu_seconds"])])
         return head, rows
 
@@ -270,8 +265,8 @@ class ScheduleStudy:
                 rows.append([f"{r['law']}, {r['N']}", SCHEDULES.get(r["schedule"], "?"),
                              r["step"], f"{r['slipped_fraction_median']:.3f}",
                              f"{sl['sliding_end_fraction_median']:.3f}",
-                             _mean_ci(sl["started_per_ln_p"], 3),
-                             _mean_ci(sl["stopped_per_ln_p"], 3)])
+                             interval_text(sl["started_per_ln_p"], 3),
+                             interval_text(sl["stopped_per_ln_p"], 3)])
         return head, rows
 
     def convergence_table(self) -> tuple[list[str], list[list[str]]]:
@@ -331,7 +326,8 @@ def _duration(seconds: float) -> str:
     return f"{int(seconds // 60)}m{int(seconds % 60):02d}s"
 
 
-def _mean_ci(v, digits: int) -> str:
+def interval_text(v, digits: int) -> str:
+    """(mean, 95 % interval or None) as text: "m [lo, hi]", "m", or "n/a"."""
     mean, ci = v
     if mean is None or not np.isfinite(mean):
         return "n/a"

@@ -380,9 +380,7 @@ def _quasistatic_study(points) -> dict | None:
                 row["measures"][measure] = {"N_s_half": half, "N_s_end": end,
                                             **qs.measure_fit(legs, measure, 100)}
             # the paper's quantity: the count of a whole leg over its number of steps C
-            row["ns_over_c"] = qs.mean_interval(
-                qs.leg_totals(legs, "contacts") / np.array([len(leg["pressure"])
-                                                            for leg in legs], float))
+            row["ns_over_c"] = qs.ns_over_c(legs)
             rows.append(row)
         for ax in axes[1:]:
             fg.log_axis(ax, "xy" if ax is not axes[1] else "x")

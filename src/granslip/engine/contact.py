@@ -167,14 +167,6 @@ class ContactLaw:
         return s + (" limit_damping" if self.limit_damping else "")
 
 
-@nb.njit(cache=True, inline="always")
-def _take_from(energy, column, j, fx, fy, torque):
-    """Particle j's share (minus i's) of a pair's dissipative force and torque."""
-    energy[j, column] -= fx
-    energy[j, column + 1] -= fy
-    energy[j, column + 2] -= torque
-
-
 @nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
 def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip, work, pc,
               x, v, omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode,
@@ -266,7 +258,6 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
             vtr2 = vt2 - delx * wr3
             s1 = shear[p, 0]
             s2 = shear[p, 1]
-            spring0 = s1 * s1 + s2 * s2  # the history as committed
             if step:
                 s1 += vtr1 * dt
                 s2 += vtr2 * dt
@@ -311,8 +302,13 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
                     gxi += fs1
                     gyi += fs2
                     gti += ftor
-                    _take_from(energy, FRICTION_FORCE, j, fs1, fs2, radj * ftor)
-                    truncations += 0.5 * poly * kt * (spring0 - (s1 * s1 + s2 * s2))
+                    energy[j, FRICTION_FORCE] -= fs1
+                    energy[j, FRICTION_FORCE + 1] -= fs2
+                    energy[j, FRICTION_FORCE + 2] -= radj * ftor
+                    # shear[p] still holds the history as last committed
+                    truncations += 0.5 * poly * kt * (shear[p, 0] * shear[p, 0]
+                                                      + shear[p, 1] * shear[p, 1]
+                                                      - (s1 * s1 + s2 * s2))
             if commit:
                 shear[p, 0] = s1
                 shear[p, 1] = s2

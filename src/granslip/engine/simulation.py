@@ -136,7 +136,7 @@ class Simulation:
         self.chooser = ThreadChooser(self.threads)
         self.adaptive_threads = bool(adaptive_threads)
         self.wall_takes_free_mass = bool(wall_takes_free_mass)
-        self.energy = bool(energy)
+        self.books_energy = bool(energy)
         self.force_evaluations = 0  # inside timesteps
         self.single_evaluations = 0  # outside them: setup, `displace`, read-only measurements
         self.dynamics_seconds = 0.0  # wall time inside the compiled timestep loops
@@ -181,7 +181,7 @@ class Simulation:
     def energy_tally(self) -> np.ndarray:
         """The array the compiled loops book energy into: the state's, or None without the
         bookkeeping (the loops are then compiled without it)."""
-        return self.state.energy if self.energy else None
+        return self.state.energy if self.books_energy else None
 
     def use_threads(self, threads: int | None = None) -> int:
         """Set numba's thread count for the kernels (default: ``threads``) and return it.
@@ -319,14 +319,14 @@ class Simulation:
         c = s.contacts
         dtheta = np.zeros(s.n) if dtheta is None else np.asarray(dtheta, dtype=np.float64)
         du = np.ascontiguousarray(du, dtype=np.float64)
-        before = measure.elastic_energy(self) if self.energy else 0.0
+        before = measure.elastic_energy(self) if self.books_energy else 0.0
         load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, dtheta, s.radius)
         s.x += du
         if self._past_half_skin(s.x):
             self.rebuild()
         # the work of the move: the energy it stores in the springs, before the truncations
         # of the evaluation below dissipate some of it (`State.energy`)
-        if self.energy:
+        if self.books_energy:
             s.imposed_work += measure.elastic_energy(self) - before
         self._evaluate(MODE_SETUP, EMPTY_REC, s.force_torque)
         post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall,
@@ -337,7 +337,7 @@ class Simulation:
         (LAMMPS ``fix deform ... remap x``); its work, the change of the elastic energy, is
         booked as `displace`'s."""
         s = self.state
-        if not self.energy:
+        if not self.books_energy:
             s.x += du
             return
         before = measure.elastic_energy(self)

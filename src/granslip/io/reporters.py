@@ -45,24 +45,31 @@ class Reporter:
         """Write what is buffered (before a checkpoint that counts it)."""
 
 
-class StepTable(Reporter):
-    """``steps.csv``: one row per step."""
+class TableReporter(Reporter):
+    """A reporter that writes rows of ``COLUMNS`` into a buffered `Table` at ``path``."""
+
+    COLUMNS: tuple = ()
 
     def __init__(self, path: Path):
-        self.table = Table(path, COLUMNS)
-
-    def report(self, step: StepReport) -> None:
-        self.table.append(step.record.as_row())
+        self.table = Table(path, self.COLUMNS)
 
     def flush(self) -> None:
         self.table.flush()
 
 
-class ClusterTable(Reporter):
+class StepTable(TableReporter):
+    """``steps.csv``: one row per step."""
+
+    COLUMNS = COLUMNS
+
+    def report(self, step: StepReport) -> None:
+        self.table.append(step.record.as_row())
+
+
+class ClusterTable(TableReporter):
     """``clusters.csv``: one row per slip cluster of a decompression step."""
 
-    def __init__(self, path: Path):
-        self.table = Table(path, CLUSTER_COLUMNS)
+    COLUMNS = CLUSTER_COLUMNS
 
     def report(self, step: StepReport) -> None:
         r, c = step.record, step.clusters
@@ -73,15 +80,11 @@ class ClusterTable(Reporter):
                 shared={"seed": r.seed, "cycle": r.cycle, "direction": r.direction,
                         "step": r.step, "pressure": r.pressure})
 
-    def flush(self) -> None:
-        self.table.flush()
 
-
-class AvalancheTable(Reporter):
+class AvalancheTable(TableReporter):
     """``avalanches.csv``: one row per avalanche (`granslip.protocol.avalanche`)."""
 
-    def __init__(self, path: Path):
-        self.table = Table(path, AVALANCHE_COLUMNS)
+    COLUMNS = AVALANCHE_COLUMNS
 
     def report(self, step: StepReport) -> None:
         if step.avalanche is not None:
@@ -89,9 +92,6 @@ class AvalancheTable(Reporter):
             self.table.append({"seed": r.seed, "cycle": r.cycle, "step": r.step,
                                "pressure": r.pressure, "strain": r.strain,
                                "strain_step": r.strain_step, **step.avalanche})
-
-    def flush(self) -> None:
-        self.table.flush()
 
 
 class Snapshots(Reporter):
