@@ -13,9 +13,16 @@ from pathlib import Path
 from typing import Literal
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
-from granslip.engine.contact import ContactLaw
+from granslip.engine.laws import MODELS, ContactLaw
 from granslip.engine.timestep import default_timestep, stable_timestep
 
 
@@ -47,9 +54,9 @@ class System(Strict):
 
 
 class Contact(Strict):
-    model: Literal["hertz", "hooke"] = Field(
-        "hertz", description="contact law: 'hertz' (LAMMPS gran/hertz/history, F_n ~ "
-        "overlap^3/2) or 'hooke' (gran/hooke/history)")
+    model: str = Field(
+        "hertz", description="contact law, one of the registered laws (granslip.engine.laws): "
+        + "; ".join(f"'{m.name}': {m.description}" for m in MODELS.values()))
     kn: float = Field(1.0e4, gt=0, description="normal stiffness (LAMMPS kn); P0 = kn")
     kt: float | None = Field(None, gt=0, description="tangential stiffness; default 2/7 kn")
     gamman: float = Field(50.0, ge=0, description="normal damping (LAMMPS gamman)")
@@ -60,6 +67,14 @@ class Contact(Strict):
                                     "tangential damping off")
     limit_damping: bool = Field(False, description="LAMMPS limit_damping: no attractive "
                                 "normal force from the damping")
+
+    @field_validator("model")
+    @classmethod
+    def _registered(cls, value: str) -> str:
+        if value not in MODELS:
+            raise ValueError(f"'{value}' is not a contact law; use "
+                             + " or ".join(f"'{m}'" for m in MODELS))
+        return value
 
     def law(self) -> ContactLaw:
         return ContactLaw(model=self.model, kn=self.kn, kt=self.kt, gamman=self.gamman,

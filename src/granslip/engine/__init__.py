@@ -1,6 +1,6 @@
 """The DEM engine: state, neighbor search, contact laws, integrators, measurements."""
 
-from granslip.engine.contact import ContactLaw
+from granslip.engine.laws import ContactLaw
 from granslip.engine.simulation import Simulation
 from granslip.engine.state import DISK_INERTIA, SPHERE_INERTIA, Box, State
 

@@ -53,11 +53,12 @@ with :math:`\alpha` = 1 (Hooke) or 3/2 (Hertz), numerically :math:`P_0 = k_n` fo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
+from granslip.engine.laws.base import normal_factor, tangential_factor
 from granslip.engine.state import (
     DASHPOTS,
     FRICTION_FORCE,
@@ -73,104 +74,43 @@ from granslip.engine.state import (
 # per-step marks, kept until `State.reset_slip_marks`
 MARKS = SLIPPED | MOBILIZED0 | TOUCHED | SLIPPED_BEFORE
 
-HOOKE = 0
-HERTZ = 1
-
 # evaluation modes
 MODE_STEP = 0  # a timestep: increment and rotate the history, commit it
 MODE_SETUP = 1  # LAMMPS' setup evaluation: no increment/rotation, truncation still commits
 MODE_MEASURE = 2  # read-only: nothing in the history changes
 
 
-@dataclass(frozen=True)
-class ContactLaw:
-    """Parameters of ``pair gran/{hooke,hertz}/history`` (same names and meaning)."""
+class Pairs(NamedTuple):
+    """The kernel's view of the pairs within the skin (`state.PairList`, CSR by i) and
+    their constants (`pair_constants`)."""
 
-    model: str = "hertz"
-    kn: float = 2.0e5
-    kt: float | None = None
-    gamman: float = 0.0
-    gammat: float | None = None
-    xmu: float = 0.5
-    dampflag: int = 1
-    limit_damping: bool = False
+    row_start: np.ndarray
+    j: np.ndarray
+    shift: np.ndarray
+    shear: np.ndarray
+    flags: np.ndarray
+    onsets: np.ndarray
+    slip: np.ndarray
+    work: np.ndarray
+    constants: np.ndarray
 
-    def __post_init__(self) -> None:
-        if self.model not in ("hooke", "hertz"):
-            raise ValueError(f"model: '{self.model}' is not a contact law; use 'hooke' or "
-                             "'hertz'")
-        for name in ("kn", "kt", "gamman", "gammat", "xmu"):
-            val = getattr(self, name)
-            if val is not None and (not math.isfinite(val) or val < 0):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {val}")
-        if self.kn <= 0:
-            raise ValueError(f"kn: the normal stiffness must be positive, got {self.kn}")
-        if self.dampflag not in (0, 1):
-            raise ValueError(f"dampflag: must be 0 or 1, got {self.dampflag}")
-        if self.xmu > 0 and self.kt_value <= 0:
-            raise ValueError("kt: a frictional contact (xmu > 0) needs kt > 0")
 
-    @property
-    def kt_value(self) -> float:
-        return 2.0 * self.kn / 7.0 if self.kt is None else float(self.kt)
+class Particles(NamedTuple):
+    """The kernels' view of the particles (`state.State`'s arrays)."""
 
-    @property
-    def gammat_value(self) -> float:
-        if self.dampflag == 0:
-            return 0.0
-        return 0.5 * self.gamman if self.gammat is None else float(self.gammat)
-
-    @property
-    def alpha(self) -> float:
-        """Exponent of the normal force, F_n ~ overlap^alpha."""
-        return 1.5 if self.model == "hertz" else 1.0
-
-    @property
-    def p0(self) -> float:
-        """Pressure scale P0 = kn a^(alpha-1) with a = 1 (see the module docstring)."""
-        return float(self.kn)
-
-    def kernel_args(self) -> tuple:
-        return (HERTZ if self.model == "hertz" else HOOKE, float(self.kn), self.kt_value,
-                float(self.gamman), self.gammat_value, float(self.xmu),
-                bool(self.limit_damping))
-
-    @classmethod
-    def from_lammps(cls, text: str) -> ContactLaw:
-        """Parse a LAMMPS pair_style line, e.g. ``gran/hertz/history 2e5 NULL 50 NULL 0.5 1``."""
-        words = text.split()
-        if words and words[0] == "pair_style":
-            words = words[1:]
-        styles = {"gran/hooke/history": "hooke", "gran/hertz/history": "hertz"}
-        if not words or words[0] not in styles:
-            raise ValueError(f"pair style '{text}': supported are {', '.join(styles)}")
-        args = words[1:]
-        if len(args) not in (6, 7):
-            raise ValueError(f"pair style '{text}': expected 'kn kt gamman gammat xmu dampflag "
-                             "[limit_damping]'")
-        if len(args) == 7 and args[6] != "limit_damping":
-            raise ValueError(f"pair style '{text}': unknown keyword '{args[6]}'")
-
-        def num(s):
-            return None if s == "NULL" else float(s)
-
-        return cls(model=styles[words[0]], kn=float(args[0]), kt=num(args[1]),
-                   gamman=float(args[2]), gammat=num(args[3]), xmu=float(args[4]),
-                   dampflag=int(args[5]), limit_damping=len(args) == 7)
-
-    def to_lammps(self) -> str:
-        def fmt(v):
-            return "NULL" if v is None else repr(float(v))
-
-        s = (f"gran/{self.model}/history {self.kn!r} {fmt(self.kt)} {self.gamman!r} "
-             f"{fmt(self.gammat)} {self.xmu!r} {self.dampflag}")
-        return s + (" limit_damping" if self.limit_damping else "")
+    x: np.ndarray
+    v: np.ndarray
+    omega: np.ndarray
+    force: np.ndarray  # force and torque, (N, 3)
+    radius: np.ndarray
+    mass: np.ndarray
+    moment: np.ndarray
+    wall: np.ndarray
+    x_build: np.ndarray
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
-def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip, work, pc,
-              x, v, omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode,
-              rec, out, energy):
+def pair_rows(r0, r1, jlo, jhi, pairs, particles, law, dt, mode, rec, out, energy):
     """Evaluate the pairs (i, j) of particles i = r0..r1-1 with jlo <= j < jhi (rows of the
     CSR list: the pairs (i, j > i) of each i), adding forces and torques into ``out``
     (N, 3); i's own force is summed in registers over its row and written once.
@@ -185,7 +125,8 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
     their last commit (`state.TRUNCATIONS`), so that a sliding contact's dissipation is the
     work done on it less what its spring stored.
 
-    ``pc`` holds the pairs' constants (`pair_constants`). ``rec`` (P, 3), if not empty,
+    ``law`` is the contact law's kernel constants (`ContactLaw.kernel`): its type selects
+    the law's inlined factors (`laws.base`). ``rec`` (P, 3), if not empty,
     receives per pair the signed normal force ``c r`` and the tangential force vector.
     History arrays are updated per ``mode``. Multiply-adds are contracted (FMA): they round
     once where LAMMPS rounds twice, a difference of an ulp.
@@ -194,7 +135,9 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
     step = mode == MODE_STEP
     commit = mode != MODE_MEASURE
     dtstep = dt if step else 0.0
-    hertz = law == HERTZ
+    row_start, pj, shift, shear, flags, onsets, slip, work, pc = pairs
+    x, v, omega, radius = particles.x, particles.v, particles.omega, particles.radius
+    kn, kt, gamman, gammat, xmu = law.kn, law.kt, law.gamman, law.gammat, law.xmu
     for i in range(r0, r1):
         xi0 = x[i, 0]
         xi1 = x[i, 1]
@@ -221,10 +164,10 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
             if rsq >= radsum * radsum:
                 if commit and flags[p] & TOUCHING:
                     # a pair that opens loses its history (slip marks stay until reset), and
-                    # a Hooke spring its energy (a Mindlin spring's stiffness is 0 by then)
-                    if energy is not None and not hertz:
-                        truncations += 0.5 * kt * (shear[p, 0] * shear[p, 0]
-                                                   + shear[p, 1] * shear[p, 1])
+                    # its spring the energy it holds at zero overlap (none for Mindlin's)
+                    if energy is not None:
+                        truncations += 0.5 * tangential_factor(law, 0.0, pc[1, p]) * kt * (
+                            shear[p, 0] * shear[p, 0] + shear[p, 1] * shear[p, 1])
                     shear[p, 0] = 0.0
                     shear[p, 1] = 0.0
                     flags[p] &= MARKS
@@ -248,11 +191,10 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
             meff = pc[0, p]
             damp = meff * gamman * vnnr * rsqinv
             ccel = kn * (radsum - r) * rinv - damp
-            poly = 1.0
-            if hertz:
-                poly = math.sqrt((radsum - r) * pc[1, p])
-                ccel *= poly
-            if limit_damping and ccel < 0.0:
+            pn = normal_factor(law, radsum - r, pc[1, p])
+            ccel *= pn
+            poly = tangential_factor(law, radsum - r, pc[1, p])
+            if law.limit_damping and ccel < 0.0:
                 ccel = 0.0
             vtr1 = vt1 + dely * wr3
             vtr2 = vt2 - delx * wr3
@@ -295,8 +237,8 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
                 # tangential one of a sticking contact: with limit_damping a clipped normal
                 # force is left in the residual); a truncated (sliding) contact's whole
                 # tangential force, whose work the kicks book, and its spring's change
-                dashpots += poly * (damp * vnnr + (0.0 if truncated else meff * gammat * (
-                    vtr1 * vtr1 + vtr2 * vtr2)))
+                dashpots += pn * damp * vnnr + (0.0 if truncated else poly * meff * gammat * (
+                    vtr1 * vtr1 + vtr2 * vtr2))
                 if truncated:
                     ftor = rinv * (delx * fs2 - dely * fs1)
                     gxi += fs1
@@ -344,17 +286,13 @@ def pair_rows(r0, r1, jlo, jhi, row_start, pj, shift, shear, flags, onsets, slip
 
 
 @nb.njit(cache=True)
-def pair_forces(pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, radius, law,
-                kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec, out, row_start,
-                energy):
+def pair_forces(pairs, particles, law, dt, mode, rec, out, energy):
     """All pair forces into ``out`` (overwritten); see `pair_rows`."""
     out[:, :] = 0.0
     if energy is not None and mode != MODE_MEASURE:
         energy[:, FRICTION_FORCE:FRICTION_FORCE + 3] = 0.0
-    n = row_start.shape[0] - 1
-    pair_rows(0, n, 0, n, row_start, pj, shift, shear, flags, onsets, slip, work, pc, x, v,
-              omega, radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt, mode, rec,
-              out, energy)
+    n = pairs.row_start.shape[0] - 1
+    pair_rows(0, n, 0, n, pairs, particles, law, dt, mode, rec, out, energy)
 
 
 EMPTY_REC = np.zeros((0, 3))

@@ -27,7 +27,7 @@ import time
 import numba as nb
 import numpy as np
 
-from granslip.engine.contact import EMPTY_REC, MODE_STEP, pair_forces
+from granslip.engine.contact import MODE_STEP, pair_forces
 from granslip.engine.integrate import NO_DAMPING, final_integrate, initial_integrate
 from granslip.engine.measure import largest_overlap
 from granslip.engine.state import DAMPING
@@ -88,11 +88,13 @@ def _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, state, dt_max, n_dela
 
 
 @nb.njit(cache=True)
-def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x, v, omega,
-             ft, radius, mass, moment, wall, x_build, pj, shift, shear, flags, onsets, slip,
-             work, pc, law, kn, kt, gamman, gammat, xmu, limit_damping, row_start, rec,
-             energy):
+def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, particles, pairs,
+             law, energy):
     """Up to ``nsteps`` FIRE steps. Returns (steps done, rebuild needed, time advanced)."""
+    x, v, omega, ft = particles.x, particles.v, particles.omega, particles.force
+    mass, moment, wall, x_build = (particles.mass, particles.moment, particles.wall,
+                                   particles.x_build)
+    rec = np.zeros((0, 3))
     dt_max, n_delay, f_inc, f_dec, alpha0, f_alpha, dt_min = (
         params[0], params[1], params[2], params[3], params[4], params[5], params[6])
     elapsed = 0.0
@@ -103,9 +105,7 @@ def run_fire(nsteps, resume_at_force, fire_state, params, half_skin_sq, rbar, x,
                                       energy)
             if maxd2 > half_skin_sq:
                 return s, True, elapsed
-        pair_forces(pj, shift, shear, flags, onsets, slip, work, pc, x, v, omega, radius,
-                    law, kn, kt, gamman, gammat, xmu, limit_damping, dt, MODE_STEP, rec, ft,
-                    row_start, energy)
+        pair_forces(pairs, particles, law, dt, MODE_STEP, rec, ft, energy)
         elapsed += _fire_kick(dt, v, omega, ft, mass, moment, wall, rbar, fire_state, dt_max,
                               n_delay, f_inc, f_dec, alpha0, f_alpha, dt_min, energy)
     return nsteps, False, elapsed
@@ -177,13 +177,12 @@ class Fire:
         half_skin_sq = (0.5 * sim.skin) ** 2
         t0 = time.perf_counter()
         left, resume = int(nsteps), False
-        while left > 0:
-            c = s.contacts
+        law = sim.law.kernel()
+        while left > 0:  # a rebuild may reorder the particles: bundles made per pass
             done, resume, elapsed = run_fire(
-                left, resume, self.state, params, half_skin_sq, rbar, s.x, s.v, s.omega,
-                s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build, c.j,
-                c.shift, c.shear, c.flags, c.onsets, c.slip, c.work, sim.pair_constants(),
-                *sim.law.kernel_args(), c.row_start, EMPTY_REC, sim.energy_tally())
+                left, resume, self.state, params, half_skin_sq, rbar, sim.particles(),
+                sim.pairs(),
+                law, sim.energy_tally())
             sim.force_evaluations += done
             s.step += done
             s.time += elapsed

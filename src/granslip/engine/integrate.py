@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -340,13 +341,24 @@ def _settled(quick, wall, tol):
             and tmax / (unit * rmean) < tol[5])
 
 
+class Tasks(NamedTuple):
+    """How `run_verlet`'s threads share a timestep: the strips of particle rows (S, 2), where
+    the pairs across a periodic y boundary begin (-1 without; `Simulation.strips`), the
+    barrier's and the task counters' words (`parallel`) and each strip's largest drift."""
+
+    strips: np.ndarray
+    wrap_start: int
+    sync: np.ndarray
+    counters: np.ndarray
+    strip_d2: np.ndarray
+
+
 @nb.njit(cache=True, parallel=True)
-def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, radius, mass,
-               moment, wall, x_build, pj, shift, shear, flags, onsets, slip, work, pc,
-               law, kn, kt, gamman, gammat, xmu, limit_damping, row_start, strips, wrap_start,
-               rec, sync, counters, strip_d2, result, chunk, done0, tol, quick, energy):
+def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, particles, pairs, law, tasks,
+               result, chunk, done0, tol, quick, energy):
     """Up to ``nsteps`` timesteps from the force evaluation on (the caller has done the
-    first step's drift and cleared ``ft``), in one parallel region of ``nthreads``.
+    first step's drift and cleared the force), in one parallel region of ``nthreads``
+    sharing the work as ``tasks`` (`Tasks`) says.
 
     Each timestep: the pair forces of the even strips, then of the odd ones (a strip's
     pairs write only its own particles and the next strip's, so strips of one colour never
@@ -367,6 +379,11 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
     (`opening_kick`): the arithmetic of separate runs of ``chunk`` steps with a test
     between them, so the same numbers.
     """
+    x, v, omega, ft = particles.x, particles.v, particles.omega, particles.force
+    mass, moment, wall, x_build = (particles.mass, particles.moment, particles.wall,
+                                   particles.x_build)
+    strips, wrap_start, sync, counters, strip_d2 = tasks
+    rec = np.zeros((0, 3))
     dtfm, dtfi = half_kicks(dt, mass, moment)
     nstrips = strips.shape[0]
     n = x.shape[0]
@@ -380,9 +397,7 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                     break
                 a, b = strips[2 * k, 0], strips[2 * k, 1]
                 jhi = wrap_start if (k == 0 and wrap_start >= 0) else n
-                pair_rows(a, b, 0, jhi, row_start, pj, shift, shear, flags, onsets, slip,
-                          work, pc, x, v, omega, radius, law, kn, kt, gamman, gammat, xmu,
-                          limit_damping, dt, MODE_STEP, rec, ft, energy)
+                pair_rows(a, b, 0, jhi, pairs, particles, law, dt, MODE_STEP, rec, ft, energy)
             barrier(sync, nthreads, counters, 2)
             while True:  # odd strips (and strip 0's pairs across the periodic boundary)
                 k = grab(counters, 1)
@@ -390,14 +405,10 @@ def run_verlet(nthreads, nsteps, dt, damping, half_skin_sq, x, v, omega, ft, rad
                     break
                 st = 2 * k + 1
                 a, b = strips[st, 0], strips[st, 1]
-                pair_rows(a, b, 0, n, row_start, pj, shift, shear, flags, onsets, slip,
-                          work, pc, x, v, omega, radius, law, kn, kt, gamman, gammat, xmu,
-                          limit_damping, dt, MODE_STEP, rec, ft, energy)
+                pair_rows(a, b, 0, n, pairs, particles, law, dt, MODE_STEP, rec, ft, energy)
                 if st == nstrips - 1 and wrap_start >= 0:
-                    pair_rows(strips[0, 0], strips[0, 1], wrap_start, n, row_start, pj,
-                              shift, shear, flags, onsets, slip, work, pc, x, v, omega,
-                              radius, law, kn, kt, gamman, gammat, xmu, limit_damping, dt,
-                              MODE_STEP, rec, ft, energy)
+                    pair_rows(strips[0, 0], strips[0, 1], wrap_start, n, pairs, particles,
+                              law, dt, MODE_STEP, rec, ft, energy)
             barrier(sync, nthreads, counters, 0)
             if chunk > 0 and (done0 + s + 1) % chunk == 0:
                 while True:  # close the chunk: damping, half kick, the quick test's values

@@ -27,6 +27,7 @@ import numba as nb
 import numpy as np
 
 from granslip.engine.integrate import undamped
+from granslip.engine.laws.base import normal_energy, tangential_factor
 from granslip.engine.state import MOBILIZED0, SLIPPED, TRUNCATED
 
 
@@ -701,21 +702,20 @@ def wall_forces(state, contact_ft: np.ndarray) -> dict[int, np.ndarray]:
 
 
 @nb.njit(cache=True)
-def _elastic(x, pi, pj, shift, shear, pc, hertz, kn, kt):
+def _elastic(x, pi, pj, shift, shear, pc, law):
     normal = 0.0
     tangential = 0.0
     for p in range(pi.shape[0]):
         bx, by = branch_vector(x, shift, pi[p], pj[p], p)
         d = pc[2, p] - np.sqrt(bx * bx + by * by)
-        if d <= 0.0:
-            # a Hooke spring keeps its history, and its energy, until the next evaluation
-            # sees the pair open (and books the energy as lost); a Mindlin spring has none
-            if not hertz:
-                tangential += 0.5 * kt * (shear[p, 0] * shear[p, 0] + shear[p, 1] * shear[p, 1])
-            continue
-        stiff = np.sqrt(d * pc[1, p]) if hertz else 1.0
-        normal += (0.4 if hertz else 0.5) * kn * d * d * stiff
-        tangential += 0.5 * stiff * kt * (shear[p, 0] * shear[p, 0] + shear[p, 1] * shear[p, 1])
+        # a spring keeps its history, and the energy it holds at zero overlap (a Hooke
+        # spring's; a Mindlin spring has none), until the next evaluation sees its pair open
+        # and books that energy as lost
+        stiff = tangential_factor(law, max(d, 0.0), pc[1, p])
+        if d > 0.0:
+            normal += normal_energy(law, d, pc[1, p])
+        tangential += 0.5 * stiff * law.kt * (shear[p, 0] * shear[p, 0]
+                                              + shear[p, 1] * shear[p, 1])
     return normal, tangential
 
 
@@ -723,16 +723,15 @@ def elastic_energies(sim) -> tuple[float, float]:
     """(normal, tangential) energy stored in the contact springs at the current positions and
     shear history.
 
-    Normal: kn d^2/2 (Hooke) or 2/5 kn sqrt(R_ij) d^(5/2) (Hertz), the potentials of the
-    springs. Tangential: kt |t|^2/2 (Hooke) or kt sqrt(R_ij d) |t|^2/2 (Hertz, at the current
-    stiffness: the Mindlin spring has no potential, its energy changes with the overlap at a
+    Normal: the springs' potentials (`laws.base.normal_energy`: kn d^2/2 for Hooke,
+    2/5 kn sqrt(R_ij) d^(5/2) for Hertz). Tangential: p_t kt |t|^2/2 at the current factor p_t
+    (Hertz: the Mindlin spring has no potential, its energy changes with the overlap at a
     fixed history).
     """
     s = sim.state
     c = s.contacts
-    law = sim.law
     normal, tangential = _elastic(s.x, c.i, c.j, c.shift, c.shear, sim.pair_constants(),
-                                  law.model == "hertz", float(law.kn), law.kt_value)
+                                  sim.law.kernel())
     return float(normal), float(tangential)
 
 

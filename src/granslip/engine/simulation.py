@@ -20,18 +20,21 @@ from granslip.engine.contact import (
     EMPTY_REC,
     MODE_MEASURE,
     MODE_SETUP,
-    ContactLaw,
+    Pairs,
+    Particles,
     load_springs,
     pair_constants,
     pair_forces,
 )
 from granslip.engine.integrate import (
     Damping,
+    Tasks,
     final_integrate,
     initial_integrate,
     post_force,
     run_verlet,
 )
+from granslip.engine.laws import ContactLaw
 from granslip.engine.state import FRICTION_FORCE, State
 
 _NO_TOL = np.zeros(6)
@@ -237,7 +240,7 @@ class Simulation:
         threads = self.use_threads(self.chooser.choose() if self.adaptive_threads else None)
         half_skin_sq = (0.5 * self.skin) ** 2
         damping = self.damping.array()
-        law = self.law.kernel_args()
+        law = self.law.kernel()
         if chunk:
             quick = self._buffer("quick", (s.n, 3))
         else:
@@ -250,19 +253,16 @@ class Simulation:
             self.rebuild()
         result = np.zeros(3, np.int64)
         while left > 0:
-            c = s.contacts
             strips, wrap_start = self.strips()
             s.force_torque[:] = 0.0
             energy = self.energy_tally()
             if energy is not None:  # the friction forces are added to, as force_torque
                 energy[:, FRICTION_FORCE:FRICTION_FORCE + 3] = 0.0
-            run_verlet(threads, left, self.dt, damping, half_skin_sq, s.x, s.v, s.omega,
-                       s.force_torque, s.radius, s.mass, s.moment, s.wall, s.x_build,
-                       c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
-                       self.pair_constants(), *law, c.row_start, strips, wrap_start,
-                       EMPTY_REC, self._sync, np.zeros(3, np.int64),
-                       self._buffer("strip_d2", (len(strips),)), result, chunk, done, tol,
-                       quick, energy)
+            tasks = Tasks(strips, wrap_start, self._sync, np.zeros(3, np.int64),
+                          self._buffer("strip_d2", (len(strips),)))
+            # a rebuild may reorder the particles into new arrays: the bundles are made here
+            run_verlet(threads, left, self.dt, damping, half_skin_sq, self.particles(),
+                       self.pairs(), law, tasks, result, chunk, done, tol, quick, energy)
             step = int(result[0])
             self.force_evaluations += step
             s.step += step
@@ -370,14 +370,23 @@ class Simulation:
             self._extremes_of = s.contacts
         return self._extremes
 
-    def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
+    def pairs(self) -> Pairs:
+        """The pairs within the skin as the compiled kernels take them."""
+        c = self.state.contacts
+        return Pairs(c.row_start, c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
+                     self.pair_constants())
+
+    def particles(self) -> Particles:
+        """The particles as the compiled kernels take them."""
         s = self.state
-        c = s.contacts
+        return Particles(s.x, s.v, s.omega, s.force_torque, s.radius, s.mass, s.moment,
+                         s.wall, s.x_build)
+
+    def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
         self.use_threads()
         self.single_evaluations += 1
-        pair_forces(c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
-                    self.pair_constants(), s.x, s.v, s.omega, s.radius, *self.law.kernel_args(),
-                    self.dt, mode, rec, out, c.row_start, self.energy_tally())
+        pair_forces(self.pairs(), self.particles(), self.law.kernel(), self.dt, mode, rec,
+                    out, self.energy_tally())
 
     def _past_half_skin(self, x: np.ndarray) -> bool:
         """Whether some particle at ``x`` has drifted from where the neighbor list was built by

@@ -65,17 +65,12 @@ def contact_rates(sim, con: Contacts) -> ContactRates:
     t = np.column_stack([-n[:, 1], n[:, 0]])
     ri, rj = st.radius[con.i], st.radius[con.j]
     d = con.overlap
-    if law.model == "hertz":
-        p = np.sqrt(d * ri * rj / (ri + rj))
-        dfn = 1.5 * law.kn * p
-        ct_factor = 0.5 / d
-    else:
-        p = np.ones_like(d)
-        dfn = np.full_like(d, law.kn)
-        ct_factor = np.zeros_like(d)
+    model, reff = law.contact_model, ri * rj / (ri + rj)
     ft = np.einsum("ij,ij->i", con.ft, t)
-    return ContactRates(con.i, con.j, n, t, r, d, con.fn, ft, dfn, law.kt_value * p,
-                        ft * ct_factor, ri, rj)
+    return ContactRates(con.i, con.j, n, t, r, d, con.fn, ft,
+                        model.normal_stiffness(law.kn, d, reff),
+                        law.kt_value * model.tangential_factor(d, reff),
+                        ft * model.tangential_stiffening(d), ri, rj)
 
 
 def contact_jacobians(c: ContactRates, sliding: np.ndarray, sigma: np.ndarray,

@@ -5,17 +5,17 @@ from __future__ import annotations
 
 import math
 
-from granslip.engine.contact import ContactLaw
+from granslip.engine.laws import ContactLaw
+
+# the effective radius R_i R_j / (R_i + R_j) of two small disks (diameter a = 1)
+SMALL_PAIR_RADIUS = 0.25
 
 
 def contact_time(law: ContactLaw, overlap: float, mass: float = 1.0) -> float:
     """Duration pi / omega of a contact of two small disks (m_eff = mass/2, R_eff = 1/4) at
     the stiffness dF/d(overlap) of the law at ``overlap``."""
     meff = 0.5 * mass
-    if law.model == "hooke":
-        k = law.kn
-    else:
-        k = 1.5 * law.kn * math.sqrt(0.25 * overlap)
+    k = float(law.contact_model.normal_stiffness(law.kn, overlap, SMALL_PAIR_RADIUS))
     return math.pi * math.sqrt(meff / k)
 
 
@@ -24,12 +24,15 @@ def damping_time(law: ContactLaw, overlap: float, r2_over_i: float = 2.0) -> flo
     ``overlap``: the tangential one, whose relative velocity the damping force
     m_eff gamma_t p v_t slows at the rate lambda = gamma_t p m_eff (2/m + 2 R^2/I) =
     gamma_t p (1 + m R^2 / I) (rotation included; m R^2 / I = 2 for disks), or the normal one,
-    lambda = gamma_n p, whichever is faster (p = sqrt(R_eff overlap) for Hertz, 1 for Hooke).
+    lambda = gamma_n p, whichever is faster (p the law's factors: sqrt(R_eff overlap) for
+    Hertz, 1 for Hooke).
     Damping is integrated explicitly, so the timestep must resolve this time as well as the
     contact time: it binds for the strongly damped Hooke contacts (gamman = 50, kn = 1e4:
     1 / 75 against a contact time of 1 / 45), not for Hertz, whose damping is weighted by p."""
-    p = 1.0 if law.model == "hooke" else math.sqrt(0.25 * overlap)
-    rate = max(law.gamman, law.gammat_value * (1.0 + r2_over_i)) * p
+    model = law.contact_model
+    pn = float(model.normal_factor(overlap, SMALL_PAIR_RADIUS))
+    pt = float(model.tangential_factor(overlap, SMALL_PAIR_RADIUS))
+    rate = max(law.gamman * pn, law.gammat_value * (1.0 + r2_over_i) * pt)
     return math.inf if rate == 0.0 else 1.0 / rate
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from granslip.engine.contact import ContactLaw
+from granslip.engine.laws import ContactLaw
 from granslip.engine.measure import pair_overlaps
 from granslip.engine.simulation import Simulation
 from granslip.engine.state import Box, State

@@ -50,6 +50,10 @@ class RelaxResult:
 
 
 # why a relaxation did not settle, in the order `diagnose` tests them
+# the mean effective radius R_i R_j / (R_i + R_j) of the 50:50 mixture of diameters 1 and 1.4
+# (0.25, 0.29, 0.35 for its three kinds of pairs), for the stiffness of the slowest mode
+MIXTURE_PAIR_RADIUS = 0.3
+
 MISS_CAUSES = {
     "spin": "the rotational kinetic energy dominates: spin is undamped (contacts without "
             "tangential damping leave only friction to remove it); set relax.viscous_rotation",
@@ -286,10 +290,8 @@ class Relaxer:
         if len(ov) == 0:
             return self.cfg.relax.viscous
         law = self.sim.law
-        if law.model == "hertz":
-            k = float(np.mean(1.5 * law.kn * np.sqrt(0.3 * ov)))  # R_eff of the mixture
-        else:
-            k = law.kn
+        k = float(np.mean(law.contact_model.normal_stiffness(law.kn, ov,
+                                                              MIXTURE_PAIR_RADIUS)))
         omega_min = math.pi * math.sqrt(k / m) / walls.height
         return self.cfg.relax.critical_fraction * 2.0 * m * omega_min
 

@@ -653,7 +653,7 @@ class EventStepper:
                 k = int(hit[np.argmin(load[hit])])
                 if load[k] < best[0]:
                     best = (float(load[k]), ("coulomb", int(act[k]), sign))
-        if self.sim.law.model == "hooke":
+        if self.sim.law.contact_model.loaded_when_opening:
             opening = rates["delta"] < 0
             first = min(float((-c.overlap[opening] / rates["delta"][opening]).min(
                 initial=math.inf)), self._gap_closing(u))

@@ -1,0 +1,201 @@
+r"""What every contact law of the ``gran/*/history`` family shares, and the interface a law
+implements.
+
+A law of this family is the LAMMPS pair style's normal spring-dashpot and tangential
+spring-dashpot with shear history and a Coulomb cap (`granslip.engine.contact`), scaled by two
+factors of the overlap :math:`\Delta` and the effective radius :math:`R_{ij}`:
+
+.. math:: F_n = p_n(\Delta, R_{ij})\,(k_n\Delta - m_{\rm eff}\gamma_n v_n), \qquad
+   \mathbf F_t = -p_t(\Delta, R_{ij})\,(k_t\mathbf t + m_{\rm eff}\gamma_t\mathbf v_t)
+
+(Hooke: :math:`p_n = p_t = 1`; Hertz–Mindlin: :math:`p_n = p_t = \sqrt{\Delta R_{ij}}`). A law
+is one `ContactModel` in one file (`hooke.py`, `hertz.py`): its name and LAMMPS style, the
+exponent :math:`\alpha` of :math:`F_n \propto \Delta^\alpha`, its kernel constants (a named
+tuple of its own type) and three compiled helpers the force kernel inlines —
+`normal_factor`, `tangential_factor`, `normal_energy` — each written for the law's type with
+``numba.extending.overload``; and the same physics for Python: the stiffnesses the event
+stepper linearizes with, the contact and damping times. `register` makes the law known to
+`ContactLaw` and the config.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+KERNEL_FIELDS = ("kn", "kt", "gamman", "gammat", "xmu", "limit_damping")
+
+
+def kernel_constants_type(name: str, module: str):
+    """A named tuple of the kernel's constants, a type of its own for each law (the compiled
+    helpers are chosen by it); ``module`` is the law's module, so the compiled code's cache
+    finds the type again."""
+    return collections.namedtuple(name, KERNEL_FIELDS, module=module)
+
+
+# Compiled helpers: the force kernel calls these with a law's kernel constants; each law's
+# file provides the implementation for its type (`numba.extending.overload`, inlined).
+def normal_factor(law, overlap, reff):
+    """p_n: F_n = p_n (kn overlap - m_eff gamman v_n)."""
+    raise NotImplementedError("compiled helper: implemented per law with overload")
+
+
+def tangential_factor(law, overlap, reff):
+    """p_t: F_t = -p_t (kt t + m_eff gammat v_t); its value at zero overlap is the stiffness
+    a spring keeps when its pair opens."""
+    raise NotImplementedError("compiled helper: implemented per law with overload")
+
+
+def normal_energy(law, overlap, reff):
+    """The potential of the normal spring, the integral of kn overlap p_n."""
+    raise NotImplementedError("compiled helper: implemented per law with overload")
+
+
+def is_law(law, kernel_type) -> bool:
+    """Whether the numba type ``law`` is that of ``kernel_type`` (in an overload)."""
+    return getattr(law, "instance_class", None) is kernel_type
+
+
+class ContactModel:
+    """A contact law: the scaling of a ``gran/*/history`` spring-dashpot (see the module).
+
+    Subclasses set ``name``, ``lammps_style``, ``alpha``, ``kernel_type`` and implement the
+    Python side of the physics below with numpy (arrays or floats)."""
+
+    name: str
+    lammps_style: str
+    alpha: float
+    kernel_type: type
+    description: str = ""
+
+    def normal_factor(self, overlap, reff):
+        raise NotImplementedError
+
+    def tangential_factor(self, overlap, reff):
+        raise NotImplementedError
+
+    def normal_stiffness(self, kn, overlap, reff):
+        """dF_n / d(overlap) of the spring."""
+        raise NotImplementedError
+
+    def tangential_stiffening(self, overlap):
+        """d ln p_t / d(overlap): how a stuck spring's force changes with the overlap."""
+        raise NotImplementedError
+
+    @property
+    def loaded_when_opening(self) -> bool:
+        """Whether a tangential spring still carries force when its pair opens (p_t(0) > 0):
+        an opening is then a discontinuity of the force, an event of the event stepper."""
+        return float(self.tangential_factor(0.0, 0.25)) > 0.0
+
+
+MODELS: dict[str, ContactModel] = {}
+
+
+def register(model: ContactModel) -> ContactModel:
+    """Make ``model`` known by its name (to `ContactLaw`, the config and `from_lammps`)."""
+    MODELS[model.name] = model
+    return model
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    """Parameters of ``pair gran/{hooke,hertz}/history`` (same names and meaning) and the
+    law (``model``, a registered `ContactModel`)."""
+
+    model: str = "hertz"
+    kn: float = 2.0e5
+    kt: float | None = None
+    gamman: float = 0.0
+    gammat: float | None = None
+    xmu: float = 0.5
+    dampflag: int = 1
+    limit_damping: bool = False
+
+    def __post_init__(self) -> None:
+        if self.model not in MODELS:
+            raise ValueError(f"model: '{self.model}' is not a contact law; use "
+                             + " or ".join(f"'{m}'" for m in MODELS))
+        for name in ("kn", "kt", "gamman", "gammat", "xmu"):
+            val = getattr(self, name)
+            if val is not None and (not math.isfinite(val) or val < 0):
+                raise ValueError(f"{name}: must be a finite number >= 0, got {val}")
+        if self.kn <= 0:
+            raise ValueError(f"kn: the normal stiffness must be positive, got {self.kn}")
+        if self.dampflag not in (0, 1):
+            raise ValueError(f"dampflag: must be 0 or 1, got {self.dampflag}")
+        if self.xmu > 0 and self.kt_value <= 0:
+            raise ValueError("kt: a frictional contact (xmu > 0) needs kt > 0")
+
+    @property
+    def contact_model(self) -> ContactModel:
+        return MODELS[self.model]
+
+    @property
+    def kt_value(self) -> float:
+        return 2.0 * self.kn / 7.0 if self.kt is None else float(self.kt)
+
+    @property
+    def gammat_value(self) -> float:
+        if self.dampflag == 0:
+            return 0.0
+        return 0.5 * self.gamman if self.gammat is None else float(self.gammat)
+
+    @property
+    def alpha(self) -> float:
+        """Exponent of the normal force, F_n ~ overlap^alpha."""
+        return self.contact_model.alpha
+
+    @property
+    def p0(self) -> float:
+        """Pressure scale P0 = kn a^(alpha-1) with a = 1 (`granslip.engine.contact`)."""
+        return float(self.kn)
+
+    def kernel(self):
+        """The constants the compiled kernels take, as the law's own named tuple."""
+        return self.contact_model.kernel_type(
+            float(self.kn), self.kt_value, float(self.gamman), self.gammat_value,
+            float(self.xmu), bool(self.limit_damping))
+
+    @classmethod
+    def from_lammps(cls, text: str) -> ContactLaw:
+        """Parse a LAMMPS pair_style line, e.g. ``gran/hertz/history 2e5 NULL 50 NULL 0.5 1``."""
+        words = text.split()
+        if words and words[0] == "pair_style":
+            words = words[1:]
+        styles = {m.lammps_style: m.name for m in MODELS.values() if m.lammps_style}
+        if not words or words[0] not in styles:
+            raise ValueError(f"pair style '{text}': supported are {', '.join(styles)}")
+        args = words[1:]
+        if len(args) not in (6, 7):
+            raise ValueError(f"pair style '{text}': expected 'kn kt gamman gammat xmu dampflag "
+                             "[limit_damping]'")
+        if len(args) == 7 and args[6] != "limit_damping":
+            raise ValueError(f"pair style '{text}': unknown keyword '{args[6]}'")
+
+        def num(s):
+            return None if s == "NULL" else float(s)
+
+        return cls(model=styles[words[0]], kn=float(args[0]), kt=num(args[1]),
+                   gamman=float(args[2]), gammat=num(args[3]), xmu=float(args[4]),
+                   dampflag=int(args[5]), limit_damping=len(args) == 7)
+
+    def to_lammps(self) -> str:
+        style = self.contact_model.lammps_style
+        if not style:
+            raise ValueError(f"model: '{self.model}' has no LAMMPS pair style")
+
+        def fmt(v):
+            return "NULL" if v is None else repr(float(v))
+
+        s = (f"{style} {self.kn!r} {fmt(self.kt)} {self.gamman!r} "
+             f"{fmt(self.gammat)} {self.xmu!r} {self.dampflag}")
+        return s + (" limit_damping" if self.limit_damping else "")
+
+
+def as_array(value, like):
+    """``value`` broadcast to the shape of ``like`` (numpy arrays or floats)."""
+    return np.full_like(like, value) if isinstance(like, np.ndarray) else float(value)
