@@ -31,8 +31,8 @@ from granslip import config
 from granslip.engine import measure
 from granslip.io.rundir import RunDir
 from granslip.protocol.experiment import SeedRun, _make_sim
+from granslip.protocol.measurements import affine_overlap_rate, measure_packing, start_step
 from granslip.protocol.packing import Walls
-from granslip.protocol.quasistatic import affine_overlap_rate, measure_packing, start_step
 from granslip.protocol.steppers import make_stepper
 from granslip.protocol.steppers.event import EventStepper
 from granslip.protocol.steps import LegHistory, step_policy

@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from granslip.protocol.quasistatic import deterministic_rows
+from granslip.protocol.record import deterministic_rows
 from granslip.sweep import run_sweep
 
 

@@ -92,7 +92,7 @@ def test_energy_balance_of_a_sticking_relaxation_is_second_order():
     """Dashpots, viscous and Cundall damping, all contacts stuck, from rest to rest: what is
     left is velocity Verlet's O(dt^2) error of the springs' work (the dashpots' power, taken
     at the half-step velocities, errs by a boundary term that vanishes at rest)."""
-    from granslip.engine.integrate import Damping
+    from granslip.engine.damping import Damping
 
     law = ContactLaw("hooke", kn=1.0e3, kt=300.0, gamman=5.0, xmu=100.0)
     damping = Damping(viscous=0.5, cundall_linear=0.3)
@@ -109,7 +109,7 @@ def test_energy_balance_with_sliding_contacts_converges():
     contact's dissipation is the work done on it less what its spring stored, exact while it
     slides; each stick-slip switch leaves an O(dt) share (LAMMPS' history update is first
     order there)."""
-    from granslip.engine.integrate import Damping
+    from granslip.engine.damping import Damping
 
     law = ContactLaw("hooke", kn=1.0e3, kt=300.0, gamman=5.0, xmu=0.05)
     damping = Damping(viscous=0.5, cundall_linear=0.3)

@@ -10,7 +10,7 @@ from granslip.engine import Box, Simulation, State, measure
 from granslip.engine.simulation import ProbeTooFar
 from granslip.engine.state import SLIPPED
 from granslip.protocol.packing import BOTTOM, TOP, Walls
-from granslip.protocol.quasistatic import Tolerances, relax
+from granslip.protocol.relaxation import Tolerances, relax
 from granslip.protocol.steppers import RelaxStepper, strain_perturbation
 from granslip.protocol.steppers.event import EventStepper, TangentSolver
 
@@ -67,7 +67,7 @@ def test_linear_prediction_is_second_order_and_its_corrector_lands_on_the_relaxa
         # the corrector, at the relaxation's tolerance, lands on the relaxed state
         corr = EventStepper(pred_sim, w, cfg)
         corr.solver = TangentSolver(pred_sim, cfg, corr.wall_motion())
-        ok, *_ = corr._correct(Tolerances(1e-26, 1e-11, 1e-11))
+        ok = corr.correct(Tolerances(1e-26, 1e-11, 1e-11)).converged
         assert ok
         sigma_corr = measure.stress_tensor(measure.contacts(pred_sim), w.area)
         dx_corr = np.abs(pred_sim.state.x[np.argsort(pred_sim.state.tag)]
@@ -156,7 +156,7 @@ def test_a_hooke_opening_is_an_event_where_the_contact_opens():
         if event[0] != "coulomb":
             break
         sim.displace(u * lam * (1 + 1e-9), theta * lam * (1 + 1e-9))
-        assert stepper.solver.set_status(event[1], True, event[2])
+        stepper.solver.set_status(event[1], True, event[2])
     assert event == ("contact",) and 0 < lam < np.inf
     base = sim.state.copy()
     touching = len(measure.contacts(sim))
@@ -176,7 +176,7 @@ def test_events_update_the_factorization_as_a_fresh_one_would(static_packing):
     the response of the tangent system assembled and factorized afresh with them."""
     import copy
 
-    from granslip.protocol.steppers.event import _subset
+    from granslip.protocol.steppers.event.system import subset
 
     cfg, base, walls_array = static_packing
     sim, walls = _sim(cfg, base, walls_array)
@@ -190,21 +190,21 @@ def test_events_update_the_factorization_as_a_fresh_one_would(static_packing):
     ks = np.concatenate([rng.choice(sticking, 6, replace=False),
                          np.flatnonzero(~solver.sliding & wall_contact)[:2]])
     before = solver.motion(sim.state)[0]
-    assert solver.set_status(ks, True, np.sign(lin.ft[ks]))
+    solver.set_status(ks, True, np.sign(lin.ft[ks]))
     # an opening: the contact drops out of the evaluation the solver is shown
     gone = int(rng.choice(np.setdiff1d(sticking, ks)))
     keep = np.ones(len(con), bool)
     keep[_con_index(con, solver.keys[gone])] = False
-    assert solver.current(sim, _subset(con, keep)) is not None
+    assert solver.current(sim, subset(con, keep)) is not None
     assert solver.open[gone] and solver.rank >= len(ks)
     updated = solver.motion(sim.state)[0]
     # the reference: the same statuses, the opened contact left out, factorized afresh
     ref = copy.copy(solver)
     alive = ~solver.open
-    ref.lin = _subset(solver.lin, alive)
+    ref.lin = subset(solver.lin, alive)
     ref.sliding, ref.sigma = solver.sliding[alive].copy(), solver.sigma[alive].copy()
     ref.open = np.zeros(int(alive.sum()), bool)
-    assert ref._factorize()
+    ref.factorize()
     fresh = ref.motion(sim.state)[0]
     scale = np.abs(fresh).max()
     assert np.abs(updated - before).max() > 1e-3 * scale  # the events changed the response

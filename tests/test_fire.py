@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from granslip.engine import ContactLaw, Simulation, measure
+from granslip.engine.damping import Damping
 from granslip.engine.fire import Fire
-from granslip.engine.integrate import Damping
 from granslip.protocol.packing import periodic_packing
 
 LAW = ContactLaw.from_lammps("gran/hertz/history 1e4 NULL 50 NULL 0.3 1")
@@ -64,7 +64,7 @@ def test_critical_damping_schedule_follows_the_stiffness():
     from conftest import tiny
 
     from granslip.protocol.packing import Walls
-    from granslip.protocol.quasistatic import Relaxer
+    from granslip.protocol.relaxation import make_relaxer
 
     walls = Walls(20.0, 0.0, 30.0, 0.5, False)
     out = {}
@@ -75,7 +75,7 @@ def test_critical_damping_schedule_follows_the_stiffness():
             st = periodic_packing(200, phi, seed=2, max_overlap=0.2)
             sim = Simulation(st, cfg.contact.law(), cfg.dt)
             sim.setup()
-            r = Relaxer(sim, cfg)
+            r = make_relaxer(sim, cfg)
             r.start(walls)
             out[model, phi] = sim.viscous
     # Hooke: 0.5 * 2 m pi sqrt(kn / m) / H whatever the compression

@@ -15,7 +15,7 @@ from granslip import config
 from granslip.io import lammps
 from granslip.io.rundir import load_checkpoint, read_table
 from granslip.protocol import experiment
-from granslip.protocol.quasistatic import deterministic_rows
+from granslip.protocol.record import deterministic_rows
 
 
 @pytest.fixture(scope="module")

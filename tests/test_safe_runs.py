@@ -12,7 +12,7 @@ from conftest import tiny
 
 from granslip import config
 from granslip.io.rundir import RunDir, RunLockedError
-from granslip.protocol.quasistatic import Diagnosis
+from granslip.protocol.relaxation import Diagnosis
 
 
 def granslip(*args):

@@ -13,7 +13,7 @@ from scipy.sparse.csgraph import connected_components
 from granslip.engine import measure
 from granslip.engine.state import SLIPPED, TRUNCATED
 from granslip.io.rundir import Table
-from granslip.protocol.quasistatic import start_step
+from granslip.protocol.measurements import start_step
 from granslip.protocol.steppers import RelaxStepper
 from granslip.protocol.steps import LegHistory, step_policy
 

@@ -8,7 +8,7 @@ from conftest import tiny
 
 from granslip import config
 from granslip.analysis.sweep_report import sweep_report
-from granslip.protocol.quasistatic import deterministic_rows
+from granslip.protocol.record import deterministic_rows
 from granslip.sweep import expand, load_spec, run_sweep
 
 SWEEP = """

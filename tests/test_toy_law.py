@@ -60,3 +60,21 @@ def test_toy_law_is_known_to_the_config_and_not_to_lammps():
         cfg.contact.law().to_lammps()
     with pytest.raises(ValueError, match="not a contact law.*'toy-linear'"):
         Config.model_validate({"contact": {"model": "hertzian"}})
+
+
+def test_a_process_without_the_toy_law_reads_the_kernels_cache():
+    """The compiled kernels' disk cache now holds entries for the toy law's type; a process
+    that never imports the toy law must still load the cache (and run)."""
+    import subprocess
+    import sys
+
+    sliding_gas(ContactLaw(toy_law.TOY.name, **PARAMS))[1].run(10)  # the toy's entries
+    code = ("import numpy as np; from granslip.engine import Box, ContactLaw, Simulation, "
+            "State; st = State(np.array([[1.0, 1.0], [1.9, 1.0]]), 0.5, "
+            "Box([0, 0], [4, 4], (True, True)), v=np.array([[1.0, 0.0], [0.0, 0.0]])); "
+            "sim = Simulation(st, ContactLaw('hooke', kn=1e4), 1e-4); sim.run(20); "
+            "print(sim.state.x[0, 0] > 1.0)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd="/")
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "True"

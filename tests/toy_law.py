@@ -16,7 +16,7 @@ from granslip.engine.laws.base import (
 )
 
 RATIO = 2.0
-ToyKernel = kernel_constants_type("ToyKernel", __name__)
+ToyKernel = kernel_constants_type("ToyKernel", __file__)
 
 
 class ToyLinear(ContactModel):

@@ -9,7 +9,7 @@ import time
 
 def _cmd_md(args) -> int:
     from granslip.engine import ContactLaw, Simulation, measure
-    from granslip.engine.integrate import Damping
+    from granslip.engine.damping import Damping
     from granslip.io import lammps
 
     law = ContactLaw.from_lammps(args.pair)

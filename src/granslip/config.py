@@ -159,7 +159,7 @@ class Relax(Strict):
     def damping(self):
         """The post-force damping of the relaxation dynamics (FIRE steers velocities
         itself and uses none)."""
-        from granslip.engine.integrate import Damping
+        from granslip.engine.damping import Damping
 
         if self.method == "cundall":
             return Damping(viscous_rotation=self.viscous_rotation,

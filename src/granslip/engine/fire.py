@@ -28,7 +28,8 @@ import numba as nb
 import numpy as np
 
 from granslip.engine.contact import MODE_STEP, pair_forces
-from granslip.engine.integrate import NO_DAMPING, final_integrate, initial_integrate
+from granslip.engine.damping import NO_DAMPING
+from granslip.engine.integrate import final_integrate, initial_integrate
 from granslip.engine.measure import largest_overlap
 from granslip.engine.state import DAMPING
 from granslip.engine.timestep import contact_time, damping_time

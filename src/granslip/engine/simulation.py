@@ -26,14 +26,8 @@ from granslip.engine.contact import (
     pair_constants,
     pair_forces,
 )
-from granslip.engine.integrate import (
-    Damping,
-    Tasks,
-    final_integrate,
-    initial_integrate,
-    post_force,
-    run_verlet,
-)
+from granslip.engine.damping import Damping, post_force
+from granslip.engine.integrate import Tasks, final_integrate, initial_integrate, run_verlet
 from granslip.engine.laws import ContactLaw
 from granslip.engine.state import FRICTION_FORCE, State
 

@@ -50,7 +50,7 @@ def nonaffine_displacement(x0: np.ndarray, x1: np.ndarray, free: np.ndarray,
 
 def avalanche_record(sim, walls, start, meas: dict, cfg, p_start: float) -> dict:
     """The avalanche of the step just settled (see the module docstring), from its
-    start (`quasistatic.StepStart`, taken with the walls), its measurements (``meas``,
+    start (`measurements.StepStart`, taken with the walls), its measurements (``meas``,
     `measure_packing`) and the pressure it started from."""
     st = sim.state
     order = np.argsort(st.tag, kind="stable")

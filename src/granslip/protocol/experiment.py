@@ -34,15 +34,15 @@ from granslip.io.reporters import (
 )
 from granslip.io.rundir import RunDir, load_checkpoint, save_checkpoint
 from granslip.protocol.avalanche import avalanche_record
-from granslip.protocol.packing import Walls, walled_packing
-from granslip.protocol.quasistatic import (
-    Relaxer,
+from granslip.protocol.measurements import (
     affine_overlap_rate,
     check_overlaps,
     measure_packing,
     start_step,
 )
+from granslip.protocol.packing import Walls, walled_packing
 from granslip.protocol.record import StepRecord
+from granslip.protocol.relaxation import make_relaxer
 from granslip.protocol.steppers import StepOutcome, make_stepper
 from granslip.protocol.steps import LegHistory, step_policy
 
@@ -133,7 +133,7 @@ class SeedRun:
         self.cur = cur
         self.history = LegHistory.from_json(cur["history"]) if cur["history"] else None
         self.sim.force_evaluations = cur["force_evaluations"]
-        self.relaxer = Relaxer(self.sim, cfg)
+        self.relaxer = make_relaxer(self.sim, cfg)
         self.stepper = make_stepper(self.sim, self.walls, cfg, self.relaxer)
         self.last_ckpt = time.perf_counter()
 

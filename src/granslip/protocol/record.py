@@ -8,6 +8,7 @@ builds one record per step and hands it to its reporters (`granslip.io.reporters
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 
 
 def _column(doc: str):
@@ -183,3 +184,13 @@ def columns_markdown() -> str:
             "", "| column | meaning |", "| --- | --- |"]
     out += [f"| `{c}` | {AVALANCHE_DOCS[c]} |" for c in AVALANCHE_COLUMNS]
     return "\n".join(out) + "\n"
+def deterministic_rows(path) -> list[str]:
+    """The lines of a step table without its timing columns: what two runs of the same
+    config and seed must reproduce exactly."""
+    lines = Path(path).read_text().splitlines()
+    head = lines[0].split(",")
+    drop = {head.index(c) for c in TIMING_COLUMNS if c in head}
+    return [",".join(c for n, c in enumerate(line.split(",")) if n not in drop)
+            for line in lines]
+
+

@@ -20,20 +20,23 @@ stepper linearizes with, the contact and damping times. `register` makes the law
 
 from __future__ import annotations
 
-import collections
+import hashlib
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-KERNEL_FIELDS = ("kn", "kt", "gamman", "gammat", "xmu", "limit_damping")
+from granslip.engine.laws import kernels
 
 
-def kernel_constants_type(name: str, module: str):
-    """A named tuple of the kernel's constants, a type of its own for each law (the compiled
-    helpers are chosen by it); ``module`` is the law's module, so the compiled code's cache
-    finds the type again."""
-    return collections.namedtuple(name, KERNEL_FIELDS, module=module)
+def kernel_constants_type(name: str, source_file: str) -> type:
+    """A named tuple of the kernel's constants (`kernels.FIELDS`), a type of its own for each
+    law: the compiled helpers are chosen by it. Its name is ``name`` and a digest of the law's
+    ``source_file`` (pass ``__file__``), so that editing the law recompiles the kernels for
+    it (`granslip.engine.laws.kernels`)."""
+    digest = hashlib.sha1(Path(source_file).read_bytes()).hexdigest()[:12]
+    return kernels.get(f"{name}_{digest}")
 
 
 # Compiled helpers: the force kernel calls these with a law's kernel constants; each law's

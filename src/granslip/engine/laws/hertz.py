@@ -19,7 +19,7 @@ from granslip.engine.laws.base import (
     tangential_factor,
 )
 
-HertzKernel = kernel_constants_type("HertzKernel", __name__)
+HertzKernel = kernel_constants_type("HertzKernel", __file__)
 
 
 class Hertz(ContactModel):

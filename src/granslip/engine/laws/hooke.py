@@ -15,7 +15,7 @@ from granslip.engine.laws.base import (
     tangential_factor,
 )
 
-HookeKernel = kernel_constants_type("HookeKernel", __name__)
+HookeKernel = kernel_constants_type("HookeKernel", __file__)
 
 
 class Hooke(ContactModel):

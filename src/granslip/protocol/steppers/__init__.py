@@ -18,7 +18,7 @@ tolerances, probing the perturbation the relax stepper would meet (`strain_pertu
 from __future__ import annotations
 
 from granslip.protocol.packing import Walls
-from granslip.protocol.quasistatic import Relaxer
+from granslip.protocol.relaxation import Relaxer
 from granslip.protocol.steppers.base import (
     StepOutcome,
     largest_net_force,

@@ -11,7 +11,7 @@ import numpy as np
 from granslip.engine import measure
 from granslip.engine.simulation import ProbeTooFar
 from granslip.protocol.packing import BOTTOM, TOP, Walls
-from granslip.protocol.quasistatic import RelaxResult, Tolerances
+from granslip.protocol.relaxation import RelaxResult, Tolerances
 
 
 @dataclass

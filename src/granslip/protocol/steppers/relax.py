@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from granslip.engine import measure
 from granslip.protocol.packing import Walls
-from granslip.protocol.quasistatic import Relaxer, Tolerances, relax
+from granslip.protocol.relaxation import Relaxer, Tolerances, make_relaxer, relax
 from granslip.protocol.steppers.base import StepOutcome, step_tolerances, strain_displacement
 
 
@@ -16,7 +16,7 @@ class RelaxStepper:
         self.sim = sim
         self.walls = walls
         self.cfg = cfg
-        self.relaxer = relaxer or Relaxer(sim, cfg)
+        self.relaxer = relaxer or make_relaxer(sim, cfg)
 
     def apply_strain(self, strain: float) -> None:
         """Move walls (and disks) by the step; with ``protocol.affine_shear`` the move loads

@@ -1,42 +1,23 @@
-"""Relaxation to static equilibrium and the measurements of a quasistatic step.
-
-One *quasistatic step* (`granslip.protocol.experiment`): reset the slip marks, choose the
-step's strain (`granslip.protocol.steps`), apply it and settle (`granslip.protocol.steppers`:
-damped relaxation, or the event-driven stepper), then measure (`measure_packing`). The slips
-of the step are the contacts the force kernel truncated at any timestep of the step: counted
-exactly, not sampled.
-
-A *leg* is one compression (P from ~0 up to Pmax) or one decompression (Pmax down to
-unjamming). Cycles alternate them; the first ``discard_cycles`` are conditioning.
-"""
+"""Relaxation to static equilibrium after a strain step: the strategies (damped MD, FIRE), the
+convergence checks (`relax`), and what a relaxation that missed its budget tells the user
+(`Diagnosis`)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
-import numba as nb
 import numpy as np
 
 from granslip.engine import measure
+from granslip.engine.damping import NO_DAMPING
 from granslip.engine.fire import Fire, adaptive_timestep
-from granslip.engine.integrate import NO_DAMPING
 from granslip.engine.simulation import Simulation
-from granslip.engine.state import DAMPING, DASHPOTS, TRUNCATIONS
-from granslip.protocol.packing import TOP, Walls
-from granslip.protocol.record import TIMING_COLUMNS
+from granslip.protocol.packing import Walls
 
-
-def deterministic_rows(path) -> list[str]:
-    """The lines of a step table without its timing columns: what two runs of the same
-    config and seed must reproduce exactly."""
-    lines = Path(path).read_text().splitlines()
-    head = lines[0].split(",")
-    drop = {head.index(c) for c in TIMING_COLUMNS if c in head}
-    return [",".join(c for n, c in enumerate(line.split(",")) if n not in drop)
-            for line in lines]
-
+# the mean effective radius R_i R_j / (R_i + R_j) of the 50:50 mixture of diameters 1 and 1.4
+# (0.25, 0.29, 0.35 for its three kinds of pairs), for the stiffness of the slowest mode
+MIXTURE_PAIR_RADIUS = 0.3
 
 @dataclass
 class RelaxResult:
@@ -50,10 +31,6 @@ class RelaxResult:
 
 
 # why a relaxation did not settle, in the order `diagnose` tests them
-# the mean effective radius R_i R_j / (R_i + R_j) of the 50:50 mixture of diameters 1 and 1.4
-# (0.25, 0.29, 0.35 for its three kinds of pairs), for the stiffness of the slowest mode
-MIXTURE_PAIR_RADIUS = 0.3
-
 MISS_CAUSES = {
     "spin": "the rotational kinetic energy dominates: spin is undamped (contacts without "
             "tangential damping leave only friction to remove it); set relax.viscous_rotation",
@@ -124,158 +101,20 @@ class Tolerances:
     torque: float
 
 
-@nb.njit(cache=True)
-def _overlaps_now(sorted_keys, order, tag, x, radius, pi, pj, shift):
-    """Per start contact (in the start's order) its overlap now, clipped at 0 (0: no longer
-    a listed pair); overlaps as `measure.pair_overlaps` computes them."""
-    now = np.zeros(sorted_keys.shape[0])
-    for p in range(pi.shape[0]):
-        i = pi[p]
-        j = pj[p]
-        a, b = tag[i], tag[j]
-        key = (np.int64(min(a, b)) << 32) | np.int64(max(a, b))
-        k = np.searchsorted(sorted_keys, key)
-        if k < sorted_keys.shape[0] and sorted_keys[k] == key:
-            bx, by = measure.branch_vector(x, shift, i, j, p)
-            now[order[k]] = max((radius[i] + radius[j]) - np.hypot(bx, by), 0.0)
-    return now
+class DampedRelaxation:
+    """Damped MD (``relax.method`` = "damped" or "cundall"): the simulation's own damping,
+    with the timestep of the current stiffest contact (``relax.adaptive_dt``) and the
+    viscous damping of ``relax.viscous_schedule``; its quick checks run inside the compiled
+    timestep loop (`Simulation.run_checked`)."""
 
-
-@dataclass(frozen=True)
-class StepStart:
-    """The load-bearing contacts of the equilibrium a step starts from (by pair key) and their
-    overlaps, what the step's overlap change is measured on; its elastic and kinetic
-    energy, the start of the step's energy balance; and what an avalanche is measured
-    against (`protocol.avalanche`): the particles' tags and unwrapped positions in tag order,
-    the walls' gap (bottom y, height) and the keys of the touching contacts."""
-
-    keys: np.ndarray
-    overlap: np.ndarray
-    elastic: float = 0.0
-    kinetic: float = 0.0
-    tags: np.ndarray | None = None
-    x: np.ndarray | None = None
-    gap: tuple[float, float] | None = None
-    contact_keys: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        order = np.argsort(self.keys, kind="stable")
-        object.__setattr__(self, "_order", order)
-        object.__setattr__(self, "_sorted_keys", self.keys[order])
-        object.__setattr__(self, "_total", float(self.overlap.sum()))
-
-    def overlap_change(self, state) -> float:
-        """The relative fall of these contacts' total overlap, sum(d0 - d1) / sum(d0), with
-        d1 = 0 for a contact that opened. Measured on the same contacts, it does not jump
-        when a contact opens or forms (a mean over the current contacts does)."""
-        total = self._total
-        if not total:
-            return 0.0
-        c = state.contacts
-        now = _overlaps_now(self._sorted_keys, self._order, state.tag, state.x, state.radius,
-                            c.i, c.j, c.shift)
-        return (total - float(now.sum())) / total
-
-
-def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None = None) -> dict:
-    """Static measurements of the current state (`measure.packing`), the slip measures of
-    the step so far (`State.slip_counts`) and, given the step's start, its overlap
-    change."""
-    st = sim.state
-    pk = measure.packing(sim, walls.area, cfg.slips.rattler_contacts,
-                         cfg.slips.mobilized_eps, TOP)
-    sigma, p = pk.sigma, pk.pressure
-    slips = st.slip_counts(cfg.slips.moved_length)
-    return {
-        "phi": pk.phi, "pressure": p,
-        "p_over_p0": p / sim.law.p0, "sxx": sigma[0, 0], "syy": sigma[1, 1],
-        "sxy": 0.5 * (sigma[0, 1] + sigma[1, 0]), "z": pk.z, "z_all": pk.z_all,
-        "rattlers": pk.rattlers, "contacts": pk.contacts,
-        "mean_overlap": pk.mean_overlap,
-        "overlap_change": start.overlap_change(st) if start is not None else 0.0,
-        "mobilized": pk.mobilized,
-        "slips_contacts": slips["contacts"], "slips_onsets": slips["onsets"],
-        "slips_new": slips["new"], "slips_moved": slips["moved"],
-        "slips_repeated": slips["repeated"],
-        # over the contacts that touched at some time in the step (those that could slip)
-        "slipped_fraction": slips["contacts"] / slips["touched"] if slips["touched"] else 0.0,
-        "slip_distance": slips["slip_distance"], "friction_work": slips["friction_work"],
-        # the push of the packing on the top wall, outward (+y): positive when compressed
-        "top_wall_force": pk.wall_force_y,
-        "sliding_end": pk.at_cap, "started_sliding": pk.started,
-        "stopped_sliding": pk.stopped,
-        **energy_balance(sim, start),
-    }
-
-
-def energy_balance(sim: Simulation, start: StepStart | None) -> dict:
-    """The step's energy bookkeeping (`State.energy`): the elastic energy at its end (and of
-    it the tangential springs'), the work of its imposed moves, the spring energy its
-    Coulomb truncations removed, the energy damped (of it by the contact dashpots), and the
-    balance's residual, imposed work - d(elastic) - d(kinetic) - truncated - damped."""
-    st = sim.state
-    normal, tangential = measure.elastic_energies(sim)
-    elastic = normal + tangential
-    kinetic = sum(measure.kinetic_energy(st))
-    dashpots = float(st.energy[:, DASHPOTS].sum())
-    damped = dashpots + float(st.energy[:, DAMPING].sum())
-    truncated = float(st.energy[:, TRUNCATIONS].sum())
-    residual = math.nan
-    if start is not None:
-        residual = (st.imposed_work - (elastic - start.elastic) - (kinetic - start.kinetic)
-                    - truncated - damped)
-    return {"elastic_energy": elastic, "elastic_tangential": tangential,
-            "work_imposed": st.imposed_work, "energy_truncated": truncated,
-            "energy_damped": damped, "energy_dashpots": dashpots,
-            "energy_residual": residual}
-
-
-def affine_overlap_rate(sim: Simulation, cfg) -> float:
-    """The relative rate d ln(sum of overlaps)/d(strain) of the load-bearing contacts under an
-    affine uniaxial strain along y (each overlap changes by strain * r_y^2 / r)."""
-    con = measure.contacts(sim)
-    bearing = measure.coordination(sim.state, con, cfg.slips.rattler_contacts)["load_bearing"]
-    if not bearing.any():
-        return 1.0
-    branch = con.branch[bearing]
-    r = np.linalg.norm(branch, axis=1)
-    return float(np.sum(branch[:, 1] ** 2 / r) / np.sum(con.overlap[bearing]))
-
-
-def start_step(sim: Simulation, cfg, walls: Walls | None = None) -> StepStart:
-    """Reset the slip marks for a new step, remembering which contacts are mobilized in the
-    equilibrium it starts from (so that `slips_new` counts only contacts the step brought to
-    the Coulomb limit), and return the step's start (`StepStart`; with ``walls``, what an
-    avalanche is measured against too)."""
-    st = sim.state
-    pk = measure.packing(sim, 1.0, cfg.slips.rattler_contacts, cfg.slips.mobilized_eps)
-    st.reset_slip_marks(pk.pair[pk.mobilized_mask])
-    extra = {}
-    if walls is not None:
-        order = np.argsort(st.tag, kind="stable")
-        extra = {"tags": st.tag[order], "x": st.unwrapped()[order],
-                 "gap": (walls.y_bottom, walls.height), "contact_keys": pk.keys}
-    return StepStart(pk.keys[pk.load_bearing], pk.overlap[pk.load_bearing],
-                     measure.elastic_energy(sim), sum(measure.kinetic_energy(st)), **extra)
-
-
-class Relaxer:
-    """The dynamics that relax a strain step: damped MD or FIRE (``relax.method``)."""
+    compiled_checks = True
 
     def __init__(self, sim: Simulation, cfg):
         self.sim = sim
         self.cfg = cfg
         self.base_dt = sim.dt
-        rc = cfg.relax
-        self.fire = None
-        if rc.method == "fire":
-            self.fire = Fire(sim, rc.dt_fraction, rc.fire_n_delay, rc.fire_f_inc,
-                             rc.fire_f_dec, rc.fire_alpha0, rc.fire_f_alpha)
 
     def start(self, walls: Walls) -> None:
-        if self.fire is not None:
-            self.fire.restart()
-            return
         if self.cfg.relax.adaptive_dt:
             self.adapt_timestep()
         if self.cfg.relax.method == "damped" and self.cfg.relax.viscous_schedule == "critical":
@@ -300,30 +139,57 @@ class Relaxer:
         self.sim.dt = adaptive_timestep(self.sim, self.cfg.relax.dt_fraction, self.base_dt)
 
     def refresh(self) -> None:
-        """Follow the overlaps, which change during a relaxation: the damped timestep, or
-        FIRE's largest one, from the current stiffest contact."""
-        if self.fire is not None:
-            self.fire.refresh()
-        elif self.cfg.relax.adaptive_dt:
+        """Follow the overlaps, which change during a relaxation: the timestep from the
+        current stiffest contact."""
+        if self.cfg.relax.adaptive_dt:
             self.adapt_timestep()
 
     @property
     def damping(self) -> np.ndarray:
-        """The post-force damping inside the forces a timestep leaves (FIRE has none)."""
-        return NO_DAMPING if self.fire is not None else self.sim.damping.array()
+        """The post-force damping inside the forces a timestep leaves."""
+        return self.sim.damping.array()
 
     def run(self, nsteps: int) -> None:
-        if self.fire is not None:
-            self.fire.run(nsteps, refresh=False)
-        else:
-            self.sim.run(nsteps)
+        self.sim.run(nsteps)
+
+
+class FireRelaxation:
+    """FIRE (``relax.method = "fire"``, `granslip.engine.fire`): no damping force; its
+    largest step follows the current stiffest contact; quick checks between runs."""
+
+    compiled_checks = False
+    damping = NO_DAMPING
+
+    def __init__(self, sim: Simulation, cfg):
+        rc = cfg.relax
+        self.sim = sim
+        self.fire = Fire(sim, rc.dt_fraction, rc.fire_n_delay, rc.fire_f_inc, rc.fire_f_dec,
+                         rc.fire_alpha0, rc.fire_f_alpha)
+
+    def start(self, walls: Walls) -> None:
+        self.fire.restart()
+
+    def refresh(self) -> None:
+        self.fire.refresh()
+
+    def run(self, nsteps: int) -> None:
+        self.fire.run(nsteps, refresh=False)
+
+
+Relaxer = DampedRelaxation | FireRelaxation
+
+
+def make_relaxer(sim: Simulation, cfg) -> Relaxer:
+    """The relaxation strategy of ``relax.method``."""
+    return FireRelaxation(sim, cfg) if cfg.relax.method == "fire" else DampedRelaxation(sim, cfg)
 
 
 def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
           relaxer: Relaxer | None = None, max_time: float | None = None,
           tolerances: Tolerances | None = None,
           start: measure.Equilibrium | None = None) -> RelaxResult:
-    """Damped dynamics until static equilibrium (or the budget, or unjamming).
+    """Relax (``relaxer``, the strategy of ``relax.method``) until static equilibrium (or
+    the budget, or unjamming).
 
     Converged when, at a check, the translational kinetic energy per free particle is below
     ``ke_tol <F_c> a`` and the largest net force and torque ratios are below their
@@ -346,7 +212,7 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
     tol = tolerances or Tolerances(rc.ke_tol, rc.force_tol, rc.torque_tol)
     st = sim.state
     t_end = st.time + max_time if max_time is not None else math.inf
-    relaxer = relaxer or Relaxer(sim, cfg)
+    relaxer = relaxer or make_relaxer(sim, cfg)
     relaxer.start(walls)
     steps = 0
     free = st.wall < 0
@@ -358,7 +224,7 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
     since_full = 0
     while steps < rc.max_steps:
         n = min(rc.check_every, rc.max_steps - steps)
-        if relaxer.fire is None and n == rc.check_every:
+        if relaxer.compiled_checks and n == rc.check_every:
             # the quick checks until a full one is due, inside the compiled loop
             chunks = _chunks_before_full_check(sim, rc, steps, since_full, t_end)
             runs, quick = sim.run_checked(chunks, n, np.array(
@@ -416,12 +282,3 @@ def _chunks_before_full_check(sim: Simulation, rc, steps: int, since_full: int,
 def _force_unit(sim: Simulation, mean_force: float) -> float:
     """<F_c>, the unit of the residuals; a loose packing without contacts gets a tiny one."""
     return mean_force if mean_force > 0 else sim.law.p0 * 1e-6
-
-
-def check_overlaps(sim: Simulation, max_overlap: float) -> None:
-    worst = measure.largest_overlap(sim.state)
-    if worst > max_overlap:
-        raise RuntimeError(
-            f"an overlap of {worst:.3g} diameters exceeds integration.max_overlap = "
-            f"{max_overlap:g}: the pressure is too high for this stiffness (lower "
-            "protocol.p_max or raise contact.kn), or the strain step is too large")

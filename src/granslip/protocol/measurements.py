@@ -1,0 +1,170 @@
+"""The measurements of a quasistatic step: the equilibrium a step starts from (`StepStart`,
+`start_step`), the packing at its end (`measure_packing`), the step's energy balance and
+the overlap guard.
+
+One *quasistatic step* (`granslip.protocol.experiment`): reset the slip marks, choose the
+step's strain (`granslip.protocol.steps`), apply it and settle (`granslip.protocol.steppers`:
+damped relaxation, or the event-driven stepper), then measure (`measure_packing`). The slips
+of the step are the contacts the force kernel truncated at any timestep of the step: counted
+exactly, not sampled.
+
+A *leg* is one compression (P from ~0 up to Pmax) or one decompression (Pmax down to
+unjamming). Cycles alternate them; the first ``discard_cycles`` are conditioning.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from granslip.engine import measure
+from granslip.engine.simulation import Simulation
+from granslip.engine.state import DAMPING, DASHPOTS, TRUNCATIONS
+from granslip.protocol.packing import TOP, Walls
+
+
+@nb.njit(cache=True)
+def _overlaps_now(sorted_keys, order, tag, x, radius, pi, pj, shift):
+    """Per start contact (in the start's order) its overlap now, clipped at 0 (0: no longer
+    a listed pair); overlaps as `measure.pair_overlaps` computes them."""
+    now = np.zeros(sorted_keys.shape[0])
+    for p in range(pi.shape[0]):
+        i = pi[p]
+        j = pj[p]
+        a, b = tag[i], tag[j]
+        key = (np.int64(min(a, b)) << 32) | np.int64(max(a, b))
+        k = np.searchsorted(sorted_keys, key)
+        if k < sorted_keys.shape[0] and sorted_keys[k] == key:
+            bx, by = measure.branch_vector(x, shift, i, j, p)
+            now[order[k]] = max((radius[i] + radius[j]) - np.hypot(bx, by), 0.0)
+    return now
+
+
+@dataclass(frozen=True)
+class StepStart:
+    """The load-bearing contacts of the equilibrium a step starts from (by pair key) and their
+    overlaps, what the step's overlap change is measured on; its elastic and kinetic
+    energy, the start of the step's energy balance; and what an avalanche is measured
+    against (`protocol.avalanche`): the particles' tags and unwrapped positions in tag order,
+    the walls' gap (bottom y, height) and the keys of the touching contacts."""
+
+    keys: np.ndarray
+    overlap: np.ndarray
+    elastic: float = 0.0
+    kinetic: float = 0.0
+    tags: np.ndarray | None = None
+    x: np.ndarray | None = None
+    gap: tuple[float, float] | None = None
+    contact_keys: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        order = np.argsort(self.keys, kind="stable")
+        object.__setattr__(self, "_order", order)
+        object.__setattr__(self, "_sorted_keys", self.keys[order])
+        object.__setattr__(self, "_total", float(self.overlap.sum()))
+
+    def overlap_change(self, state) -> float:
+        """The relative fall of these contacts' total overlap, sum(d0 - d1) / sum(d0), with
+        d1 = 0 for a contact that opened. Measured on the same contacts, it does not jump
+        when a contact opens or forms (a mean over the current contacts does)."""
+        total = self._total
+        if not total:
+            return 0.0
+        c = state.contacts
+        now = _overlaps_now(self._sorted_keys, self._order, state.tag, state.x, state.radius,
+                            c.i, c.j, c.shift)
+        return (total - float(now.sum())) / total
+
+
+def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None = None) -> dict:
+    """Static measurements of the current state (`measure.packing`), the slip measures of
+    the step so far (`State.slip_counts`) and, given the step's start, its overlap
+    change."""
+    st = sim.state
+    pk = measure.packing(sim, walls.area, cfg.slips.rattler_contacts,
+                         cfg.slips.mobilized_eps, TOP)
+    sigma, p = pk.sigma, pk.pressure
+    slips = st.slip_counts(cfg.slips.moved_length)
+    return {
+        "phi": pk.phi, "pressure": p,
+        "p_over_p0": p / sim.law.p0, "sxx": sigma[0, 0], "syy": sigma[1, 1],
+        "sxy": 0.5 * (sigma[0, 1] + sigma[1, 0]), "z": pk.z, "z_all": pk.z_all,
+        "rattlers": pk.rattlers, "contacts": pk.contacts,
+        "mean_overlap": pk.mean_overlap,
+        "overlap_change": start.overlap_change(st) if start is not None else 0.0,
+        "mobilized": pk.mobilized,
+        "slips_contacts": slips["contacts"], "slips_onsets": slips["onsets"],
+        "slips_new": slips["new"], "slips_moved": slips["moved"],
+        "slips_repeated": slips["repeated"],
+        # over the contacts that touched at some time in the step (those that could slip)
+        "slipped_fraction": slips["contacts"] / slips["touched"] if slips["touched"] else 0.0,
+        "slip_distance": slips["slip_distance"], "friction_work": slips["friction_work"],
+        # the push of the packing on the top wall, outward (+y): positive when compressed
+        "top_wall_force": pk.wall_force_y,
+        "sliding_end": pk.at_cap, "started_sliding": pk.started,
+        "stopped_sliding": pk.stopped,
+        **energy_balance(sim, start),
+    }
+
+
+def energy_balance(sim: Simulation, start: StepStart | None) -> dict:
+    """The step's energy bookkeeping (`State.energy`): the elastic energy at its end (and of
+    it the tangential springs'), the work of its imposed moves, the spring energy its
+    Coulomb truncations removed, the energy damped (of it by the contact dashpots), and the
+    balance's residual, imposed work - d(elastic) - d(kinetic) - truncated - damped."""
+    st = sim.state
+    normal, tangential = measure.elastic_energies(sim)
+    elastic = normal + tangential
+    kinetic = sum(measure.kinetic_energy(st))
+    dashpots = float(st.energy[:, DASHPOTS].sum())
+    damped = dashpots + float(st.energy[:, DAMPING].sum())
+    truncated = float(st.energy[:, TRUNCATIONS].sum())
+    residual = math.nan
+    if start is not None:
+        residual = (st.imposed_work - (elastic - start.elastic) - (kinetic - start.kinetic)
+                    - truncated - damped)
+    return {"elastic_energy": elastic, "elastic_tangential": tangential,
+            "work_imposed": st.imposed_work, "energy_truncated": truncated,
+            "energy_damped": damped, "energy_dashpots": dashpots,
+            "energy_residual": residual}
+
+
+def affine_overlap_rate(sim: Simulation, cfg) -> float:
+    """The relative rate d ln(sum of overlaps)/d(strain) of the load-bearing contacts under an
+    affine uniaxial strain along y (each overlap changes by strain * r_y^2 / r)."""
+    con = measure.contacts(sim)
+    bearing = measure.coordination(sim.state, con, cfg.slips.rattler_contacts)["load_bearing"]
+    if not bearing.any():
+        return 1.0
+    branch = con.branch[bearing]
+    r = np.linalg.norm(branch, axis=1)
+    return float(np.sum(branch[:, 1] ** 2 / r) / np.sum(con.overlap[bearing]))
+
+
+def start_step(sim: Simulation, cfg, walls: Walls | None = None) -> StepStart:
+    """Reset the slip marks for a new step, remembering which contacts are mobilized in the
+    equilibrium it starts from (so that `slips_new` counts only contacts the step brought to
+    the Coulomb limit), and return the step's start (`StepStart`; with ``walls``, what an
+    avalanche is measured against too)."""
+    st = sim.state
+    pk = measure.packing(sim, 1.0, cfg.slips.rattler_contacts, cfg.slips.mobilized_eps)
+    st.reset_slip_marks(pk.pair[pk.mobilized_mask])
+    extra = {}
+    if walls is not None:
+        order = np.argsort(st.tag, kind="stable")
+        extra = {"tags": st.tag[order], "x": st.unwrapped()[order],
+                 "gap": (walls.y_bottom, walls.height), "contact_keys": pk.keys}
+    return StepStart(pk.keys[pk.load_bearing], pk.overlap[pk.load_bearing],
+                     measure.elastic_energy(sim), sum(measure.kinetic_energy(st)), **extra)
+
+
+def check_overlaps(sim: Simulation, max_overlap: float) -> None:
+    worst = measure.largest_overlap(sim.state)
+    if worst > max_overlap:
+        raise RuntimeError(
+            f"an overlap of {worst:.3g} diameters exceeds integration.max_overlap = "
+            f"{max_overlap:g}: the pressure is too high for this stiffness (lower "
+            "protocol.p_max or raise contact.kn), or the strain step is too large")

@@ -1,0 +1,369 @@
+"""`EventStepper`: a decompression step along the linear response, event by event, with Newton
+corrections, and damped dynamics where the linear path cannot be followed (see the package)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from granslip.engine import measure
+from granslip.engine.tangent import ContactRates, contact_rates
+from granslip.protocol.packing import BOTTOM, TOP, Walls
+from granslip.protocol.relaxation import (
+    Relaxer,
+    RelaxResult,
+    Tolerances,
+    diagnose,
+    make_relaxer,
+    relax,
+)
+from granslip.protocol.steppers.base import StepOutcome, step_tolerances, strain_perturbation
+from granslip.protocol.steppers.event.lowrank import RefactorizationDue
+from granslip.protocol.steppers.event.system import (
+    NoLinearPath,
+    TangentSolver,
+    at_cap,
+    largest_move,
+    rattler_stiffness,
+    subset,
+)
+from granslip.protocol.steppers.relax import RelaxStepper
+
+PAST = 1e-6  # move this fraction past a predicted event (and at least this fraction of the
+# step), so that it has happened
+NEWTON = 4  # corrector iterations before a fresh linearization (then a damped
+# relaxation) takes over
+NEWTON_MOVE = 0.02  # of the skin: a larger correction is not a correction
+DIVERGING = 1.5  # a Newton step that raises the force residual this much ends the corrector
+FLOPPY = 50.0  # a disk moving this much faster than the wall: a near-mechanism
+MAX_MOVES = 400  # linear moves in one step; beyond, damped dynamics take the rest of it (a
+# contact that opens and closes at zero force without end, a spin that keeps the moves tiny)
+
+
+@dataclass
+class Prediction:
+    """The motion per unit load (displacements (N, 2), turns (N,)) and the load to the next
+    contact event along it, and the event (`EventStepper._next_event`)."""
+
+    u: np.ndarray
+    theta: np.ndarray
+    load: float
+    event: tuple | None
+
+    def __iter__(self):
+        return iter((self.u, self.theta, self.load, self.event))
+
+
+@dataclass
+class Correction:
+    """How the Newton corrector ended: whether the residual reached the tolerance, and the
+    last evaluation (touching contacts, per-particle contact force and torque)."""
+
+    converged: bool
+    contacts: object
+    contact_ft: np.ndarray
+
+
+class EventStepper:
+    """See the module docstring. ``advance`` has the signature of `RelaxStepper.advance`."""
+
+    def __init__(self, sim, walls: Walls, cfg, relaxer: Relaxer | None = None):
+        self.sim, self.walls, self.cfg = sim, walls, cfg
+        self.relaxer = relaxer or make_relaxer(sim, cfg)
+        self.relax_stepper = RelaxStepper(sim, walls, cfg, self.relaxer)
+        self.solver: TangentSolver | None = None
+        self.factorizations = 0  # over the stepper's life
+
+    def _wall_shares(self) -> tuple[float, float]:
+        """How far the top and the bottom wall move per unit increase of the wall gap."""
+        return (1.0, 0.0) if self.cfg.protocol.moving_walls == "top" else (0.5, -0.5)
+
+    def wall_motion(self) -> np.ndarray:
+        """Displacement of every particle per unit increase of the wall gap."""
+        st = self.sim.state
+        top, bottom = self._wall_shares()
+        motion = np.zeros((st.n, 2))
+        motion[st.wall == TOP, 1] = top
+        motion[st.wall == BOTTOM, 1] = bottom
+        return motion
+
+    def _new_solver(self, con) -> TangentSolver:
+        """A fresh linearization at the state now (`NoLinearPath` for a mechanism)."""
+        self.solver = None
+        solver = TangentSolver(self.sim, self.cfg, self.wall_motion(), con)
+        self.factorizations += solver.factorizations
+        self.solver = solver
+        return solver
+
+    def _current(self, con):
+        """`TangentSolver.current` of the solver in hand, or of a new one where that is due
+        (`NoLinearPath` for a mechanism)."""
+        for _ in range(2):
+            if self.solver is None:
+                self._new_solver(con)
+            try:
+                return self.solver.current(self.sim, con)
+            except RefactorizationDue:
+                self.solver = None
+        raise NoLinearPath("a fresh linearization could not take the contacts' changes")
+
+    def prediction(self, con) -> Prediction:
+        """From the state now (its touching contacts ``con``): the motion per unit load and
+        the next event along it, with statuses consistent with the response
+        (`NoLinearPath` for a mechanism)."""
+        for _ in range(2):
+            now = self._current(con)
+            try:
+                rates = self._consistent(*now)
+            except RefactorizationDue:
+                self.solver = None
+                continue
+            u, theta = self.solver.motion(self.sim.state)
+            return Prediction(u, theta, *self._next_event(now[0], now[1], rates, u))
+        raise NoLinearPath("no statuses consistent with the response")
+
+    def advance(self, strain: float, p_unjam, max_time=None) -> StepOutcome:
+        if strain > 0:  # compression: the relax stepper's business
+            self.solver = None
+            return self.relax_stepper.advance(strain, p_unjam, max_time)
+        sim, cfg, walls = self.sim, self.cfg, self.walls
+        st = sim.state
+        st.v[:] = 0.0
+        st.omega[:] = 0.0
+        # settled to the relax stepper's tolerances for the same step
+        perturbation = (strain_perturbation(sim, walls, strain, cfg)
+                        if cfg.relax.tolerance == "step" else 0.0)
+        tol = step_tolerances(cfg.relax, perturbation)
+        target = -strain * walls.height  # the gap's increase over the step
+        done = 0.0
+        events = timesteps = moves = 0
+        solves0 = self.factorizations
+        con, contact_ft = measure.contacts_and_forces(sim)
+        res = None  # the last relaxation, while it is the last thing that settled the step
+        while done < target * (1.0 - 1e-12):
+            moves += 1
+            try:
+                if moves > MAX_MOVES:
+                    raise NoLinearPath(f"more than {MAX_MOVES} linear moves in one step")
+                u, theta, lam_event, event = self.prediction(con)
+                speed = largest_move(st, u, theta)  # of a disk's centre or rim
+                linear = speed <= FLOPPY
+            except NoLinearPath:
+                linear = False
+            if not linear:
+                # a mechanism or a near one (a disk nearly free to turn or move), or moves
+                # without end: the linear path is no guide, damped dynamics take the rest
+                out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam)
+                return StepOutcome(out.relax, strain, out.perturbation, tol.force,
+                                   timesteps + out.timesteps, events + 1,
+                                   self.factorizations - solves0)
+            lam = min(target - done, max(lam_event * (1.0 + PAST), PAST * target),
+                      0.25 * sim.skin / speed if speed > 0 else math.inf)
+            sim.displace(u * lam, theta * lam)
+            self._move_walls(lam)
+            done += lam
+            if lam >= lam_event and event is not None:
+                events += 1
+                if event[0] == "coulomb":
+                    try:
+                        self.solver.set_status(event[1], True, event[2])
+                    except RefactorizationDue:
+                        self.solver = None
+                # an opening or closing is taken up by the next `TangentSolver.current`
+            corrected = self.correct(tol)
+            con, contact_ft = corrected.contacts, corrected.contact_ft
+            if not corrected.converged:
+                res = relax(sim, walls, cfg, p_unjam, self.relaxer, tolerances=tol)
+                timesteps += res.steps
+                st.v[:] = 0.0
+                st.omega[:] = 0.0
+                self.solver = None
+                if res.unjammed:
+                    break
+                con, contact_ft = measure.contacts_and_forces(sim)
+                continue
+            res = None
+        if res is None:
+            fres, tres = measure.residuals(st, contact_ft, con)
+            res = self._static(tol, con, fres, tres)
+        return StepOutcome(res, strain, perturbation, tol.force, timesteps, events,
+                           self.factorizations - solves0)
+
+    def _consistent(self, act, c: ContactRates, rates: dict) -> dict | None:
+        """Make the statuses consistent with the response they give (sliding contacts it
+        unloads stick again; sticking ones at the cap that it loads further slide), each
+        contact switched at most once: where both statuses contradict the response (a
+        neutral contact of a non-symmetric frictional system) the last one stays, and the
+        kernel's cap decides on the move. Returns the rates of the response
+        (`RefactorizationDue` where a new factorization is due)."""
+        s = self.solver
+        switched = np.zeros(len(act), bool)
+        for _ in range(20):
+            back = s.unloading(c, rates, act) & ~switched
+            fwd = self._overloading(act, c, rates) & ~switched
+            if not back.any() and not fwd.any():
+                return rates
+            s.set_status(act[back], False, s.sigma[act[back]])
+            s.set_status(act[fwd], True, np.sign(c.ft[fwd]))
+            switched |= back | fwd
+            rates = s.rates(c, *s.motion(self.sim.state))
+        raise RefactorizationDue("statuses still inconsistent after 20 switches")
+
+    def _overloading(self, act, c, rates) -> np.ndarray:
+        """Of the contacts ``act``, the sticking ones at the cap the response loads beyond it."""
+        mu = self.sim.law.xmu
+        ft_rate = -c.kt * (rates["xi"] - rates["psi"]) + c.ct * rates["delta"]
+        return (~self.solver.sliding[act] & at_cap(c, mu, self.cfg.slips.mobilized_eps)
+                & (np.sign(c.ft) * ft_rate > mu * c.dfn * rates["delta"]))
+
+    def _kernel_statuses(self, con, flipped: set, both_ways: bool) -> None:
+        """Take the statuses the kernel's Coulomb cap gave the last move, so that Newton
+        iterates on the branch of the piecewise-linear response the packing is on: a
+        sticking contact the cap truncated slides (in the direction of F_t), and with
+        ``both_ways`` (a fresh linearization) a sliding one that fell below the cap (beyond
+        ``mobilized_eps``) sticks, each contact (its key in ``flipped``) at most once per
+        corrector. Newton's own small corrections release contacts that the load then
+        brings back to the cap; taking those releases every time would cycle (at low
+        pressure a fifth of the contacts are such neutral ones), so a linearization in use
+        takes slides only, and the next prediction's consistency check the releases
+        (`RefactorizationDue` where a new factorization is due)."""
+        s = self.solver
+        act, c, _ = s.current(self.sim, con)
+        free = ~np.isin(s.keys[act], list(flipped)) if flipped else np.ones(len(act), bool)
+        slide = free & con.truncated[s.aligned] & ~s.sliding[act]
+        stick = np.zeros(len(act), bool)
+        if both_ways:
+            stick = free & s.sliding[act] & ~at_cap(c, s.mu, self.cfg.slips.mobilized_eps)
+        flipped.update(s.keys[act[slide | stick]].tolist())
+        s.set_status(act[slide], True, np.sign(c.ft[slide]))
+        s.set_status(act[stick], False, s.sigma[act[stick]])
+
+    def correct(self, tol: Tolerances) -> Correction:
+        """Newton iterations on the residual forces of the moving particles (each applied
+        with `Simulation.displace`), rattlers pushed towards zero force alongside
+        (`_rattler_moves`), on the statuses of `_kernel_statuses`. First with the
+        factorization in hand (its stiffness may be some events old: the iteration then
+        converges linearly, not quadratically); where that does not converge, once more
+        from a fresh linearization. A step that raises the residual (Newton on a
+        piecewise-linear response can) ends it at once, so that the damped relaxation that
+        then takes over starts near the path."""
+        sim = self.sim
+        fresh = retried = self.solver is None
+        it = 0
+        flipped: set = set()
+        last = math.inf
+        while True:
+            con, contact_ft = measure.contacts_and_forces(sim)
+            fres, tres = measure.residuals(sim.state, contact_ft, con)
+            if fres <= tol.force and tres <= tol.torque:
+                return Correction(True, con, contact_ft)
+            if fres > DIVERGING * last:
+                return Correction(False, con, contact_ft)
+            last = fres
+            du = None
+            if self.solver is not None:
+                try:
+                    self._kernel_statuses(con, flipped, fresh)
+                except RefactorizationDue:
+                    self.solver = None
+            if it < NEWTON and self.solver is not None:
+                du, dth = self.solver.correction(sim.state, contact_ft)
+                if largest_move(sim.state, du, dth) > NEWTON_MOVE * sim.skin:
+                    du = None  # a near-floppy mode amplifies the residual
+                else:
+                    du += self._rattler_moves(con, contact_ft)
+            if du is None:
+                if retried:
+                    # the linear model does not describe the packing here: damped dynamics do
+                    return Correction(False, con, contact_ft)
+                try:
+                    self._new_solver(con)
+                except NoLinearPath:
+                    return Correction(False, con, contact_ft)
+                it, retried, fresh, last = 0, True, True, math.inf
+                flipped.clear()
+                continue
+            sim.displace(du, dth)
+            it += 1
+
+    def _rattler_moves(self, con, contact_ft) -> np.ndarray:
+        """Displacements (N, 2) that take the rattlers' contacts towards zero force: the
+        linear model holds them (they carry no load and their stiffness is singular), but a
+        neighbor's motion loads them; a Newton step on each rattler alone, with its contacts'
+        normal and tangential stiffness (for Hertz the overlap falls by 2/3 per step, so a
+        contact that should open approaches zero force without overshooting)."""
+        st = self.sim.state
+        du = np.zeros((st.n, 2))
+        rattler = self.solver.rattler_now(st)
+        touch = rattler[con.i] | rattler[con.j]
+        if not touch.any():
+            return du
+        _, stiffness, sel = rattler_stiffness(contact_rates(self.sim, subset(con, touch)),
+                                               rattler)
+        du[sel] = np.linalg.solve(stiffness[sel], contact_ft[sel, :2, None])[:, :, 0]
+        return du
+
+    def _static(self, tol, con, fres, tres) -> RelaxResult:
+        """The result of a step that needed no relaxation: static within tolerance."""
+        unit = measure.mean_contact_force(con) or 1.0
+        return RelaxResult(0, True, False, 0.0, fres, tres,
+                           diagnose(self.sim, self.cfg, unit, tol))
+
+    def _move_walls(self, lam: float) -> None:
+        top, bottom = self._wall_shares()
+        self.walls.y_top += top * lam
+        self.walls.y_bottom += bottom * lam
+
+    def _next_event(self, act, c: ContactRates, rates: dict, u) -> tuple[float, tuple | None]:
+        """The load (wall displacement) from the state now to the next contact event along
+        the linear path, and the event: ``("coulomb", k, sign)`` (sticking contact k, a
+        system index, reaching F_t = sign mu F_n) or ``("contact",)`` (a Hooke contact
+        opening or a gap closing); (inf, None) where none comes.
+
+        Both laws scale the normal and the tangential force of a contact by the same factor
+        p (Hertz: sqrt(R delta), Hooke: 1): F_n = k_n p delta, F_t = -k_t p s, with s the
+        shear spring. So p cancels from the Coulomb condition |k_t s| = mu k_n delta, which is
+        linear in the spring and the overlap, and these are linear along the path: the
+        predicted event is exact to second order in the motion, however far it is (the
+        forces themselves are not linear in the load for Hertz). A Hertz contact's force and
+        stiffness vanish continuously at zero overlap, so its openings and closings are not
+        events: the system drops or adds its block at the next prediction. A Hooke contact's
+        stiffness jumps there, so the linear path stops at them."""
+        mu = self.sim.law.xmu
+        ft_rate = -c.kt * (rates["xi"] - rates["psi"])  # at fixed p
+        with np.errstate(divide="ignore", invalid="ignore"):
+            limit_rate = mu * c.fn * rates["delta"] / c.overlap  # mu k_n p d(delta)
+        # a contact already at the cap cannot reach it: one set sticking there is neutral
+        # (sliding would unload it, sticking would load it), and the kernel's cap decides
+        stick = ~self.solver.sliding[act] & ~at_cap(c, mu, self.cfg.slips.mobilized_eps)
+        best: tuple[float, tuple | None] = (math.inf, None)
+        for sign in (1.0, -1.0):  # F_t + F_t' l = sign mu F_n (1 + delta' l / delta)
+            den = ft_rate - sign * limit_rate
+            num = sign * mu * c.fn - c.ft
+            with np.errstate(divide="ignore", invalid="ignore"):
+                load = num / den
+            hit = np.flatnonzero(stick & (sign * den > 0) & (load >= 0))
+            if len(hit):
+                k = int(hit[np.argmin(load[hit])])
+                if load[k] < best[0]:
+                    best = (float(load[k]), ("coulomb", int(act[k]), sign))
+        if self.sim.law.contact_model.loaded_when_opening:
+            opening = rates["delta"] < 0
+            first = min(float((-c.overlap[opening] / rates["delta"][opening]).min(
+                initial=math.inf)), self._gap_closing(u))
+            if first < best[0]:
+                best = (first, ("contact",))
+        return best
+
+    def _gap_closing(self, u) -> float:
+        """Load at which the first open neighbor pair closes (moving as ``u`` per unit)."""
+        st = self.sim.state
+        cts = st.contacts
+        gap = -measure.pair_overlaps(st)
+        d = st.x[cts.i] - (st.x[cts.j] + cts.shift)
+        n = d / np.linalg.norm(d, axis=1)[:, None]
+        rate = np.einsum("ij,ij->i", n, u[cts.i] - u[cts.j])
+        closing = (gap > 0) & (rate < 0)
+        return float((gap[closing] / -rate[closing]).min(initial=math.inf))
