@@ -34,3 +34,7 @@ plugins:
             show_root_heading: true
 exclude_docs: |
   generate.py
+markdown_extensions:
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true

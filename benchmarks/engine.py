@@ -44,7 +44,7 @@ REPEATS = 3  # best of three, for granslip and LAMMPS alike
 
 def state_bytes(st) -> int:
     total = sum(getattr(st, a).nbytes for a in st.ARRAYS)
-    c = st.contacts
+    c = st.pairs
     total += sum(a.nbytes for a in (c.i, c.j, c.shift, c.shear, c.flags, c.onsets,
                                     c.row_start, c.slip, c.work, c.band_start))
     return total

@@ -30,12 +30,13 @@ import numpy as np
 from granslip import config
 from granslip.engine import measure
 from granslip.io.rundir import RunDir
-from granslip.protocol.experiment import SeedRun, _make_sim
+from granslip.protocol.experiment import SeedRun, make_simulation
 from granslip.protocol.measurements import affine_overlap_rate, measure_packing, start_step
 from granslip.protocol.packing import Walls
+from granslip.protocol.quasistatic_step import QuasistaticStep
+from granslip.protocol.step_policies import LegHistory, step_policy
 from granslip.protocol.steppers import make_stepper
-from granslip.protocol.steppers.event import EventStepper
-from granslip.protocol.steps import LegHistory, step_policy
+from granslip.protocol.steppers.event import EventStepper, TangentSolver
 
 
 def turnaround(n: int, eta: float, tmp: str, seed: int = 1):
@@ -46,8 +47,8 @@ def turnaround(n: int, eta: float, tmp: str, seed: int = 1):
     out = os.path.join(tmp, f"n{n}_s{seed}")
     RunDir(out).create(cfg.dump(), {"seeds": [seed]})
     run = SeedRun(cfg, seed, out)
-    run._start()
-    run._compression_leg()
+    run.prepare()
+    run.compression_leg()
     return cfg, run
 
 
@@ -55,7 +56,7 @@ def at_start(cfg, start, stepper_name: str):
     """The config with ``stepper_name``, a simulation of a copy of ``start``'s state, its
     walls."""
     cfg = cfg.with_changes({"protocol.stepper": stepper_name})
-    sim = _make_sim(cfg, start[0].copy())
+    sim = make_simulation(cfg, start[0].copy())
     sim.resume()
     return cfg, sim, Walls.from_array(start[1])
 
@@ -64,7 +65,7 @@ def decompress(cfg, start, stepper_name: str, steps: int) -> tuple[dict, tuple]:
     """``steps`` decompression steps with ``stepper_name`` from ``start`` (state, walls array,
     `LegHistory`, none of them changed); the window's totals and where it ended."""
     cfg, sim, walls = at_start(cfg, start, stepper_name)
-    stepper = make_stepper(sim, walls, cfg)
+    step = QuasistaticStep(sim, walls, cfg, make_stepper(sim, walls, cfg))
     history = LegHistory.from_json(copy.deepcopy(start[2].to_json()))
     policy = step_policy(cfg.protocol, sim.law.alpha)
     totals = {"strain": 0.0, "timesteps": 0, "linear_solves": 0, "events": 0, "contacts": 0,
@@ -73,9 +74,8 @@ def decompress(cfg, start, stepper_name: str, steps: int) -> tuple[dict, tuple]:
     t0 = time.perf_counter()
     for _ in range(steps):
         strain = policy.next_strain(history)
-        begin = start_step(sim, cfg)
-        out = stepper.advance(-strain, None)
-        meas = measure_packing(sim, walls, cfg, begin)
+        taken = step.take(-strain, None)
+        out, meas = taken.outcome, taken.measurements
         history.record(strain, meas["overlap_change"], meas["pressure"])
         totals["strain"] += strain
         totals["linear_solves"] += out.linear_solves
@@ -98,7 +98,7 @@ def unit_costs(cfg, start) -> str:
     a step's measurements (`start_step`, `measure_packing`); best of 5."""
     cfg, sim, walls = at_start(cfg, start, "event")
     stepper = EventStepper(sim, walls, cfg)
-    solver = stepper._new_solver(measure.contacts(sim))
+    solver = TangentSolver(sim, cfg, stepper.wall_motion(), measure.contacts(sim))
     rhs = np.ones(solver.sysm.jff.shape[0])
 
     def best(f, k):
@@ -144,7 +144,7 @@ def main() -> None:
                 for seed in range(1, args.seeds + 1):
                     cfg, run = turnaround(n, eta, tmp, seed)
                     start = (run.state, run.walls.to_array(),
-                             LegHistory(run.cur["p_last"], affine_overlap_rate(run.sim, cfg)))
+                             LegHistory(run.cur.p_last, affine_overlap_rate(run.sim, cfg)))
                     if args.skip:
                         start = decompress(cfg, start, "relax", args.skip)[1]
                     if seed == 1:

@@ -3,12 +3,12 @@ column descriptions, the CHANGELOG): ``python docs/generate.py``."""
 
 from pathlib import Path
 
-from granslip import config
+from granslip import config_text
 from granslip.protocol import record
 
 HERE = Path(__file__).resolve().parent
 PAGES = {
-    "reference/config.md": config.reference_markdown,
+    "reference/config.md": config_text.reference_markdown,
     "reference/columns.md": record.columns_markdown,
     "changelog.md": lambda: (HERE.parent / "CHANGELOG.md").read_text(),
 }

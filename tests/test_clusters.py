@@ -4,7 +4,7 @@ import numpy as np
 
 from granslip.engine import Box, State
 from granslip.engine.measure import slip_clusters
-from granslip.engine.state import SLIPPED, ContactHistory
+from granslip.engine.state import SLIPPED, PairList
 
 
 def chain_state(slipped_pairs, n=8, wall=None):
@@ -14,7 +14,7 @@ def chain_state(slipped_pairs, n=8, wall=None):
     flags = np.zeros(n - 1, np.uint8)
     for a in slipped_pairs:
         flags[a] = SLIPPED | 1
-    st.contacts = ContactHistory(i, i + 1, np.zeros((n - 1, 2)), np.zeros((n - 1, 2)), flags,
+    st.pairs = PairList(i, i + 1, np.zeros((n - 1, 2)), np.zeros((n - 1, 2)), flags,
                                  np.zeros(n - 1, np.int32), np.arange(n + 1))
     return st
 

@@ -6,7 +6,7 @@ import tomllib
 
 import pytest
 
-from granslip import config
+from granslip import config, config_text
 from granslip.engine.timestep import stable_timestep
 
 
@@ -61,7 +61,7 @@ def test_invalid_toml_is_reported(tmp_path):
 def test_presets_show_every_key(name):
     """`granslip config --preset` is the reference of the keys: each one is set, or shown
     commented out, with a comment that says what it does."""
-    text = config.preset_text(name)
+    text = config_text.preset_text(name)
     full = config.preset(name).model_dump()
     for section, values in full.items():
         if not isinstance(values, dict):

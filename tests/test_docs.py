@@ -4,7 +4,7 @@ import importlib.util
 import re
 from pathlib import Path
 
-from granslip import config
+from granslip import config, config_text
 from granslip.protocol.record import CLUSTER_COLUMNS, CLUSTER_DOCS, COLUMN_DOCS, COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +36,7 @@ def test_every_column_and_key_is_described():
 
 
 def test_the_printed_config_carries_the_schema_s_descriptions():
-    text = config.preset_text("quick")
+    text = config_text.preset_text("quick")
     dt_fraction = config.Relax.model_fields["dt_fraction"].description
     assert " ".join(dt_fraction.split()[:6]) in " ".join(text.split())
     assert reference_of("relax.dt_fraction") == dt_fraction

@@ -105,7 +105,7 @@ def first_truncation(stepper, walls, step, limit):
         stepper.sim.state.reset_slip_marks()
         stepper.advance(-step / walls.height, None)
         moved += step
-        if np.any(stepper.sim.state.contacts.flags & SLIPPED):
+        if np.any(stepper.sim.state.pairs.flags & SLIPPED):
             return moved
     raise AssertionError("no contact reached the Coulomb limit")
 
@@ -125,7 +125,7 @@ def test_first_coulomb_event_is_where_tiny_damped_steps_first_truncate():
     assert np.all(np.abs(c.ft) < 0.3 * cfg.contact.xmu * c.fn)
     # the event stepper in one step: it approaches the event in trusted predictions
     stepper.advance(-0.9 * opening / walls.height, None)
-    assert np.any(sim.state.contacts.flags & SLIPPED)
+    assert np.any(sim.state.pairs.flags & SLIPPED)
     # where is it? the event stepper's own path, in steps of 1 % of the opening load ...
     step = 0.01 * opening
     ev_sim, w1 = _sim(cfg, base, walls_array)
@@ -255,7 +255,7 @@ def test_the_event_stepper_settles_to_the_relax_steppers_tolerance_for_the_step(
     assert all(np.array_equal(before[k], after[k]) for k in before)
     assert walls.to_array().tolist() == walls_array.tolist()
     with pytest.raises(ProbeTooFar):  # a probe never rebuilds the neighbor list
-        with sim.moved(np.full((st.n, 2), sim.skin)):
+        with sim.probe_move(np.full((st.n, 2), sim.skin)):
             pass
     ref, ref_walls = _sim(cfg, base, walls_array)
     stepper = RelaxStepper(ref, ref_walls, cfg)

@@ -73,12 +73,12 @@ def test_history_resets_when_contact_opens():
     moving = int(np.flatnonzero(st.wall < 0)[0])
     st.v[moving] = [0.02, 0.0]
     sim.run(200)
-    c = st.contacts
+    c = st.pairs
     assert np.linalg.norm(c.shear[0]) > 0
     st.v[moving] = [0.0, 0.05]  # lift off
     sim.run(200)
-    assert np.all(st.contacts.shear == 0.0)
-    assert not np.any(st.contacts.flags & TRUNCATED)
+    assert np.all(st.pairs.shear == 0.0)
+    assert not np.any(st.pairs.flags & TRUNCATED)
     st.v[moving] = [0.0, -0.05]  # come back: a new contact starts from zero history
     for _ in range(400):
         sim.run(1)

@@ -20,7 +20,7 @@ def moving_packing():
 
 
 def history_by_tags(st: State):
-    c = st.contacts
+    c = st.pairs
     touching = (c.flags & 1) > 0
     ti, tj = st.tag[c.i[touching]], st.tag[c.j[touching]]
     sh = c.shear[touching].copy()
@@ -67,7 +67,7 @@ def test_checkpoint_continues_bit_for_bit(moving_packing):
     sim2.run(300)
     for name in ("x", "v", "omega", "force_torque"):
         assert np.array_equal(getattr(st, name), getattr(restored, name)), name
-    assert np.array_equal(st.contacts.shear, restored.contacts.shear)
+    assert np.array_equal(st.pairs.shear, restored.pairs.shear)
     assert st.slip_counts() == restored.slip_counts()
 
 

@@ -13,7 +13,7 @@ from conftest import tiny
 
 from granslip import config
 from granslip.io import lammps
-from granslip.io.rundir import load_checkpoint, read_table
+from granslip.io.rundir import load_checkpoint, read_table, save_checkpoint
 from granslip.protocol import experiment
 from granslip.protocol.record import deterministic_rows
 
@@ -148,6 +148,20 @@ def test_resume_after_interrupt_gives_same_numbers(reference, tmp_path, sig):
     assert res.returncode == 0, res.stderr
     assert deterministic_rows(out / "steps.csv") == deterministic_rows(reference / "steps.csv")
     assert "resumed" in (out / "log.txt").read_text()
+
+
+def test_a_checkpoint_written_by_0_2_resumes_to_the_same_table(reference, tmp_path):
+    """The cursor of a 0.2 checkpoint (no schema, no avalanche table) is migrated: the
+    resumed run's step table is the uninterrupted one's."""
+    out = _interrupted_run(tmp_path, signal.SIGKILL, rows_before_signal=25)
+    ckpt = out / "seeds" / "seed_3" / "checkpoint.npz"
+    arrays, cursor = load_checkpoint(ckpt)
+    del cursor["schema"], cursor["avalanche_rows"]
+    save_checkpoint(ckpt, arrays, cursor)
+    res = subprocess.run([sys.executable, "-m", "granslip.cli", "run", "--resume", str(out)],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert deterministic_rows(out / "steps.csv") == deterministic_rows(reference / "steps.csv")
 
 
 def test_corrupt_checkpoint_is_named(tmp_path):

@@ -70,7 +70,7 @@ def test_the_marks_survive_a_contact_that_opens():
     st.reset_slip_marks(sliding)
     sim.run(200)
     before = st.slip_counts()
-    stored = float(np.linalg.norm(st.contacts.shear[sliding[0]]))
+    stored = float(np.linalg.norm(st.pairs.shear[sliding[0]]))
     moving = int(np.flatnonzero(st.wall < 0)[0])
     fixed = 1 - moving
     normal = st.x[moving] - st.x[fixed]

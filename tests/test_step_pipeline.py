@@ -14,8 +14,8 @@ from granslip.engine import measure
 from granslip.engine.state import SLIPPED, TRUNCATED
 from granslip.io.rundir import Table
 from granslip.protocol.measurements import start_step
+from granslip.protocol.step_policies import LegHistory, step_policy
 from granslip.protocol.steppers import RelaxStepper
-from granslip.protocol.steps import LegHistory, step_policy
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +25,7 @@ def slipping_packing():
     sim, walls = compressed_walled_packing(cfg, 0.3, n=160)
     start_step(sim, cfg)
     RelaxStepper(sim, walls, cfg).advance(-2e-4, None)
-    assert np.count_nonzero(sim.state.contacts.flags & SLIPPED) > 5
+    assert np.count_nonzero(sim.state.pairs.flags & SLIPPED) > 5
     return sim, walls, cfg
 
 
@@ -33,7 +33,7 @@ def reference_contacts(sim):
     """The touching contacts by numpy fancy indexing (granslip 0.2's `contacts_and_forces`)."""
     s = sim.state
     rec, contact_ft = sim.contact_forces()
-    c = s.contacts
+    c = s.pairs
     branch = s.x[c.i] - (s.x[c.j] + c.shift)
     r = np.linalg.norm(branch, axis=1)
     touch = s.radius[c.i] + s.radius[c.j] - r > 0
@@ -108,7 +108,7 @@ def test_largest_overlap_is_the_arrays_max(slipping_packing):
 
 def reference_clusters(state):
     """granslip 0.2's slip clusters (scipy's connected components)."""
-    c = state.contacts
+    c = state.pairs
     sl = (c.flags & SLIPPED) > 0
     i, j = c.i[sl], c.j[sl]
     free_i, free_j = state.wall[i] < 0, state.wall[j] < 0
@@ -157,7 +157,7 @@ def test_checks_inside_the_loop_change_nothing(slipping_packing):
         sim1.run(25)
     for name in ("x", "v", "omega", "force_torque"):
         assert np.array_equal(getattr(st, name), getattr(twin, name)), name
-    assert np.array_equal(st.contacts.shear, twin.contacts.shear) and st.time == twin.time
+    assert np.array_equal(st.pairs.shear, twin.pairs.shear) and st.time == twin.time
     # a loose tolerance stops at the first check that passes, as the relaxation's loop does
     runs, settled = sim0.run_checked(8, 25, np.array([free.sum(), 1.0, 1.0, 1e30, 1e30, 1e30]))
     assert (runs, settled) == (1, True)

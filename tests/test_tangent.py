@@ -38,7 +38,7 @@ def test_sticking_jacobian_matches_the_kernel(model):
     law = ContactLaw(model, kn=1e4, gamman=0.0, xmu=1e6)  # nothing can slide
     st = periodic_packing(60, 0.87, seed=4, max_overlap=0.08)
     rng = np.random.default_rng(3)
-    st.contacts.shear[:] = 0.0
+    st.pairs.shear[:] = 0.0
     sim = Simulation(st, law, 1e-4, skin=0.3)
     sim.setup()
     # load the springs with a random motion so that F_t != 0 everywhere

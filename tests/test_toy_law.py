@@ -38,11 +38,11 @@ def test_toy_law_is_hooke_with_a_doubled_tangential_spring():
         sim.run(3000)
         runs.append((st, sim))
     (a, sa), (b, sb) = runs
-    assert a.contacts.slip.sum() > 0 and (a.contacts.onsets > 0).sum() > 5  # it slid
+    assert a.pairs.slip.sum() > 0 and (a.pairs.onsets > 0).sum() > 5  # it slid
     for name in ("x", "v", "omega", "energy"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     for name in ("shear", "slip", "work", "flags", "onsets"):
-        assert np.array_equal(getattr(a.contacts, name), getattr(b.contacts, name)), name
+        assert np.array_equal(getattr(a.pairs, name), getattr(b.pairs, name)), name
     assert measure.elastic_energies(sa) == measure.elastic_energies(sb)
     # the Python side of the law: the event stepper's rates and the timescales
     ca, cb = measure.contacts(sa), measure.contacts(sb)

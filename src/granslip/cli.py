@@ -58,9 +58,9 @@ def _cmd_md(args) -> int:
 
 
 def _cmd_config(args) -> int:
-    from granslip import config
+    from granslip import config_text
 
-    sys.stdout.write(config.preset_text(args.preset))
+    sys.stdout.write(config_text.preset_text(args.preset))
     return 0
 
 

@@ -197,7 +197,7 @@ class Protocol(Strict):
         "from the previous step's measured rate; the first from the affine estimate); "
         "'pressure' = the step with Delta P / P = step_fraction; 'pressure_drop' = the step "
         "with the same Delta P = step_fraction * P_turn every step (see "
-        "granslip.protocol.steps)")
+        "granslip.protocol.step_policies)")
     decompress_strain_step: float = Field(1e-4, gt=0, lt=0.1, description="strain of one "
                                           "decompression step ('strain' mode)")
     step_fraction: float = Field(0.01, gt=0, lt=0.5, description="'overlap' and 'pressure' "
@@ -430,91 +430,5 @@ def _preset_file(name: str) -> str:
     return resources.files("granslip").joinpath(f"presets/{name}.toml").read_text()
 
 
-def preset_text(name: str) -> str:
-    """The preset as a full, commented config file (what ``granslip config`` prints): its
-    values, every key, and each key's meaning from the schema (the one place it is
-    written). Unset keys are shown commented out."""
-    raw = _preset_file(name)
-    header = []
-    for line in raw.splitlines():
-        if not line.startswith("#"):
-            break
-        header.append(line)
-    data = preset(name).model_dump(mode="json")
-    out = header + [""]
-    sections = [(k, v) for k, v in data.items() if isinstance(v, dict)]
-    for key, value in data.items():
-        if not isinstance(value, dict):
-            out += _key_lines(key, value, Config.model_fields[key])
-    for section, values in sections:
-        model = Config.model_fields[section].annotation
-        out += ["", f"[{section}]"]
-        for key, value in values.items():
-            out += _key_lines(key, value, model.model_fields[key])
-    return "\n".join(out) + "\n"
-
-
-def _key_lines(key: str, value, field) -> list[str]:
-    import textwrap
-
-    text = field.description or ""
-    if value is None:
-        return [f"# {key} =   # {'' if text.startswith('unset') else 'unset; '}{text}"]
-    if isinstance(value, list):
-        items = ", ".join(tomli_w.dumps({"v": v}).strip()[4:] for v in value)
-        line = f"{key} = [{items}]"
-    else:
-        line = tomli_w.dumps({key: value}).strip()
-    if len(line) + len(text) + 4 <= 96:
-        return [f"{line}  # {text}" if text else line]
-    return [f"# {c}" for c in textwrap.wrap(text, 92)] + [line]
-
-
 def preset(name: str) -> Config:
     return from_dict(tomllib.loads(_preset_file(name)), f"preset {name}")
-
-
-def _default_text(field) -> str:
-    value = field.get_default(call_default_factory=True)
-    if isinstance(value, BaseModel):
-        return ""
-    if value is None:
-        return "unset"
-    if isinstance(value, str):
-        return f'"{value}"'
-    if isinstance(value, bool):
-        return str(value).lower()
-    return repr(value) if not isinstance(value, tuple) else repr(list(value))
-
-
-def reference_markdown() -> str:
-    """The config reference of the documentation (``docs/reference/config.md``), generated
-    from the schema: every key with its default and its description, section by section."""
-    out = ["# Config reference", "",
-           "Every key of a run's config file, with its default and meaning, generated from "
-           "the schema (`granslip.config`; `python docs/generate.py` regenerates this page; "
-           "a test checks it is current). "
-           "`granslip config --preset NAME` prints a full config with these keys.", ""]
-    sections = []
-    top = []
-    for name, field in Config.model_fields.items():
-        kind = field.annotation
-        if isinstance(kind, type) and issubclass(kind, BaseModel):
-            sections.append((name, kind))
-        else:
-            top.append((name, field))
-
-    def rows(items):
-        lines = ["| key | default | meaning |", "| --- | --- | --- |"]
-        for key, field in items:
-            text = (field.description or "").replace("|", "\\|")
-            lines.append(f"| `{key}` | `{_default_text(field)}` | {text} |")
-        return lines
-
-    out += ["## Top level", ""] + rows(top) + [""]
-    for name, model in sections:
-        doc = (model.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
-        out += [f"## [{name}]", ""] + ([doc, ""] if doc else [])
-        out += rows(model.model_fields.items()) + [""]
-    return "\n".join(out)
-

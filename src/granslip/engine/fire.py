@@ -181,8 +181,8 @@ class Fire:
         law = sim.law.kernel()
         while left > 0:  # a rebuild may reorder the particles: bundles made per pass
             done, resume, elapsed = run_fire(
-                left, resume, self.state, params, half_skin_sq, rbar, sim.particles(),
-                sim.pairs(),
+                left, resume, self.state, params, half_skin_sq, rbar, sim.kernel_particles(),
+                sim.kernel_pairs(),
                 law, sim.energy_tally())
             sim.force_evaluations += done
             s.step += done

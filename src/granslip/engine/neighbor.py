@@ -23,8 +23,8 @@ from granslip.engine.state import (
     SLIPPED_BEFORE,
     TOUCHED,
     TOUCHING,
-    ContactHistory,
     LostPairs,
+    PairList,
     State,
 )
 
@@ -194,9 +194,9 @@ def rebuild(state: State, skin: float) -> None:
     pshift = np.empty((npairs, 2))
     _list_pairs(*args, True, row_start, pi, pj, pshift)
     # 4. carry the history over
-    old = state.contacts
+    old = state.pairs
     band_start = np.searchsorted(cellid, np.arange(ncy + 1) * ncx).astype(np.int64)
-    new = ContactHistory(pi, pj, pshift, np.zeros((npairs, 2)), np.zeros(npairs, np.uint8),
+    new = PairList(pi, pj, pshift, np.zeros((npairs, 2)), np.zeros(npairs, np.uint8),
                          np.zeros(npairs, np.int32), row_start, np.zeros(npairs),
                          np.zeros(npairs), band_start)
     dropped, lost_onsets, lost_touching = _transfer_history(
@@ -234,7 +234,7 @@ def rebuild(state: State, skin: float) -> None:
             lost = LostPairs(lost.keys[keep], lost.slipped[keep], lost.slip[keep],
                              lost.work[keep], lost.mobilized[keep], lost.before[keep])
     state.lost = lost
-    state.contacts = new
+    state.pairs = new
     state.x_build[:] = state.x
 
 

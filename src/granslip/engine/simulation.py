@@ -84,7 +84,7 @@ class ThreadChooser:
 
 
 class ProbeTooFar(ValueError):
-    """A probed move (`Simulation.moved`) that would need a neighbor rebuild."""
+    """A probed move (`Simulation.probe_move`) that would need a neighbor rebuild."""
 
 
 class Simulation:
@@ -171,7 +171,7 @@ class Simulation:
         """Continue a state that already holds its neighbor list and the forces of its last
         step (a checkpoint): nothing is re-evaluated, so the run continues bit for bit."""
         s = self.state
-        if len(s.contacts.row_start) != s.n + 1:
+        if len(s.pairs.row_start) != s.n + 1:
             raise ValueError("resume: the state has no neighbor list; call setup() instead")
         self._ready = True
 
@@ -255,8 +255,8 @@ class Simulation:
             tasks = Tasks(strips, wrap_start, self._sync, np.zeros(3, np.int64),
                           self._buffer("strip_d2", (len(strips),)))
             # a rebuild may reorder the particles into new arrays: the bundles are made here
-            run_verlet(threads, left, self.dt, damping, half_skin_sq, self.particles(),
-                       self.pairs(), law, tasks, result, chunk, done, tol, quick, energy)
+            run_verlet(threads, left, self.dt, damping, half_skin_sq, self.kernel_particles(),
+                       self.kernel_pairs(), law, tasks, result, chunk, done, tol, quick, energy)
             step = int(result[0])
             self.force_evaluations += step
             s.step += step
@@ -285,7 +285,7 @@ class Simulation:
         reach only the next row of cells, so their count is even where y is periodic (the
         wrap pairs go with the last, odd, strip); a packing of fewer than 4 rows is one
         strip."""
-        c = self.state.contacts
+        c = self.state.pairs
         if self._strips_of is c:
             return self._strips
         periodic = self.state.box.periodic[1]
@@ -310,7 +310,7 @@ class Simulation:
         if not self._ready:
             self.setup()
         s = self.state
-        c = s.contacts
+        c = s.pairs
         dtheta = np.zeros(s.n) if dtheta is None else np.asarray(dtheta, dtype=np.float64)
         du = np.ascontiguousarray(du, dtype=np.float64)
         before = measure.elastic_energy(self) if self.books_energy else 0.0
@@ -343,7 +343,7 @@ class Simulation:
         (`contact.pair_constants`), computed once per neighbor list: masses and radii are
         taken as they were at the last rebuild (call `rebuild` after changing them)."""
         s = self.state
-        c = s.contacts
+        c = s.pairs
         if self._constants_of is not c:
             self._constants = pair_constants(c.i, c.j, s.radius, s.mass, s.wall,
                                              self.wall_takes_free_mass)
@@ -356,21 +356,21 @@ class Simulation:
         once per neighbor list, like `pair_constants` (extremes do not depend on the order
         a rebuild sorts the particles in)."""
         s = self.state
-        if self._extremes_of is not s.contacts:
+        if self._extremes_of is not s.pairs:
             free = s.wall < 0
             self._extremes = (float(s.mass[free].min()),
                               float(np.max(s.mass[free] * s.radius[free] ** 2 / s.moment[free])),
                               float(s.moment[free].min()))
-            self._extremes_of = s.contacts
+            self._extremes_of = s.pairs
         return self._extremes
 
-    def pairs(self) -> Pairs:
+    def kernel_pairs(self) -> Pairs:
         """The pairs within the skin as the compiled kernels take them."""
-        c = self.state.contacts
+        c = self.state.pairs
         return Pairs(c.row_start, c.j, c.shift, c.shear, c.flags, c.onsets, c.slip, c.work,
                      self.pair_constants())
 
-    def particles(self) -> Particles:
+    def kernel_particles(self) -> Particles:
         """The particles as the compiled kernels take them."""
         s = self.state
         return Particles(s.x, s.v, s.omega, s.force_torque, s.radius, s.mass, s.moment,
@@ -379,8 +379,8 @@ class Simulation:
     def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
         self.use_threads()
         self.single_evaluations += 1
-        pair_forces(self.pairs(), self.particles(), self.law.kernel(), self.dt, mode, rec,
-                    out, self.energy_tally())
+        pair_forces(self.kernel_pairs(), self.kernel_particles(), self.law.kernel(), self.dt,
+                    mode, rec, out, self.energy_tally())
 
     def _past_half_skin(self, x: np.ndarray) -> bool:
         """Whether some particle at ``x`` has drifted from where the neighbor list was built by
@@ -390,7 +390,7 @@ class Simulation:
             0.5 * self.skin) ** 2
 
     @contextlib.contextmanager
-    def moved(self, du: np.ndarray):
+    def probe_move(self, du: np.ndarray):
         """The state moved by ``du`` (N, 2) with its shear springs loaded as `displace` would
         load them, for read-only evaluations inside (`contact_forces`), and restored on exit:
         a probe of a move, which commits nothing (no Coulomb truncation, no slip marks). A
@@ -399,10 +399,10 @@ class Simulation:
         if not self._ready:
             self.setup()
         s = self.state
-        c = s.contacts
+        c = s.pairs
         du = np.ascontiguousarray(du, dtype=np.float64)
         if self._past_half_skin(s.x + du):
-            raise ProbeTooFar("Simulation.moved: the move passes half the skin (it would "
+            raise ProbeTooFar("Simulation.probe_move: the move passes half the skin (it would "
                               "need a neighbor rebuild); probe a smaller one")
         x0, shear0 = s.x.copy(), c.shear.copy()
         load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, np.zeros(s.n), s.radius)
@@ -418,7 +418,7 @@ class Simulation:
         force/torque, evaluated read-only at the current state (no viscous term)."""
         if not self._ready:
             self.setup()
-        rec = np.zeros((len(self.state.contacts), 3))
+        rec = np.zeros((len(self.state.pairs), 3))
         out = np.zeros((self.state.n, 3))
         self._evaluate(MODE_MEASURE, rec, out)
         return rec, out

@@ -67,7 +67,7 @@ class Box:
 
 
 @dataclass
-class ContactHistory:
+class PairList:
     """Neighbor pairs (i < j) and their per-contact state.
 
     ``shift[p]`` is the periodic image offset: the branch vector is
@@ -137,7 +137,7 @@ class State:
         # (`Simulation.displace`, `Simulation.translate`) since the last reset
         self.energy = np.zeros((n, ENERGY_COLUMNS))
         self.imposed_work = 0.0
-        self.contacts = ContactHistory()
+        self.pairs = PairList()
         self.step = 0
         self.time = 0.0
         # marks of pairs that touched and then left the neighbor list since the last reset
@@ -171,7 +171,7 @@ class State:
         ``mobilized_pairs``
         (indices into the pair list) are the contacts mobilized in the equilibrium the step
         starts from: a slip of one of them is not a new slip (`slip_counts`)."""
-        c = self.contacts
+        c = self.pairs
         before = (c.flags & SLIPPED) > 0
         c.flags &= np.uint8(~(SLIPPED | MOBILIZED0 | TOUCHED | SLIPPED_BEFORE) & 0xFF)
         c.flags[before] |= SLIPPED_BEFORE
@@ -196,7 +196,7 @@ class State:
         (a contact that slides on from step to step is repeated in every one); and
         ``touched``, the distinct contacts that touched at some time (those that could slip).
         Pairs that left the neighbor list are included."""
-        c = self.contacts
+        c = self.pairs
         lost = self.lost
         slipped = (c.flags & SLIPPED) > 0
         new = slipped & ((c.flags & MOBILIZED0) == 0)
@@ -217,7 +217,7 @@ class State:
     # -- (de)serialisation for exact checkpoints ----------------------------------------------
     def to_arrays(self) -> dict[str, np.ndarray]:
         out = {name: getattr(self, name) for name in self.ARRAYS}
-        c = self.contacts
+        c = self.pairs
         out.update(c_i=c.i, c_j=c.j, c_shift=c.shift, c_shear=c.shear, c_flags=c.flags,
                    c_onsets=c.onsets, c_row_start=c.row_start, c_slip=c.slip, c_work=c.work,
                    c_band_start=c.band_start,
@@ -242,7 +242,7 @@ class State:
             setattr(s, name, np.array(a[name]))
         s.imposed_work = float(a["imposed_work"][0]) if "imposed_work" in a else 0.0
         npair = len(a["c_i"])
-        s.contacts = ContactHistory(np.array(a["c_i"]), np.array(a["c_j"]),
+        s.pairs = PairList(np.array(a["c_i"]), np.array(a["c_j"]),
                                     np.array(a["c_shift"]), np.array(a["c_shear"]),
                                     np.array(a["c_flags"]), np.array(a["c_onsets"]),
                                     np.array(a["c_row_start"]),

@@ -296,3 +296,14 @@ def load_checkpoint(path) -> tuple[dict, dict]:
             "redo this seed from the start (its table is then rebuilt); nothing else in the "
             "run directory is affected.") from None
     return arrays, cursor
+
+
+def join_tables(paths, out: Path) -> Path:
+    """The tables ``paths`` (one header) as one file ``out``, written atomically."""
+    parts = []
+    for p in paths:
+        text = Path(p).read_text()
+        parts.append(text if not parts else text.split("\n", 1)[1])
+    atomic_write_text(out, "".join(parts))
+    return out
+

@@ -32,19 +32,23 @@ from granslip.io.reporters import (
     StepTable,
     fmt_time,
 )
-from granslip.io.rundir import RunDir, load_checkpoint, save_checkpoint
-from granslip.protocol.avalanche import avalanche_record
-from granslip.protocol.measurements import (
-    affine_overlap_rate,
-    check_overlaps,
-    measure_packing,
-    start_step,
+from granslip.io.rundir import (
+    CheckpointError,
+    RunDir,
+    join_tables,
+    load_checkpoint,
+    save_checkpoint,
 )
+from granslip.protocol import memory
+from granslip.protocol.avalanche import avalanche_record
+from granslip.protocol.cursor import Cursor
+from granslip.protocol.measurements import affine_overlap_rate
 from granslip.protocol.packing import Walls, walled_packing
+from granslip.protocol.quasistatic_step import QuasistaticStep, TakenStep
 from granslip.protocol.record import StepRecord
 from granslip.protocol.relaxation import make_relaxer
+from granslip.protocol.step_policies import LegHistory, step_policy
 from granslip.protocol.steppers import StepOutcome, make_stepper
-from granslip.protocol.steps import LegHistory, step_policy
 
 # the record's columns that `measure_packing` measures
 MEASURED = ("phi", "pressure", "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "rattlers",
@@ -56,7 +60,9 @@ MEASURED = ("phi", "pressure", "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "
             "energy_residual")
 
 
-def _make_sim(cfg, state) -> Simulation:
+def make_simulation(cfg, state) -> Simulation:
+    """The `Simulation` of ``state`` with ``cfg``'s contact law, timestep, skin, damping and
+    threads."""
     return Simulation(state, cfg.contact.law(), cfg.dt, skin=cfg.integration.skin,
                       damping=cfg.relax.damping(), threads=cfg.integration.threads)
 
@@ -75,8 +81,9 @@ class SeedRun:
     checkpoint in its own folder (see `granslip.io.rundir`).
 
     Each leg is a loop of quasistatic steps that reads as the protocol does: choose the step
-    (`granslip.protocol.steps`), apply it and settle (`granslip.protocol.steppers`), measure,
-    record. The cursor (cycle, leg, step, and the leg's history for the step policy) is saved
+    (`granslip.protocol.step_policies`), apply it and settle through a stepper, measure
+    (`granslip.protocol.quasistatic_step`), record (the reporters). The cursor (cycle, leg,
+    step, and the leg's history for the step policy; `granslip.protocol.cursor`) is saved
     with the state in the checkpoint, so a resumed run makes the same steps.
     """
 
@@ -96,45 +103,45 @@ class SeedRun:
         self.ckpt = self.sdir / "checkpoint.npz"
 
     # -- set-up and checkpoints -------------------------------------------------------------
-    def _start(self) -> None:
+    def prepare(self) -> None:
+        """Prepare the packing, or resume it from its checkpoint (the tables truncated to
+        the rows the checkpoint counted)."""
         cfg, pc = self.cfg, self.cfg.protocol
         if self.ckpt.exists():
-            arrays, cur = load_checkpoint(self.ckpt)
+            arrays, data = load_checkpoint(self.ckpt)
+            try:
+                cur = Cursor.from_json(data, pc.p_floor, pc.p_max)
+            except (ValueError, TypeError, KeyError) as exc:
+                raise CheckpointError(f"checkpoint {self.ckpt}: {exc}. Delete it to redo this "
+                                      "seed from the start.") from None
             self.walls = Walls.from_array(arrays.pop("walls"))
             self.state = State.from_arrays(arrays)
-            self.sim = _make_sim(cfg, self.state)
+            self.sim = make_simulation(cfg, self.state)
             self.sim.resume()
-            cur.setdefault("jammed", cur["p_last"] >= pc.p_floor * (pc.p_max or 0))  # 0.1
-            cur.setdefault("history", None)
-            cur.setdefault("p_snapshot", None)
-            cur.setdefault("avalanche_rows", 0)  # 0.2
-            self.table.truncate(cur["rows"])
-            self.ctable.truncate(cur["cluster_rows"])
-            self.avalanches.table.truncate(cur["avalanche_rows"])
-            self.rd.log(f"seed {self.seed}: resumed at cycle {cur['cycle']} "
-                        f"{cur['direction']} step {cur['step']} ({cur['rows']} rows)")
+            self.table.truncate(cur.rows)
+            self.ctable.truncate(cur.cluster_rows)
+            self.avalanches.table.truncate(cur.avalanche_rows)
+            self.rd.log(f"seed {self.seed}: resumed at cycle {cur.cycle} "
+                        f"{cur.direction} step {cur.step} ({cur.rows} rows)")
         else:
             self.table.truncate(0)
             self.ctable.truncate(0)
             self.avalanches.table.truncate(0)
             self.state, self.walls = _prepare(cfg, self.seed)
-            self.sim = _make_sim(cfg, self.state)
+            self.sim = make_simulation(cfg, self.state)
             self.sim.setup()
-            cur = {"cycle": 0, "direction": "compress", "step": 0, "rows": 0,
-                   "cluster_rows": 0, "avalanche_rows": 0, "h0": self.walls.height,
-                   "p_turn": None, "p_last": 0.0,
-                   "jammed": False, "force_evaluations": 0, "history": None,
-                   "p_snapshot": None}
+            cur = Cursor(h0=self.walls.height)
             lammps.write_data(self.sdir / "initial.data", self.state,
                               title=f"granslip seed {self.seed}")
             self.rd.log(f"seed {self.seed}: prepared {cfg.system.n} disks, "
                         f"{int((self.state.wall >= 0).sum())} wall particles, phi = "
                         f"{measure.packing_fraction(self.state, self.walls.area):.4f}")
         self.cur = cur
-        self.history = LegHistory.from_json(cur["history"]) if cur["history"] else None
-        self.sim.force_evaluations = cur["force_evaluations"]
+        self.history = LegHistory.from_json(cur.history) if cur.history else None
+        self.sim.force_evaluations = cur.force_evaluations
         self.relaxer = make_relaxer(self.sim, cfg)
         self.stepper = make_stepper(self.sim, self.walls, cfg, self.relaxer)
+        self.quasistatic = QuasistaticStep(self.sim, self.walls, cfg, self.stepper)
         self.last_ckpt = time.perf_counter()
 
     def flush(self) -> None:
@@ -145,14 +152,14 @@ class SeedRun:
     def checkpoint(self) -> None:
         cur = self.cur
         self.flush()
-        cur["history"] = self.history.to_json() if self.history is not None else None
-        cur["rows"] = self.table.rows()
-        cur["cluster_rows"] = self.ctable.rows()
-        cur["avalanche_rows"] = self.avalanches.table.rows()
-        cur["force_evaluations"] = self.sim.force_evaluations
+        cur.history = self.history.to_json() if self.history is not None else None
+        cur.rows = self.table.rows()
+        cur.cluster_rows = self.ctable.rows()
+        cur.avalanche_rows = self.avalanches.table.rows()
+        cur.force_evaluations = self.sim.force_evaluations
         arrays = self.state.to_arrays()
         arrays["walls"] = self.walls.to_array()
-        save_checkpoint(self.ckpt, arrays, cur)
+        save_checkpoint(self.ckpt, arrays, cur.to_json())
         self.last_ckpt = time.perf_counter()
 
     def _maybe_checkpoint(self) -> None:
@@ -163,7 +170,7 @@ class SeedRun:
     def run(self) -> Path:
         if (self.sdir / "done").exists():
             return self.table.path
-        self._start()
+        self.prepare()
         try:
             self._cycles()
         finally:  # what was measured stays on disk, whatever stopped the run
@@ -173,21 +180,21 @@ class SeedRun:
 
     def _cycles(self) -> None:
         pc, cur = self.cfg.protocol, self.cur
-        while cur["cycle"] < pc.cycles:
-            if cur["direction"] == "compress":
-                self._compression_leg()
-                cur["p_turn"] = cur["p_last"]
-                cur["direction"] = "decompress"
+        while cur.cycle < pc.cycles:
+            if cur.direction == "compress":
+                self.compression_leg()
+                cur.p_turn = cur.p_last
+                cur.direction = "decompress"
             else:
-                self._decompression_leg()
-                cur["direction"] = "compress"
-                cur["jammed"] = False
-                cur["cycle"] += 1
-            cur["step"] = 0
+                self.decompression_leg()
+                cur.direction = "compress"
+                cur.jammed = False
+                cur.cycle += 1
+            cur.step = 0
             self.history = None
             self.checkpoint()
 
-    def _compression_leg(self) -> None:
+    def compression_leg(self) -> None:
         """From loose (or unjammed) to the first static state at or above p_max (or
         strain_max). Loose steps cross jamming until a relaxation of the leg reaches static
         equilibrium above the floor, or ends above ``loose_exit`` * p_max without (what the
@@ -196,30 +203,31 @@ class SeedRun:
         pc, cur = self.cfg.protocol, self.cur
         p_floor = pc.p_floor * pc.p_max if pc.p_max is not None else None
         while True:
-            loose = pc.p_max is not None and not cur["jammed"]
+            loose = pc.p_max is not None and not cur.jammed
             strain = pc.loose_strain_step if loose else pc.compress_strain_step
-            out, meas = self._compression_step(strain, loose, p_floor)
+            taken = self._compression_step(strain, loose, p_floor)
+            out, meas = taken.outcome, taken.measurements
             p = meas["pressure"]
             if loose and not out.relax.converged:
                 # below jamming there is no static state to wait for: recorded as unjammed
                 out.relax = dataclasses.replace(out.relax, unjammed=True)
-            strain_total = 1.0 - self.walls.height / cur["h0"]
+            strain_total = 1.0 - self.walls.height / cur.h0
             # never turn around on a loose step: the state at Pmax must be static
             end = ((pc.p_max is not None and p >= pc.p_max and not loose)
                    or (pc.p_max is None and strain_total >= pc.strain_max)
-                   or cur["step"] + 1 >= pc.max_steps_per_leg)
-            self._record(out, meas, end)
+                   or cur.step + 1 >= pc.max_steps_per_leg)
+            self._record(taken, end)
             if loose and ((p >= p_floor and out.relax.converged)
                           or p >= pc.loose_exit * pc.p_max):
-                cur["jammed"] = True
+                cur.jammed = True
             if end:
                 break
             self._maybe_checkpoint()
         self._log_leg_end(out)
-        if pc.p_max is not None and cur["p_last"] > pc.p_max * (1.0 + pc.p_max_tolerance):
-            self.rd.log(f"ERROR seed {self.seed} cycle {cur['cycle']}: the compression "
-                        f"turned around at P = {cur['p_last']:.4g}, "
-                        f"{100 * (cur['p_last'] / pc.p_max - 1):.0f} % above p_max = "
+        if pc.p_max is not None and cur.p_last > pc.p_max * (1.0 + pc.p_max_tolerance):
+            self.rd.log(f"ERROR seed {self.seed} cycle {cur.cycle}: the compression "
+                        f"turned around at P = {cur.p_last:.4g}, "
+                        f"{100 * (cur.p_last / pc.p_max - 1):.0f} % above p_max = "
                         f"{pc.p_max:g} (beyond protocol.p_max_tolerance = "
                         f"{pc.p_max_tolerance:g} even after {pc.max_refinements} "
                         "refinements): lower protocol.compress_strain_step")
@@ -231,49 +239,26 @@ class SeedRun:
         def accept(meas):
             return pc.p_max is None or meas["pressure"] <= pc.p_max * (1.0 + pc.p_max_tolerance)
 
-        return self._refined_step(strain, p_floor, pc.loose_relax_time if loose else None,
-                                  accept, pc.max_refinements if pc.p_max is not None else 0)
+        return self.quasistatic.take(strain, p_floor, pc.loose_relax_time if loose else None,
+                                     accept, pc.max_refinements if pc.p_max is not None else 0)
 
-    def _refined_step(self, strain, p_unjam, max_time, accept, refinements: int):
-        """Apply and settle a step of ``strain``; while ``accept(measurements)`` is False,
-        undo it and redo it at half the strain, at most ``refinements`` times. Returns the
-        outcome (its timesteps include the undone attempts), the measurements, and whether
-        the last attempt was accepted; the table records the number of halvings."""
-        saved = None
-        timesteps = 0
-        for attempt in range(refinements + 1):
-            if attempt < refinements:
-                saved = saved or (self.state.copy(), self.walls.to_array())
-            out = self._settle(strain, p_unjam, max_time, restart=attempt == 0)
-            timesteps += out.timesteps
-            meas = self._measure()
-            accepted = accept(meas)
-            if accepted or attempt == refinements:
-                break
-            self.state.assign(saved[0])
-            self.walls.assign(saved[1])
-            strain *= 0.5
-        out.timesteps = timesteps
-        meas["refinements"] = attempt
-        meas["jump"] = int(not accepted)
-        return out, meas
-
-    def _decompression_leg(self) -> None:
+    def decompression_leg(self) -> None:
         """From the turnaround down to unjamming, in steps of the decompression policy."""
         pc, cur = self.cfg.protocol, self.cur
         if self.history is None:
-            self.history = LegHistory(cur["p_turn"], affine_overlap_rate(self.sim, self.cfg))
+            self.history = LegHistory(cur.p_turn, affine_overlap_rate(self.sim, self.cfg))
         history = self.history
         policy = step_policy(pc, self.sim.law.alpha)
-        p_unjam = pc.p_floor * cur["p_turn"]
+        p_unjam = pc.p_floor * cur.p_turn
         while True:
             strain = policy.next_strain(history)
-            out, meas = self._refined_step(-strain, p_unjam, None,
-                                           lambda m: policy.accepts(history, m),
-                                           pc.jump_refinements)
+            taken = self.quasistatic.take(-strain, p_unjam, None,
+                                          lambda m: policy.accepts(history, m),
+                                          pc.jump_refinements)
+            out, meas = taken.outcome, taken.measurements
             end = (out.relax.unjammed or meas["pressure"] < p_unjam or meas["z"] < pc.z_floor
-                   or cur["step"] + 1 >= pc.max_steps_per_leg)
-            self._record(out, meas, end)
+                   or cur.step + 1 >= pc.max_steps_per_leg)
+            self._record(taken, end)
             history.record(abs(out.strain), meas["overlap_change"], meas["pressure"])
             if end:
                 break
@@ -281,33 +266,22 @@ class SeedRun:
         self._log_leg_end(out)
 
     # -- one step ---------------------------------------------------------------------------
-    def _settle(self, strain: float, p_unjam, max_time=None, restart=True) -> StepOutcome:
-        if restart:  # the step's clocks; a redone attempt keeps them
-            self._t_step = time.perf_counter()
-            self._evals0 = self.sim.force_evaluations
-            self._dyn0 = self.sim.dynamics_seconds
-        self._start = start_step(self.sim, self.cfg, self.walls)
-        return self.stepper.advance(strain, p_unjam, max_time)
-
-    def _measure(self) -> dict:
-        check_overlaps(self.sim, self.cfg.integration.max_overlap)
-        return measure_packing(self.sim, self.walls, self.cfg, getattr(self, "_start", None))
-
-    def _record(self, out: StepOutcome, meas: dict, end: bool) -> None:
+    def _record(self, taken: TakenStep, end: bool) -> None:
         """The step's record, handed to the reporters (table, clusters, snapshot, log,
         progress)."""
         cfg, cur = self.cfg, self.cur
-        cycle, direction, step = cur["cycle"], cur["direction"], cur["step"]
+        out, meas = taken.outcome, taken.measurements
+        cycle, direction, step = cur.cycle, cur.direction, cur.step
         clusters = measure.slip_clusters(self.state)
         snap = ""
         if end or self._snapshot_due(step, meas["pressure"]):
             snap = f"c{cycle}_{direction}_{step:05d}"
-            cur["p_snapshot"] = meas["pressure"]
+            cur.p_snapshot = meas["pressure"]
         res, d = out.relax, out.relax.diagnosis
-        wall = time.perf_counter() - self._t_step
+        wall = time.perf_counter() - taken.t0
         record = StepRecord(
             seed=self.seed, cycle=cycle, measured=int(cycle >= cfg.protocol.discard_cycles),
-            direction=direction, step=step, strain=1.0 - self.walls.height / cur["h0"],
+            direction=direction, step=step, strain=1.0 - self.walls.height / cur.h0,
             strain_step=out.strain, height=self.walls.height,
             **{k: meas[k] for k in MEASURED},
             clusters=len(clusters), largest_cluster=int(clusters.size.max(initial=0)),
@@ -319,21 +293,21 @@ class SeedRun:
             torque_residual=res.torque_residual, sliding_contacts=d.sliding,
             worst_particle=d.worst_tag,
             miss_cause="" if res.converged or res.unjammed else d.cause, snapshot=snap,
-            wall_time=wall, dynamics_time=self.sim.dynamics_seconds - self._dyn0)
+            wall_time=wall, dynamics_time=self.sim.dynamics_seconds - taken.dynamics0)
         p_target = (cfg.protocol.p_max or math.inf) if direction == "compress" else \
-            cur["p_turn"]
+            cur.p_turn
         avalanche = None
         if direction == "decompress" and meas["jump"]:
-            avalanche = avalanche_record(self.sim, self.walls, self._start, meas, cfg,
-                                         cur["p_last"])
+            avalanche = avalanche_record(self.sim, self.walls, taken.start, meas, cfg,
+                                         cur.p_last)
         report = StepReport(
             record, clusters, self.sim, d.sentence(), res.steps,
             self.leg_offset + 2 * cycle + (direction == "decompress"), p_target,
-            (self.sim.force_evaluations - self._evals0) / max(wall, 1e-9), avalanche)
+            (self.sim.force_evaluations - taken.evaluations0) / max(wall, 1e-9), avalanche)
         for r in self.reporters:
             r.report(report)
-        cur["p_last"] = meas["pressure"]
-        cur["step"] += 1
+        cur.p_last = meas["pressure"]
+        cur.step += 1
 
     def _snapshot_due(self, step: int, p: float) -> bool:
         """Every ``snapshot_every`` steps, and whenever ln P moved by ``snapshot_dlnp`` since
@@ -341,15 +315,15 @@ class SeedRun:
         out = self.cfg.output
         if out.snapshot_every and step % out.snapshot_every == 0:
             return True
-        last = self.cur["p_snapshot"]
+        last = self.cur.p_snapshot
         if out.snapshot_dlnp and p > 0:
             return not last or last <= 0 or abs(math.log(p / last)) >= out.snapshot_dlnp
         return False
 
     def _log_leg_end(self, out: StepOutcome) -> None:
         cur = self.cur
-        self.rd.log(f"seed {self.seed} cycle {cur['cycle']} {cur['direction']}: "
-                    f"{cur['step']} steps, P = {cur['p_last']:.4g}"
+        self.rd.log(f"seed {self.seed} cycle {cur.cycle} {cur.direction}: "
+                    f"{cur.step} steps, P = {cur.p_last:.4g}"
                     f"{', unjammed' if out.relax.unjammed else ''}")
 
 
@@ -365,61 +339,6 @@ def _seed_worker(cfg_data: dict, seed: int, run_dir: str, show_progress: bool) -
     rd = RunDir(run_dir)
     progress = Progress(2 * cfg.protocol.cycles, log=rd.log) if show_progress else None
     return str(run_seed(cfg, seed, run_dir, progress))
-
-
-# Memory of one packing, per particle (wall particles included), in bytes: the state's
-# arrays (128), their copy kept to undo an overshooting compression step, and per neighbor
-# pair (up to 4 per particle in a dense packing with the default skin) the contact history
-# and its transfer copy at a rebuild (2 x 61), the per-run pair constants (16), and the
-# transient arrays of a measurement (~150) and of a contact snapshot's text (~250), plus the
-# text of a particle snapshot (~250). Measured: 1.4 kB per particle at 2.2 pairs per particle
-# (tracemalloc, N = 4000 and 16000, loose packings); this model gives 1.7 kB there.
-BYTES_PER_PARTICLE = 2 * 128 + 4 * (2 * 61 + 16 + 150 + 250) + 250
-BYTES_PER_THREAD_PARTICLE = 24  # per-thread force buffers
-BYTES_FIXED = 300 * 2**20  # the interpreter, numpy, numba, matplotlib
-
-
-def memory_estimate(cfg) -> dict:
-    """Bytes one packing of ``cfg`` needs (see BYTES_PER_PARTICLE), as a dict with the
-    particle count."""
-    sc = cfg.system
-    scale = math.sqrt(sc.n / 4000.0)
-    spacing = sc.wall_spacing * sc.wall_diameter
-    walls = 2 * sc.box[0] * scale / spacing
-    if sc.side_walls == "particles":
-        walls += 2 * 1.2 * sc.box[1] * scale / spacing
-    particles = sc.n + int(walls)
-    per = BYTES_PER_PARTICLE + BYTES_PER_THREAD_PARTICLE * cfg.integration.threads
-    return {"particles": particles, "bytes": BYTES_FIXED + particles * per}
-
-
-def available_memory() -> int | None:
-    """Memory available to new work (Linux MemAvailable), or None where unknown."""
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemAvailable:"):
-                return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
-
-
-def check_memory(cfg, workers: int) -> None:
-    """Refuse, before anything is allocated or written, a run this machine cannot hold."""
-    est = memory_estimate(cfg)
-    need = est["bytes"] * workers
-    have = available_memory()
-    if have is not None and need > have:
-        raise MemoryError(
-            f"system.n = {cfg.system.n}: {workers} "
-            f"{'packing' if workers == 1 else 'packings at once'} of {est['particles']} particles "
-            f"{'needs' if workers == 1 else 'need'} about {need / 2**30:.3g} GiB (state, "
-            "neighbor list and contact history, "
-            f"measurement and snapshot buffers), but {have / 2**30:.3g} GiB are available; "
-            "lower system.n, or run fewer seeds at once (--workers)")
 
 
 def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = None) -> Path:
@@ -439,7 +358,7 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
         with rd.lock():
             rd.check_config()
             return _run(config_mod.load(rd.config_path), rd, True, stream, workers)
-    check_memory(cfg, workers or min(len(cfg.seeds), os.cpu_count() or 1))
+    memory.check_memory(cfg, workers or min(len(cfg.seeds), os.cpu_count() or 1))
     rd.check_new()
     with rd.lock():
         law = cfg.contact.law()
@@ -472,13 +391,3 @@ def _run(cfg, rd: RunDir, resume: bool, stream, workers: int | None) -> Path:
     progress.message(f"done in {fmt_time(time.perf_counter() - t_start)} "
                      f"({workers} worker(s)): {joined}")
     return joined
-
-
-def join_tables(paths, out: Path) -> Path:
-    parts = []
-    for p in paths:
-        text = Path(p).read_text()
-        parts.append(text if not parts else text.split("\n", 1)[1])
-    lammps.atomic_write_text(out, "".join(parts))
-    return out
-

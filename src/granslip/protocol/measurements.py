@@ -2,9 +2,10 @@
 `start_step`), the packing at its end (`measure_packing`), the step's energy balance and
 the overlap guard.
 
-One *quasistatic step* (`granslip.protocol.experiment`): reset the slip marks, choose the
-step's strain (`granslip.protocol.steps`), apply it and settle (`granslip.protocol.steppers`:
-damped relaxation, or the event-driven stepper), then measure (`measure_packing`). The slips
+One *quasistatic step* (`granslip.protocol.quasistatic_step`): reset the slip marks, choose
+the step's strain (`granslip.protocol.step_policies`), apply it and settle
+(`granslip.protocol.steppers`: damped relaxation, or the event-driven stepper), then measure
+(`measure_packing`). The slips
 of the step are the contacts the force kernel truncated at any timestep of the step: counted
 exactly, not sampled.
 
@@ -73,7 +74,7 @@ class StepStart:
         total = self._total
         if not total:
             return 0.0
-        c = state.contacts
+        c = state.pairs
         now = _overlaps_now(self._sorted_keys, self._order, state.tag, state.x, state.radius,
                             c.i, c.j, c.shift)
         return (total - float(now.sum())) / total

@@ -44,7 +44,7 @@ def relax_overlaps(state: State, max_overlap: float = 0.01, max_steps: int = 200
         while steps < max_steps:
             sim.run(500)
             steps += 500
-            c = state.contacts
+            c = state.pairs
             ov = pair_overlaps(state)
             both_walls = (state.wall[c.i] >= 0) & (state.wall[c.j] >= 0)
             worst = float(ov[~both_walls].max(initial=0.0))
@@ -57,9 +57,9 @@ def relax_overlaps(state: State, max_overlap: float = 0.01, max_steps: int = 200
         state.v[state.wall < 0] = 0.0
         state.omega[:] = 0.0
         state.force_torque[:] = 0.0
-        state.contacts.shear[:] = 0.0
-        state.contacts.flags[:] = 0
-        state.contacts.onsets[:] = 0
+        state.pairs.shear[:] = 0.0
+        state.pairs.flags[:] = 0
+        state.pairs.onsets[:] = 0
         state.mass[:] = mass
         state.moment[:] = moment
 

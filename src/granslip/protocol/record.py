@@ -184,6 +184,8 @@ def columns_markdown() -> str:
             "", "| column | meaning |", "| --- | --- |"]
     out += [f"| `{c}` | {AVALANCHE_DOCS[c]} |" for c in AVALANCHE_COLUMNS]
     return "\n".join(out) + "\n"
+
+
 def deterministic_rows(path) -> list[str]:
     """The lines of a step table without its timing columns: what two runs of the same
     config and seed must reproduce exactly."""

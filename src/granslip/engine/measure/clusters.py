@@ -133,7 +133,7 @@ def slip_clusters(state) -> SlipClusters:
     """The slip clusters of the current step (see `SlipClusters`), compiled: components of
     the free particles joined by slipped contacts (union-find), numbered by their lowest
     particle index."""
-    c = state.contacts
+    c = state.pairs
     box = state.box
     size, nparts, rg, centre = _slip_clusters(
         state.x, state.radius, state.wall, c.i, c.j, c.shift, c.flags,

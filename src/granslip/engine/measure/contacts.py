@@ -15,7 +15,7 @@ from granslip.engine.state import SLIPPED, TRUNCATED
 class Contacts:
     """Touching contacts at one instant (each pair once)."""
 
-    pair: np.ndarray  # index into the neighbor list (`ContactHistory`)
+    pair: np.ndarray  # index into the neighbor list (`PairList`)
     i: np.ndarray  # particle indices (current order)
     j: np.ndarray
     tag_i: np.ndarray
@@ -65,13 +65,13 @@ def max_pair_overlap(x, radius, pi, pj, shift):
 
 def largest_overlap(state) -> float:
     """``pair_overlaps(state).max(initial=0.0)``, without the arrays."""
-    c = state.contacts
+    c = state.pairs
     return float(max_pair_overlap(state.x, state.radius, c.i, c.j, c.shift))
 
 
 def pair_overlaps(state) -> np.ndarray:
     """Overlap R_i + R_j - r of every neighbor pair (negative: a gap)."""
-    c = state.contacts
+    c = state.pairs
     d = state.x[c.i] - (state.x[c.j] + c.shift)
     return state.radius[c.i] + state.radius[c.j] - np.hypot(d[:, 0], d[:, 1])
 
@@ -154,6 +154,6 @@ def contacts_and_forces(sim) -> tuple[Contacts, np.ndarray]:
     read-only force evaluation."""
     s = sim.state
     rec, contact_ft = sim.contact_forces()
-    c = s.contacts
+    c = s.pairs
     return Contacts(*_touching(s.x, s.radius, s.wall, s.tag, c.i, c.j, c.shift, c.shear,
                                c.flags, rec, sim.law.xmu)), contact_ft

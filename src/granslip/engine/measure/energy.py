@@ -37,7 +37,7 @@ def elastic_energies(sim) -> tuple[float, float]:
     fixed history).
     """
     s = sim.state
-    c = s.contacts
+    c = s.pairs
     normal, tangential = _elastic(s.x, c.i, c.j, c.shift, c.shear, sim.pair_constants(),
                                   sim.law.kernel())
     return float(normal), float(tangential)

@@ -157,7 +157,7 @@ def worst_particle(sim, unit: float, force_tol: float, torque_tol: float,
     s = sim.state
     if contact_ft is None:
         _, contact_ft = sim.contact_forces()
-    c = s.contacts
+    c = s.pairs
     ke_t, ke_r, worst, ncon, rattler, sliding = _worst_particle(
         s.x, s.v, s.omega, s.mass, s.moment, s.radius, s.wall, c.i, c.j, c.shift, c.flags,
         contact_ft, float(unit), float(force_tol), float(torque_tol), int(rattler_contacts))
@@ -187,7 +187,7 @@ def equilibrium(sim, area: float | None = None, rattler_contacts: int = 2) -> Eq
     `mean_contact_force`, `residuals`, `stress_tensor` and `coordination` give."""
     s = sim.state
     rec, contact_ft = sim.contact_forces()
-    c = s.contacts
+    c = s.pairs
     ke, fmean, fmax, tmax, rmean, ncon, p, z = _equilibrium(
         s.x, s.v, s.mass, s.radius, s.wall, c.i, c.j, c.shift, rec, contact_ft,
         float(area or 1.0), int(rattler_contacts), area is not None)

@@ -144,7 +144,7 @@ def packing(sim, area: float, rattler_contacts: int = 2, mobilized_eps: float = 
     and `wall_forces` (``wall_group``'s y component) to the bit."""
     s = sim.state
     rec, contact_ft = sim.contact_forces()
-    c = s.contacts
+    c = s.pairs
     (sigma, z, z_all, rattlers, ncon, mean_overlap, mobilized, phi, top, pair, overlap, mob,
      bearing, keys, at_cap, started, stopped) = _packing(
         s.x, s.radius, s.wall, s.tag, c.i, c.j, c.shift, c.flags, rec, contact_ft,

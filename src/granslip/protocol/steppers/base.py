@@ -75,13 +75,13 @@ def step_tolerances(rc, perturbation: float) -> Tolerances:
 def strain_perturbation(sim, walls: Walls, strain: float, cfg) -> float:
     """The perturbation the relax stepper would meet in a step of ``strain`` (compressive
     > 0), without taking it: the largest net force (over <F_c>) once the disks are moved and
-    their springs loaded as `RelaxStepper.apply_strain` does (`Simulation.moved`, a probe);
+    their springs loaded as `RelaxStepper.apply_strain` does (`Simulation.probe_move`);
     NaN where that move is too large to probe (the tolerances are then the config's)."""
     pc = cfg.protocol
     du = strain_displacement(sim.state, Walls.from_array(walls.to_array()), strain,
                              pc.strain_mode, pc.moving_walls)
     try:
-        with sim.moved(du):
+        with sim.probe_move(du):
             return largest_net_force(sim)
     except ProbeTooFar:
         return math.nan

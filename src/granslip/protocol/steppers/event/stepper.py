@@ -360,7 +360,7 @@ class EventStepper:
     def _gap_closing(self, u) -> float:
         """Load at which the first open neighbor pair closes (moving as ``u`` per unit)."""
         st = self.sim.state
-        cts = st.contacts
+        cts = st.pairs
         gap = -measure.pair_overlaps(st)
         d = st.x[cts.i] - (st.x[cts.j] + cts.shift)
         n = d / np.linalg.norm(d, axis=1)[:, None]
