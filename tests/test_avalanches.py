@@ -8,6 +8,8 @@ import pytest
 from conftest import tiny
 
 from granslip.analysis.avalanches import size_exponent
+from granslip.analysis.report import Analysis
+from granslip.io import lammps
 from granslip.io.rundir import read_table
 from granslip.protocol import experiment
 from granslip.protocol.avalanche import nonaffine_displacement
@@ -68,3 +70,18 @@ def test_avalanche_records_of_a_run(tmp_path):
     assert np.all(aval["grains"] >= aval["largest_cluster"])
     assert np.all((aval["opened"] >= 0) & (aval["closed"] >= 0))
     assert np.all(aval["p_start"] >= aval["pressure"])
+    # each avalanche's snapshot holds the non-affine field its row was measured from
+    length = cfg.slips.avalanche_length
+    for k in range(len(aval["step"])):
+        snap = (tmp_path / "run" / "seeds" / f"seed_{int(aval['seed'][k])}" / "snapshots"
+                / f"{aval['snapshot'][k]}.particles.dump")
+        part = lammps.read_dump(snap)[0]
+        mag = np.hypot(part["dxna"], part["dyna"])
+        assert mag.max() == pytest.approx(aval["max_nonaffine"][k], rel=1e-12)
+        assert np.count_nonzero(mag > length) == aval["grains"][k]
+    # and the report shows the largest of the measured legs
+    a = Analysis([tmp_path / "run"]).compute()
+    row, _ = a.largest_avalanche()
+    measured = aval["cycle"] >= cfg.protocol.discard_cycles
+    assert row["grains"] == aval["grains"][measured].max()
+    assert ("largest_avalanche" in a.figures()) == (row["grains"] > 0)

@@ -20,9 +20,31 @@ import numpy as np
 
 from granslip.analysis import quasistatic as qs
 from granslip.analysis.schedules import SignedPowerLawFit, interval_text
+from granslip.io import lammps
 from granslip.io.rundir import read_table
 
 BANDS = ((0.3, 1.0), (0.1, 0.3), (0.03, 0.1), (0.001, 0.03))  # of P/Pmax at the onset
+
+
+def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
+    """The avalanche of the measured legs of ``run_dir`` that moved the most disks: its row
+    of ``avalanches.csv`` and its snapshot's particles (`lammps.read_dump`, with the
+    non-affine displacement); None where there is none (or its snapshot is missing: runs
+    before granslip 0.3 wrote none)."""
+    path = run_dir / "avalanches.csv"
+    table = read_table(path) if path.exists() else {}
+    if not table or "snapshot" not in table:
+        return None
+    measured = np.flatnonzero(table["cycle"] >= discard_cycles)
+    if not len(measured):
+        return None
+    k = int(measured[np.argmax(table["grains"][measured])])
+    row = {c: v[k] for c, v in table.items()}
+    snap = (run_dir / "seeds" / f"seed_{int(row['seed'])}" / "snapshots"
+            / f"{row['snapshot']}.particles.dump")
+    if not snap.exists():
+        return None
+    return row, lammps.read_dump(snap)[0]
 
 
 def size_exponent(sizes: np.ndarray, s_min: int = 2) -> float:
@@ -95,6 +117,7 @@ class AvalancheStudy:
             row["x_measured"] = _aval_exponent(legs, self.samples)
             row["energy_released_total"] = float(np.sum(_cat(legs, "energy_released")))
             row["cpu_seconds"] = float(sum(np.sum(t["wall_time"]) for t in a.tables))
+            row["fallbacks"] = _fallbacks(legs) if cfg.protocol.stepper == "event" else None
             row["_sizes"] = _cat(legs, "grains")
             row["_legs"] = legs
             rows.append(row)
@@ -115,6 +138,17 @@ class AvalancheStudy:
                                          for x, y in zip(a["rate_per_ln_p"],
                                                          b["rate_per_ln_p"])],
                     "tau_separation": qs.separation(a["tau"], b["tau"])})
+        self.steppers = []  # relax against event at the same law, N and step
+        by_step: dict = {}
+        for r in rows:
+            by_step.setdefault((r["law"], r["N"], r["eta"]), {})[r["stepper"]] = r
+        for key, pair in by_step.items():
+            if {"relax", "event"} <= set(pair):
+                a, b = pair["relax"], pair["event"]
+                self.steppers.append({
+                    "group": list(key), "per_leg": [a["per_leg"][0], b["per_leg"][0]],
+                    "per_leg_separation": qs.separation(a["per_leg"], b["per_leg"]),
+                    "largest": [a["largest"], b["largest"]]})
         self.scaling = []
         by_n: dict = {}
         for r in rows:
@@ -129,13 +163,15 @@ class AvalancheStudy:
     def results(self) -> dict:
         return {"rows": [{k: v for k, v in r.items() if not k.startswith("_")}
                          for r in self.rows], "convergence": self.convergence,
+                "steppers": self.steppers,
                 "scaling_with_N": self.scaling}
 
     def table(self) -> tuple[list[str], list[list[str]]]:
         head = ["law, N", "η", "legs", "avalanches per leg"] + [
             f"rate per ln P, P/Pmax in [{lo:g}, {hi:g}]" for lo, hi in BANDS] + [
             "τ (disks moved)", "largest (disks)", "d_s", "ν", "ψ", "x predicted",
-            "x of N_aval", "CPU time"]
+            "x of N_aval", "event stepper's fallbacks per band: instability / numerical of "
+            "the steps", "CPU time"]
         rows = []
         for r in self.rows:
             rows.append([f"{r['law']}, {r['N']}", f"{r['eta']:g}", str(r["legs"]),
@@ -144,7 +180,7 @@ class AvalancheStudy:
                         + [interval_text(r["tau"], 3), f"{r['largest']:.0f}",
                            interval_text(r["d_s"], 3),
                            _num(r["nu"]), _num(r["psi"]), _num(r["x_predicted"]),
-                           interval_text(r["x_measured"], 2),
+                           interval_text(r["x_measured"], 2), _fallback_text(r["fallbacks"]),
                            f"{int(r['cpu_seconds'] // 60)}m{int(r['cpu_seconds'] % 60):02d}s"])
         return head, rows
 
@@ -160,6 +196,13 @@ class AvalancheStudy:
                 out.append(f"| {', '.join(map(str, c['group']))} | {c['etas'][0]:g}, "
                            f"{c['etas'][1]:g} | {_num(c['per_leg_separation'])} | {bands} | "
                            f"{_num(c['tau_separation'])} |")
+        if self.steppers:
+            out += ["", "| law, N, η | avalanches per leg, relax / event | apart | largest, "
+                    "relax / event |", "| --- | --- | --- | --- |"]
+            for c in self.steppers:
+                out.append(f"| {', '.join(map(str, c['group']))} | {_num(c['per_leg'][0])} / "
+                           f"{_num(c['per_leg'][1])} | {_num(c['per_leg_separation'])} | "
+                           f"{c['largest'][0]:.0f} / {c['largest'][1]:.0f} |")
         if self.scaling:
             out += ["", "| law, η, stepper | N | avalanches per leg ~ N^a: a | largest per leg "
                     "~ N^b: b |", "| --- | --- | --- | --- |"]
@@ -191,6 +234,32 @@ class AvalancheStudy:
         for ax in (ax_rate, ax_size):
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=6, frameon=False)
+
+
+def _fallbacks(legs) -> list[dict]:
+    """Per band of P/Pmax (a step's pressure over its leg's turnaround), the event stepper's
+    steps and those it left to damped dynamics, by kind (`EventStepper.classify`)."""
+    out = []
+    for lo, hi in BANDS:
+        steps = instab = numer = 0
+        for leg in legs:
+            if "fallback" not in leg:
+                continue
+            u = leg["pressure"] / leg["p_max"]
+            sel = (u >= lo) & (u < hi)
+            kinds = np.asarray(leg["fallback"][sel], str)
+            steps += int(sel.sum())
+            instab += int(np.char.startswith(kinds, "instability").sum())
+            numer += int(np.char.startswith(kinds, "numerical").sum())
+        out.append({"band": [lo, hi], "steps": steps, "instability": instab,
+                    "numerical": numer})
+    return out
+
+
+def _fallback_text(fallbacks) -> str:
+    if fallbacks is None:
+        return "n/a (relax)"
+    return "; ".join(f"{f['instability']}/{f['numerical']} of {f['steps']}" for f in fallbacks)
 
 
 def _per_leg(legs) -> float:

@@ -196,6 +196,42 @@ def draw_force_chains(ax, particles: dict, contacts: dict, title: str = "") -> N
     ax.set_title(title, fontsize=9)
 
 
+def draw_avalanche(ax, particles: dict, length: float, title: str = "") -> None:
+    """An avalanche: the disks at the end of its step coloured by their non-affine
+    displacement (log scale from ``length``, the threshold that counts a disk as moved), and
+    arrows of it from where the moved disks started (magnified where all are short)."""
+    from matplotlib.colors import LogNorm
+
+    xy = np.column_stack([particles["x"], particles["y"]])
+    r = particles["radius"]
+    wall = particles["type"] >= 3
+    d = np.column_stack([particles["dxna"], particles["dyna"]])
+    mag = np.hypot(d[:, 0], d[:, 1])
+    norm = LogNorm(vmin=length, vmax=max(float(mag.max()), 10 * length))
+    cmap = plt.get_cmap("magma_r")
+    colours = np.where(wall[:, None], (0.35, 0.35, 0.35, 1.0),
+                       np.where((mag > length)[:, None], cmap(norm(np.maximum(mag, length))),
+                                (0.93, 0.93, 0.93, 1.0)))
+    ax.add_collection(PatchCollection([Circle(p, rad) for p, rad in zip(xy, r)],
+                                      facecolor=colours, edgecolor="0.6", linewidth=0.2))
+    moved = (mag > length) & ~wall
+    label = "non-affine displacement"
+    if moved.any():  # from where each disk started, magnified so the longest is 0.5
+        gain = max(1.0, 0.5 / float(mag.max()))
+        tail = xy - d
+        ax.quiver(tail[moved, 0], tail[moved, 1], d[moved, 0], d[moved, 1], angles="xy",
+                  scale_units="xy", scale=1.0 / gain, width=0.003, color="tab:cyan")
+        label += f" (arrows × {gain:.3g})" if gain > 1 else " (arrows to scale)"
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    ax.figure.colorbar(sm, ax=ax, shrink=0.6, label=label)
+    ax.set_aspect("equal")
+    ax.set_xlim(xy[:, 0].min() - 1, xy[:, 0].max() + 1)
+    rows = np.isin(particles["type"], (3, 4)) | ~wall
+    ax.set_ylim(xy[rows, 1].min() - 1, xy[rows, 1].max() + 1)
+    ax.set_axis_off()
+    ax.set_title(title, fontsize=9)
+
+
 def bulk_limit(values: np.ndarray, quantile: float = 0.98, room: float = 1.25) -> float:
     """An axis limit from the bulk of ``values``: ``room`` times their ``quantile`` (a few
     outlying steps do not squeeze the rest against an edge)."""

@@ -23,6 +23,7 @@ from granslip import config as config_mod
 from granslip.analysis import figures
 from granslip.analysis import html as hx
 from granslip.analysis import quasistatic as qs
+from granslip.analysis.avalanches import largest_avalanche
 from granslip.analysis.fit import PowerLawFit, theory_amplitude, theory_exponent
 from granslip.analysis.report_page import report_html
 from granslip.analysis.slips import SlipCurve, decompression_legs
@@ -227,6 +228,24 @@ class Analysis:
         figures.draw_force_chains(ax, part, con,
                                   f"P = {p:.3g} (decompression); red: slipped in this step")
 
+    def largest_avalanche(self) -> tuple[dict, dict] | None:
+        """The avalanche of the measured legs that moved the most disks, and its snapshot
+        (`avalanches.largest_avalanche`), over the runs; None without one."""
+        found = [f for d in self.run_dirs
+                 if (f := largest_avalanche(d, self.cfg.protocol.discard_cycles))]
+        return max(found, key=lambda f: f[0]["grains"]) if found else None
+
+    def plot_largest_avalanche(self, ax) -> None:
+        found = self.largest_avalanche()
+        if found is None:
+            raise ValueError("no avalanche with a snapshot in the measured legs")
+        row, part = found
+        figures.draw_avalanche(
+            ax, part, self.cfg.slips.avalanche_length,
+            f"largest avalanche: {int(row['grains'])} disks moved, P/Pmax "
+            f"{row['p_start'] / self.curve.p_max:.2g} → {row['pressure'] / self.curve.p_max:.2g}"
+            f"\n(seed {int(row['seed'])}, cycle {int(row['cycle'])}, step {int(row['step'])})")
+
     def plot_mobilized(self, ax) -> None:
         figures.draw_mobilized(ax, self.legs)
 
@@ -256,9 +275,12 @@ class Analysis:
         if self.snapshots():
             layout["coulomb_pdf"] = [self.plot_coulomb_pdf]
             layout["force_chains"] = [self.plot_force_chains]
+        largest = self.largest_avalanche()
+        if largest and largest[0]["grains"] > 0:
+            layout["largest_avalanche"] = [self.plot_largest_avalanche]
         out = {}
         for name, panels in layout.items():
-            size = (5.0, 8.0) if name == "force_chains" else (4.6, 3.8)
+            size = (5.0, 8.0) if name in ("force_chains", "largest_avalanche") else (4.6, 3.8)
             fig, axes = figures.figure(len(panels), *size)
             for panel, ax in zip(panels, axes):
                 panel(ax)

@@ -30,6 +30,11 @@ CAPTIONS = {
                     "generalized isostaticity line Z = d + 1 + 2n_m/d. Axes span the "
                     "bulk of the steps (1.25 × their 98th percentile); steps beyond "
                     "are open marks on the edge, with their count.",
+    "largest_avalanche": "The largest avalanche of the measured legs (a decompression step "
+                         "where the quasistatic path jumped): disks coloured by their "
+                         "non-affine displacement over the step (the displacement less the "
+                         "affine map of the walls' gap; grey below slips.avalanche_length), "
+                         "arrows of it on the disks that moved.",
     "quasistatic": "How quasistatic was this? Left: the fraction of the contacts "
                    "that slipped in each step; about 0.3 on the quasistatic path, "
                    "the dotted line marks 0.5, above which a step slips contacts "

@@ -48,7 +48,8 @@ def schedule_study(points) -> dict | None:
 def avalanche_study(sweep_dir: Path, points) -> dict | None:
     """The avalanches of the quasistatic path (`granslip.analysis.avalanches`), for the
     points that recorded them (relative steps, avalanches.csv)."""
-    from granslip.analysis.avalanches import AvalancheStudy
+    from granslip.analysis.avalanches import AvalancheStudy, largest_avalanche
+    from granslip.analysis.figures import draw_avalanche
 
     chosen = [(name, sweep_dir / "points" / name, a) for name, a, _ in points
               if a.cfg.protocol.decompress_step in ("overlap", "pressure")
@@ -67,8 +68,19 @@ def avalanche_study(sweep_dir: Path, points) -> dict | None:
             "disks ~ R_g^d_s, ν from ξ(P) ~ P^(-ν/ψ), the theory's x = ν (2 - d_s)/ψ and the "
             "measured x of N_aval(P), the disks moved by avalanches from Pmax down to P.</p>"
             + hx.table(head, rows))
-    return {"results": st.results(), "figures": {"avalanches_of_the_path": fig},
-            "html": text, "markdown": st.table_markdown()}
+    figs = {"avalanches_of_the_path": fig}
+    found = [(name, a, f) for name, d, a in chosen
+             if (f := largest_avalanche(d, a.cfg.protocol.discard_cycles))]
+    found = [f for f in found if f[2][0]["grains"] > 0]
+    if found:  # where a physicist would rather look than read
+        name, a, (row, part) = max(found, key=lambda t: t[2][0]["grains"])
+        fig, ax = plt.subplots(figsize=(6, 8))
+        draw_avalanche(ax, part, a.cfg.slips.avalanche_length,
+                       f"{name}: the largest avalanche,\n{int(row['grains'])} disks moved at "
+                       f"P = {row['p_start']:.3g} → {row['pressure']:.3g}")
+        figs["avalanche_largest"] = fig
+    return {"results": st.results(), "figures": figs, "html": text,
+            "markdown": st.table_markdown()}
 
 
 def _window_html() -> str:

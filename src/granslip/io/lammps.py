@@ -145,14 +145,16 @@ def _box_header(state: State) -> list[str]:
 DUMP_COLUMNS = "id type x y vx vy omegaz fx fy tqz radius"
 
 
-def dump_custom_frame(state: State) -> str:
-    """One ``dump custom`` frame, sorted by id, every number at full precision."""
+def dump_custom_frame(state: State, extra: dict | None = None) -> str:
+    """One ``dump custom`` frame, sorted by id, every number at full precision; ``extra``
+    adds per-particle columns (name -> array in the state's order)."""
+    extra = extra or {}
     order = np.argsort(state.tag)
     lines = ["ITEM: TIMESTEP", str(state.step), "ITEM: NUMBER OF ATOMS", str(state.n)]
     lines += _box_header(state)
-    lines.append(f"ITEM: ATOMS {DUMP_COLUMNS}")
+    lines.append(f"ITEM: ATOMS {' '.join([DUMP_COLUMNS, *extra])}")
     cols = np.column_stack([state.x, state.v, state.omega, state.force_torque,
-                            state.radius])[order].tolist()
+                            state.radius, *extra.values()])[order].tolist()
     for tag, typ, row in zip(state.tag[order].tolist(), state.ptype[order].tolist(), cols):
         lines.append(f"{tag} {typ} " + " ".join(map(repr, row)))
     return "\n".join(lines) + "\n"

@@ -34,7 +34,12 @@ class StepReport:
     leg_index: int
     p_target: float
     evaluations_per_s: float
-    avalanche: dict | None = None  # `protocol.avalanche.avalanche_record` of a jump
+    avalanche: object | None = None  # `protocol.avalanche.Avalanche` of a jump
+
+
+def avalanche_snapshot(record: StepRecord) -> str:
+    """The name of the snapshot of the avalanche of the step ``record``."""
+    return f"avalanche_c{record.cycle}_{record.step:05d}"
 
 
 class Reporter:
@@ -91,12 +96,14 @@ class AvalancheTable(TableReporter):
             r = step.record
             self.table.append({"seed": r.seed, "cycle": r.cycle, "step": r.step,
                                "pressure": r.pressure, "strain": r.strain,
-                               "strain_step": r.strain_step, **step.avalanche})
+                               "strain_step": r.strain_step, **step.avalanche.row,
+                               "snapshot": avalanche_snapshot(r)})
 
 
 class Snapshots(Reporter):
     """Contact-resolved snapshots (LAMMPS ``dump custom`` and ``dump local``, which OVITO
-    opens) of the steps whose record names one."""
+    opens) of the steps whose record names one, and of every avalanche (with the particles'
+    non-affine displacement)."""
 
     def __init__(self, folder: Path):
         self.folder = Path(folder)
@@ -105,11 +112,17 @@ class Snapshots(Reporter):
     def report(self, step: StepReport) -> None:
         if step.record.snapshot:
             write_snapshot(self.folder / step.record.snapshot, step.sim)
+        if step.avalanche is not None:
+            d = step.avalanche.nonaffine
+            write_snapshot(self.folder / avalanche_snapshot(step.record), step.sim,
+                           {"dxna": d[:, 0], "dyna": d[:, 1]})
 
 
-def write_snapshot(stem: Path, sim) -> None:
+def write_snapshot(stem: Path, sim, extra: dict | None = None) -> None:
+    """The particles (with ``extra`` per-particle columns) and the contacts of ``sim``."""
     st = sim.state
-    lammps.atomic_write_text(stem.with_suffix(".particles.dump"), lammps.dump_custom_frame(st))
+    lammps.atomic_write_text(stem.with_suffix(".particles.dump"),
+                             lammps.dump_custom_frame(st, extra))
     lammps.atomic_write_text(stem.with_suffix(".contacts.dump"),
                              lammps.dump_local_frame(st, measure.contacts(sim)))
 

@@ -19,6 +19,8 @@ radius of gyration and the largest cluster of them connected by contacts.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from granslip.engine import measure
@@ -35,20 +37,35 @@ def jump_size(meas: dict, p_start: float, pc) -> float:
     return float("nan")
 
 
-def nonaffine_displacement(x0: np.ndarray, x1: np.ndarray, free: np.ndarray,
-                           gap0: tuple[float, float], gap1: tuple[float, float]) -> np.ndarray:
-    """|x1 - x0 - affine part| of each particle (0 for wall particles): the affine part maps
-    the walls' gap (bottom y, height) ``gap0`` onto ``gap1`` along y."""
+def nonaffine_vectors(x0: np.ndarray, x1: np.ndarray, free: np.ndarray,
+                      gap0: tuple[float, float], gap1: tuple[float, float]) -> np.ndarray:
+    """x1 - x0 - affine part of each particle (N, 2; 0 for wall particles): the affine part
+    maps the walls' gap (bottom y, height) ``gap0`` onto ``gap1`` along y."""
     (b0, h0), (b1, h1) = gap0, gap1
     affine_y = b1 + (x0[:, 1] - b0) * (h1 / h0)
     d = x1 - x0
     d[:, 1] -= affine_y - x0[:, 1]
-    out = np.hypot(d[:, 0], d[:, 1])
-    out[~free] = 0.0
-    return out
+    d[~free] = 0.0
+    return d
 
 
-def avalanche_record(sim, walls, start, meas: dict, cfg, p_start: float) -> dict:
+def nonaffine_displacement(x0: np.ndarray, x1: np.ndarray, free: np.ndarray,
+                           gap0: tuple[float, float], gap1: tuple[float, float]) -> np.ndarray:
+    """|x1 - x0 - affine part| of each particle (`nonaffine_vectors`)."""
+    d = nonaffine_vectors(x0, x1, free, gap0, gap1)
+    return np.hypot(d[:, 0], d[:, 1])
+
+
+@dataclass
+class Avalanche:
+    """An avalanche: its row of ``avalanches.csv`` and the non-affine displacement of every
+    particle (N, 2), in the state's particle order (what its snapshot shows)."""
+
+    row: dict
+    nonaffine: np.ndarray
+
+
+def avalanche_record(sim, walls, start, meas: dict, cfg, p_start: float) -> Avalanche:
     """The avalanche of the step just settled (see the module docstring), from its
     start (`measurements.StepStart`, taken with the walls), its measurements (``meas``,
     `measure_packing`) and the pressure it started from."""
@@ -60,7 +77,8 @@ def avalanche_record(sim, walls, start, meas: dict, cfg, p_start: float) -> dict
     x1 = st.unwrapped()[order]
     free = st.wall[order] < 0
     gap1 = (walls.y_bottom, walls.height)
-    dna = nonaffine_displacement(start.x, x1, free, start.gap, gap1)
+    vec = nonaffine_vectors(start.x, x1, free, start.gap, gap1)
+    dna = np.hypot(vec[:, 0], vec[:, 1])
     moved = dna > cfg.slips.avalanche_length
     pk = measure.packing(sim, walls.area, cfg.slips.rattler_contacts,
                          cfg.slips.mobilized_eps, TOP)
@@ -72,7 +90,9 @@ def avalanche_record(sim, walls, start, meas: dict, cfg, p_start: float) -> dict
         cx, cy = pos.mean(axis=0)
         rg = float(np.sqrt(np.mean(np.sum((pos - [cx, cy]) ** 2, axis=1))))
         largest = _largest_cluster(sim, order, moved)
-    return {
+    field = np.empty_like(vec)
+    field[order] = vec
+    return Avalanche({
         "p_start": p_start, "jump_size": jump_size(meas, p_start, cfg.protocol),
         "energy_released": meas["work_imposed"] - (meas["elastic_energy"] - start.elastic),
         "energy_truncated": meas["energy_truncated"], "energy_damped": meas["energy_damped"],
@@ -80,7 +100,7 @@ def avalanche_record(sim, walls, start, meas: dict, cfg, p_start: float) -> dict
         "opened": opened, "closed": closed, "grains": int(moved.sum()), "rg": rg,
         "largest_cluster": int(largest), "max_nonaffine": float(dna.max(initial=0.0)),
         "x": float(cx), "y": float(cy),
-    }
+    }, field)
 
 
 def _largest_cluster(sim, order: np.ndarray, moved_by_tag: np.ndarray) -> int:

@@ -286,7 +286,7 @@ class SeedRun:
             **{k: meas[k] for k in MEASURED},
             clusters=len(clusters), largest_cluster=int(clusters.size.max(initial=0)),
             relax_steps=out.timesteps, refinements=meas["refinements"], jump=meas["jump"],
-            events=out.events, linear_solves=out.linear_solves,
+            events=out.events, linear_solves=out.linear_solves, fallback=out.fallback,
             perturbation=out.perturbation, force_tol=out.force_tol,
             converged=int(res.converged), unjammed=int(res.unjammed), ke=res.ke,
             ke_rot=d.ke_rot, force_residual=res.force_residual,

@@ -69,6 +69,13 @@ class StepRecord:
     jump: int = _column("1 if the step stayed beyond its band after the refinements (a jump)")
     events: int = _column("contact events crossed (event stepper)")
     linear_solves: int = _column("solves with the tangent stiffness (event stepper)")
+    fallback: str = _column(
+        "event stepper: why the step first left the linear path for damped dynamics; "
+        "'instability:unstable' (a mode of negative stiffness), 'instability:vanishing' (a "
+        "zero mode, a mechanism), 'instability:flutter' (a complex pair of the "
+        "non-symmetric tangent), 'instability:statuses' (no consistent contact statuses), "
+        "or 'numerical:WHY' (none of these: moves, floppy, corrector, changes, singular); "
+        "empty where it did not")
     perturbation: float = _column("largest net force right after the strain, over <F_c>")
     force_tol: float = _column("the force tolerance the step was settled to, over <F_c>")
     converged: int = _column("1 if the relaxation reached static equilibrium within its budget")
@@ -144,7 +151,7 @@ CLUSTER_DOCS = {
 AVALANCHE_COLUMNS = ("seed", "cycle", "step", "p_start", "pressure", "strain", "strain_step",
                      "jump_size", "energy_released", "energy_truncated", "energy_damped",
                      "started_sliding", "stopped_sliding", "opened", "closed", "grains",
-                     "rg", "largest_cluster", "max_nonaffine", "x", "y")
+                     "rg", "largest_cluster", "max_nonaffine", "x", "y", "snapshot")
 AVALANCHE_DOCS = {
     "seed": "the packing's seed", "cycle": "cycle", "step": "the decompression step",
     "p_start": "P at the start of the step (the onset)",
@@ -165,6 +172,8 @@ AVALANCHE_DOCS = {
     "largest_cluster": "disks in the largest cluster of them connected by contacts",
     "max_nonaffine": "the largest non-affine displacement of a free disk (length)",
     "x": "centre of the moved disks, x", "y": "centre, y",
+    "snapshot": "its snapshot in the seed's snapshots/ folder (LAMMPS dump files; the "
+                "particles' file has the non-affine displacement as columns dxna, dyna)",
 }
 
 

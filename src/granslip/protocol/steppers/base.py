@@ -25,6 +25,7 @@ class StepOutcome:
     timesteps: int  # every timestep of the step (relaxations and correctors)
     events: int = 0  # contact events crossed (event stepper)
     linear_solves: int = 0
+    fallback: str = ""  # why the event stepper left the linear path (`EventStepper.classify`)
 
 
 def strain_displacement(state, walls: Walls, strain: float, mode: str,

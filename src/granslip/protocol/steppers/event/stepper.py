@@ -21,6 +21,7 @@ from granslip.protocol.relaxation import (
 )
 from granslip.protocol.steppers.base import StepOutcome, step_tolerances, strain_perturbation
 from granslip.protocol.steppers.event.lowrank import RefactorizationDue
+from granslip.protocol.steppers.event.stability import instability, tangent_modes
 from granslip.protocol.steppers.event.system import (
     NoLinearPath,
     TangentSolver,
@@ -107,7 +108,8 @@ class EventStepper:
                 return self.solver.current(self.sim, con)
             except RefactorizationDue:
                 self.solver = None
-        raise NoLinearPath("a fresh linearization could not take the contacts' changes")
+        raise NoLinearPath("a fresh linearization could not take the contacts' changes",
+                           "changes")
 
     def prediction(self, con) -> Prediction:
         """From the state now (its touching contacts ``con``): the motion per unit load and
@@ -122,7 +124,7 @@ class EventStepper:
                 continue
             u, theta = self.solver.motion(self.sim.state)
             return Prediction(u, theta, *self._next_event(now[0], now[1], rates, u))
-        raise NoLinearPath("no statuses consistent with the response")
+        raise NoLinearPath("no statuses consistent with the response", "statuses")
 
     def advance(self, strain: float, p_unjam, max_time=None) -> StepOutcome:
         if strain > 0:  # compression: the relax stepper's business
@@ -139,6 +141,7 @@ class EventStepper:
         target = -strain * walls.height  # the gap's increase over the step
         done = 0.0
         events = timesteps = moves = 0
+        fallback = ""  # the first departure from the linear path, classified
         solves0 = self.factorizations
         con, contact_ft = measure.contacts_and_forces(sim)
         res = None  # the last relaxation, while it is the last thing that settled the step
@@ -146,19 +149,22 @@ class EventStepper:
             moves += 1
             try:
                 if moves > MAX_MOVES:
-                    raise NoLinearPath(f"more than {MAX_MOVES} linear moves in one step")
+                    raise NoLinearPath(f"more than {MAX_MOVES} linear moves in one step",
+                                       "moves")
                 u, theta, lam_event, event = self.prediction(con)
                 speed = largest_move(st, u, theta)  # of a disk's centre or rim
                 linear = speed <= FLOPPY
-            except NoLinearPath:
-                linear = False
+                why = "floppy"
+            except NoLinearPath as err:
+                linear, why = False, err.kind
             if not linear:
+                fallback = fallback or self.classify(why, con)
                 # a mechanism or a near one (a disk nearly free to turn or move), or moves
                 # without end: the linear path is no guide, damped dynamics take the rest
                 out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam)
                 return StepOutcome(out.relax, strain, out.perturbation, tol.force,
                                    timesteps + out.timesteps, events + 1,
-                                   self.factorizations - solves0)
+                                   self.factorizations - solves0, fallback)
             lam = min(target - done, max(lam_event * (1.0 + PAST), PAST * target),
                       0.25 * sim.skin / speed if speed > 0 else math.inf)
             sim.displace(u * lam, theta * lam)
@@ -175,6 +181,7 @@ class EventStepper:
             corrected = self.correct(tol)
             con, contact_ft = corrected.contacts, corrected.contact_ft
             if not corrected.converged:
+                fallback = fallback or self.classify("corrector", con)
                 res = relax(sim, walls, cfg, p_unjam, self.relaxer, tolerances=tol)
                 timesteps += res.steps
                 st.v[:] = 0.0
@@ -189,7 +196,20 @@ class EventStepper:
             fres, tres = measure.residuals(st, contact_ft, con)
             res = self._static(tol, con, fres, tres)
         return StepOutcome(res, strain, perturbation, tol.force, timesteps, events,
-                           self.factorizations - solves0)
+                           self.factorizations - solves0, fallback)
+
+    def classify(self, why: str, con) -> str:
+        """Why the linear path was left (``why``: a `NoLinearPath` kind, "floppy" or
+        "corrector") as "instability:KIND" (`stability.instability` of a fresh
+        linearization here, or no consistent statuses) or "numerical:WHY"."""
+        if why == "statuses":
+            return "instability:statuses"
+        try:
+            solver = TangentSolver(self.sim, self.cfg, self.wall_motion(), con)
+        except NoLinearPath:
+            return "instability:vanishing"  # not even a fresh J has an inverse
+        kind = instability(*tangent_modes(solver))
+        return f"instability:{kind}" if kind else f"numerical:{why}"
 
     def _consistent(self, act, c: ContactRates, rates: dict) -> dict | None:
         """Make the statuses consistent with the response they give (sliding contacts it

@@ -20,8 +20,14 @@ SPIN_ANCHOR = 1e-6  # torsional stiffness on every spin, of the mean k_t R^2
 
 
 class NoLinearPath(Exception):
-    """Not even a fresh linearization gives a response (a mechanism): damped dynamics must
-    take the step."""
+    """Not even a fresh linearization gives a response: damped dynamics must take the step.
+    ``kind`` says why: "singular" (the tangent stiffness has no inverse: a mechanism),
+    "statuses" (no set of contact statuses is consistent with the response it gives),
+    "changes" (the contacts' changes could not be carried), "moves" (too many moves)."""
+
+    def __init__(self, message: str, kind: str):
+        super().__init__(message)
+        self.kind = kind
 
 
 class TangentSolver:
@@ -66,7 +72,7 @@ class TangentSolver:
             try:
                 self.factorize()
             except RefactorizationDue as err:
-                raise NoLinearPath(str(err)) from err
+                raise NoLinearPath(str(err), "singular") from err
             unloading = self.unloading(c, self.rates(c, *self._motion_own()), slice(None))
             if not unloading.any():
                 break
