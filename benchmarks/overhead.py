@@ -14,7 +14,8 @@ loads their compiled code. Printed per point and code: quasistatic steps, timest
 step, wall time per step, the share of the process's wall time spent in the compiled
 timestep loops (the step table's ``dynamics_time`` summed, over the process's wall time),
 the overhead per step in timesteps' worth (wall time outside the dynamics per step over the
-time of one timestep), and whether the two step tables are identical (timings aside).
+time of one timestep), and whether the two step tables are identical (timings aside, in the
+columns both have).
 
 0.2's ``dynamics_time`` also counted the Python set-up of every timestep loop (about three
 timesteps' worth per call), so its share is slightly flattering.
@@ -79,11 +80,18 @@ def run(src: Path, cfg: Path, out: Path) -> float:
     return time.perf_counter() - t0
 
 
-def table_rows(path: Path) -> list[str]:
+def table_rows(path: Path, columns: list[str]) -> list[str]:
+    """The table's ``columns`` (in that order), timings aside."""
     lines = path.read_text().splitlines()
     head = lines[0].split(",")
-    keep = [k for k, c in enumerate(head) if c not in ("wall_time", "dynamics_time")]
+    keep = [head.index(c) for c in columns if c not in ("wall_time", "dynamics_time")]
     return [",".join(line.split(",")[k] for k in keep) for line in lines]
+
+
+def common_columns(paths) -> list[str]:
+    """The columns every table has (a newer version adds columns, removes none)."""
+    heads = [p.read_text().split("\n", 1)[0].split(",") for p in paths]
+    return [c for c in heads[0] if all(c in h for h in heads[1:])]
 
 
 def measure(wall: float, steps_csv: Path) -> dict:
@@ -134,7 +142,8 @@ def main() -> None:
                         best = m
                     tables[name] = out / "steps.csv"
                 rows.append({"N": n, "eta": eta, "code": name, **best})
-            same = len({tuple(table_rows(p)) for p in tables.values()}) == 1
+            common = common_columns(list(tables.values()))
+            same = len({tuple(table_rows(p, common)) for p in tables.values()}) == 1
             for r in rows[-len(codes):]:
                 r["tables identical"] = "yes" if same else "NO"
             print(pd.DataFrame(rows[-len(codes):]).to_string(index=False, float_format="%.3g"),
