@@ -2,59 +2,42 @@
 normal spring with a tangential spring twice as stiff as Hooke's (p_n = 1, p_t = 2).
 Importing this module registers it as model "toy-linear"."""
 
-from numba.extending import overload
-
-from granslip.engine.laws.base import (
-    ContactModel,
-    as_array,
-    is_law,
-    kernel_constants_type,
-    normal_energy,
-    normal_factor,
-    register,
-    tangential_factor,
-)
+from granslip.engine.laws.base import ContactModel, as_array, register
 
 RATIO = 2.0
-ToyKernel = kernel_constants_type("ToyKernel", __file__)
 
 
 class ToyLinear(ContactModel):
-    name = "toy-linear"
-    lammps_style = ""  # no LAMMPS pair style
-    alpha = 1.0
-    kernel_type = ToyKernel
+    name = "toy-linear"  # contact.model in a config
+    lammps_style = ""  # e.g. "gran/hooke/history" where LAMMPS has the law
+    alpha = 1.0  # F_n ~ overlap^alpha (the theory's exponents use it)
     description = "linear springs, the tangential one twice as stiff (a test's toy)"
 
+    # compiled into the force kernel: p_n, p_t and the normal spring's potential
+    @staticmethod
+    def kernel_normal_factor(law, overlap, reff):
+        return 1.0
+
+    @staticmethod
+    def kernel_tangential_factor(law, overlap, reff):
+        return RATIO
+
+    @staticmethod
+    def kernel_normal_energy(law, overlap, reff):
+        return 0.5 * law.kn * overlap * overlap
+
+    # the same physics for Python: the event stepper's linearization, the timescales
     def normal_factor(self, overlap, reff):
         return as_array(1.0, overlap)
 
     def tangential_factor(self, overlap, reff):
         return as_array(RATIO, overlap)
 
-    def normal_stiffness(self, kn, overlap, reff):
+    def normal_stiffness(self, kn, overlap, reff):  # dF_n / d(overlap)
         return as_array(kn, overlap)
 
-    def tangential_stiffening(self, overlap):
+    def tangential_stiffening(self, overlap):  # d ln p_t / d(overlap)
         return as_array(0.0, overlap)
 
 
 TOY = register(ToyLinear())
-
-
-@overload(normal_factor, inline="always")
-def _normal_factor(law, overlap, reff):
-    if is_law(law, ToyKernel):
-        return lambda law, overlap, reff: 1.0
-
-
-@overload(tangential_factor, inline="always")
-def _tangential_factor(law, overlap, reff):
-    if is_law(law, ToyKernel):
-        return lambda law, overlap, reff: RATIO
-
-
-@overload(normal_energy, inline="always")
-def _normal_energy(law, overlap, reff):
-    if is_law(law, ToyKernel):
-        return lambda law, overlap, reff: 0.5 * law.kn * overlap * overlap

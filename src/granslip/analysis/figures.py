@@ -187,10 +187,16 @@ def draw_force_chains(ax, particles: dict, contacts: dict, title: str = "") -> N
                    Line2D([], [], color="tab:red", label="slipped in this step")]
         ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2,
                   fontsize=7, frameon=False)
+    _frame_packing(ax, particles, title)
+
+
+def _frame_packing(ax, particles: dict, title: str) -> None:
+    """Axes to scale around the packing between the bottom and top walls (types 3, 4; the
+    side walls reach higher), without a frame."""
+    xy = np.column_stack([particles["x"], particles["y"]])
+    rows = np.isin(particles["type"], (3, 4)) | (particles["type"] < 3)
     ax.set_aspect("equal")
     ax.set_xlim(xy[:, 0].min() - 1, xy[:, 0].max() + 1)
-    # the packing between the bottom and top walls (types 3, 4); the side walls reach higher
-    rows = np.isin(particles["type"], (3, 4)) | ~wall
     ax.set_ylim(xy[rows, 1].min() - 1, xy[rows, 1].max() + 1)
     ax.set_axis_off()
     ax.set_title(title, fontsize=9)
@@ -224,12 +230,7 @@ def draw_avalanche(ax, particles: dict, length: float, title: str = "") -> None:
         label += f" (arrows × {gain:.3g})" if gain > 1 else " (arrows to scale)"
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     ax.figure.colorbar(sm, ax=ax, shrink=0.6, label=label)
-    ax.set_aspect("equal")
-    ax.set_xlim(xy[:, 0].min() - 1, xy[:, 0].max() + 1)
-    rows = np.isin(particles["type"], (3, 4)) | ~wall
-    ax.set_ylim(xy[rows, 1].min() - 1, xy[rows, 1].max() + 1)
-    ax.set_axis_off()
-    ax.set_title(title, fontsize=9)
+    _frame_packing(ax, particles, title)
 
 
 def bulk_limit(values: np.ndarray, quantile: float = 0.98, room: float = 1.25) -> float:

@@ -10,22 +10,25 @@ factors of the overlap :math:`\Delta` and the effective radius :math:`R_{ij}`:
 
 (Hooke: :math:`p_n = p_t = 1`; Hertz–Mindlin: :math:`p_n = p_t = \sqrt{\Delta R_{ij}}`). A law
 is one `ContactModel` in one file (`hooke.py`, `hertz.py`): its name and LAMMPS style, the
-exponent :math:`\alpha` of :math:`F_n \propto \Delta^\alpha`, its kernel constants (a named
-tuple of its own type) and three compiled helpers the force kernel inlines —
-`normal_factor`, `tangential_factor`, `normal_energy` — each written for the law's type with
-``numba.extending.overload``; and the same physics for Python: the stiffnesses the event
-stepper linearizes with, the contact and damping times. `register` makes the law known to
-`ContactLaw` and the config.
+exponent :math:`\alpha` of :math:`F_n \propto \Delta^\alpha`, its compiled physics —
+``kernel_normal_factor``, ``kernel_tangential_factor``, ``kernel_normal_energy``, plain
+functions of (law constants, overlap, R) that the force kernel inlines for the law's own type
+of kernel constants — and the same physics for Python: the stiffnesses the event stepper
+linearizes with, the contact and damping times. `register` makes the law known to
+`ContactLaw` and the config, and its compiled physics to the kernel.
 """
 
 from __future__ import annotations
 
 import hashlib
+import inspect
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba.extending import overload
 
 from granslip.engine.laws import kernels
 
@@ -39,41 +42,58 @@ def kernel_constants_type(name: str, source_file: str) -> type:
     return kernels.get(f"{name}_{digest}")
 
 
-# Compiled helpers: the force kernel calls these with a law's kernel constants; each law's
-# file provides the implementation for its type (`numba.extending.overload`, inlined).
+# Compiled helpers: the force kernel calls these with a law's kernel constants; `register`
+# gives each law's type its implementation (`numba.extending.overload`, inlined).
 def normal_factor(law, overlap, reff):
     """p_n: F_n = p_n (kn overlap - m_eff gamman v_n)."""
-    raise NotImplementedError("compiled helper: implemented per law with overload")
+    raise NotImplementedError("compiled helper: a law's is registered with overload")
 
 
 def tangential_factor(law, overlap, reff):
     """p_t: F_t = -p_t (kt t + m_eff gammat v_t); its value at zero overlap is the stiffness
     a spring keeps when its pair opens."""
-    raise NotImplementedError("compiled helper: implemented per law with overload")
+    raise NotImplementedError("compiled helper: a law's is registered with overload")
 
 
 def normal_energy(law, overlap, reff):
     """The potential of the normal spring, the integral of kn overlap p_n."""
-    raise NotImplementedError("compiled helper: implemented per law with overload")
+    raise NotImplementedError("compiled helper: a law's is registered with overload")
 
 
-def is_law(law, kernel_type) -> bool:
-    """Whether the numba type ``law`` is that of ``kernel_type`` (in an overload)."""
-    return getattr(law, "instance_class", None) is kernel_type
 
 
 class ContactModel:
     """A contact law: the scaling of a ``gran/*/history`` spring-dashpot (see the module).
 
-    Subclasses set ``name``, ``lammps_style``, ``alpha``, ``kernel_type`` and implement the
-    Python side of the physics below with numpy (arrays or floats)."""
+    Subclasses set ``name``, ``lammps_style`` ("" for none), ``alpha`` and ``description``;
+    write the compiled physics as static methods of (law, overlap, reff) that numba can
+    compile (``law`` holds the kernel constants `kernels.FIELDS`), and the Python physics
+    with numpy (arrays or floats)."""
 
     name: str
     lammps_style: str
     alpha: float
-    kernel_type: type
     description: str = ""
+    kernel_type: type  # set by `register`
 
+    # -- compiled, inlined into the force kernel --------------------------------------------
+    @staticmethod
+    def kernel_normal_factor(law, overlap, reff):
+        """p_n: F_n = p_n (kn overlap - m_eff gamman v_n)."""
+        raise NotImplementedError
+
+    @staticmethod
+    def kernel_tangential_factor(law, overlap, reff):
+        """p_t: F_t = -p_t (kt t + m_eff gammat v_t); at zero overlap, the stiffness a
+        spring keeps when its pair opens."""
+        raise NotImplementedError
+
+    @staticmethod
+    def kernel_normal_energy(law, overlap, reff):
+        """The potential of the normal spring, the integral of kn overlap p_n."""
+        raise NotImplementedError
+
+    # -- Python ------------------------------------------------------------------------------
     def normal_factor(self, overlap, reff):
         raise NotImplementedError
 
@@ -99,9 +119,28 @@ MODELS: dict[str, ContactModel] = {}
 
 
 def register(model: ContactModel) -> ContactModel:
-    """Make ``model`` known by its name (to `ContactLaw`, the config and `from_lammps`)."""
+    """Make ``model`` known by its name (to `ContactLaw`, the config and `from_lammps`) and
+    its compiled physics to the force kernel: the helpers `normal_factor`,
+    `tangential_factor` and `normal_energy` take, for the law's own type of kernel constants
+    (`kernel_constants_type`), its ``kernel_*`` functions, inlined."""
+    kind = type(model)
+    model.kernel_type = kernel_constants_type(
+        "".join(w.capitalize() for w in re.split(r"\W+", model.name)) + "Kernel",
+        inspect.getfile(kind))
+    for helper, impl in ((normal_factor, kind.kernel_normal_factor),
+                         (tangential_factor, kind.kernel_tangential_factor),
+                         (normal_energy, kind.kernel_normal_energy)):
+        _implement(helper, model.kernel_type, impl)
     MODELS[model.name] = model
     return model
+
+
+def _implement(helper, kernel_type, impl) -> None:
+    def select(law, overlap, reff):
+        if getattr(law, "instance_class", None) is kernel_type:
+            return impl
+
+    overload(helper, inline="always")(select)
 
 
 @dataclass(frozen=True)

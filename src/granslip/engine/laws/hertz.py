@@ -7,27 +7,25 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba.extending import overload
 
-from granslip.engine.laws.base import (
-    ContactModel,
-    is_law,
-    kernel_constants_type,
-    normal_energy,
-    normal_factor,
-    register,
-    tangential_factor,
-)
-
-HertzKernel = kernel_constants_type("HertzKernel", __file__)
+from granslip.engine.laws.base import ContactModel, register
 
 
 class Hertz(ContactModel):
     name = "hertz"
     lammps_style = "gran/hertz/history"
     alpha = 1.5
-    kernel_type = HertzKernel
     description = "Hertz-Mindlin, F_n ~ overlap^3/2 (gran/hertz/history)"
+
+    @staticmethod
+    def kernel_normal_factor(law, overlap, reff):
+        return math.sqrt(overlap * reff)
+
+    kernel_tangential_factor = kernel_normal_factor
+
+    @staticmethod
+    def kernel_normal_energy(law, overlap, reff):  # 2/5 kn sqrt(R) overlap^5/2
+        return 0.4 * law.kn * overlap * overlap * math.sqrt(overlap * reff)
 
     def normal_factor(self, overlap, reff):
         return np.sqrt(overlap * reff)
@@ -42,23 +40,3 @@ class Hertz(ContactModel):
 
 
 HERTZ = register(Hertz())
-
-
-@overload(normal_factor, inline="always")
-def _normal_factor(law, overlap, reff):
-    if is_law(law, HertzKernel):
-        return lambda law, overlap, reff: math.sqrt(overlap * reff)
-
-
-@overload(tangential_factor, inline="always")
-def _tangential_factor(law, overlap, reff):
-    if is_law(law, HertzKernel):
-        return lambda law, overlap, reff: math.sqrt(overlap * reff)
-
-
-@overload(normal_energy, inline="always")
-def _normal_energy(law, overlap, reff):
-    if is_law(law, HertzKernel):
-        # 2/5 kn sqrt(R) overlap^5/2
-        return lambda law, overlap, reff: (0.4 * law.kn * overlap * overlap
-                                           * math.sqrt(overlap * reff))
