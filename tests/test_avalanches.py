@@ -12,7 +12,7 @@ from granslip.analysis.report import Analysis
 from granslip.io import lammps
 from granslip.io.rundir import read_table
 from granslip.protocol import experiment
-from granslip.protocol.avalanche import nonaffine_displacement
+from granslip.protocol.avalanche import nonaffine_displacement, participation
 from granslip.protocol.record import AVALANCHE_COLUMNS
 
 
@@ -30,6 +30,15 @@ def test_affine_motion_has_no_nonaffine_part():
     assert d[7] == pytest.approx(0.05) and np.max(np.delete(d, 7)) < 1e-12
     x1[2] += [1.0, 0.0]  # a wall particle is not counted
     assert nonaffine_displacement(x0, x1, free, gap0, gap1)[2] == 0.0
+
+
+def test_participation_counts_the_disks_that_share_the_motion():
+    assert participation(np.full(50, 0.3)) == pytest.approx(50)
+    assert participation(np.r_[1.0, np.zeros(49)]) == pytest.approx(1)
+    # one disk moving and its 1/r elastic far field: few disks, however far the field goes
+    r = np.arange(1.0, 2000.0)
+    assert participation(np.r_[10.0, 1.0 / r]) < 2.5
+    assert participation(np.zeros(5)) == 0.0
 
 
 def test_size_exponent_recovers_a_power_law():
@@ -79,6 +88,8 @@ def test_avalanche_records_of_a_run(tmp_path):
         mag = np.hypot(part["dxna"], part["dyna"])
         assert mag.max() == pytest.approx(aval["max_nonaffine"][k], rel=1e-12)
         assert np.count_nonzero(mag > length) == aval["grains"][k]
+        assert participation(mag[part["type"] < 3]) == pytest.approx(
+            aval["participation"][k], rel=1e-9)
     # and the report shows the largest of the measured legs
     a = Analysis([tmp_path / "run"]).compute()
     row, _ = a.largest_avalanche()

@@ -105,6 +105,10 @@ class AvalancheStudy:
                                                               self.s_min), self.samples)
             row["largest"] = float(max((_cat([leg], "grains").max(initial=0)
                                         for leg in legs), default=0))
+            # tables before 0.3's participation column give NaN
+            row["largest_participation"] = float(max((_cat([leg], "participation").max(
+                initial=0) for leg in legs), default=0)) if _has(legs, "participation") \
+                else float("nan")
             row["largest_per_leg"] = qs.bootstrap(legs, lambda ls: np.mean(
                 [_cat([leg], "grains").max(initial=0) for leg in ls]), self.samples)
             row["d_s"] = qs.bootstrap(legs, _mass_extent, self.samples)
@@ -169,7 +173,8 @@ class AvalancheStudy:
     def table(self) -> tuple[list[str], list[list[str]]]:
         head = ["law, N", "η", "legs", "avalanches per leg"] + [
             f"rate per ln P, P/Pmax in [{lo:g}, {hi:g}]" for lo, hi in BANDS] + [
-            "τ (disks moved)", "largest (disks)", "d_s", "ν", "ψ", "x predicted",
+            "τ (disks moved)", "largest (disks)", "largest participation (disks)", "d_s",
+            "ν", "ψ", "x predicted",
             "x of N_aval", "event stepper's fallbacks per band: instability / numerical of "
             "the steps", "CPU time"]
         rows = []
@@ -178,6 +183,7 @@ class AvalancheStudy:
                          interval_text(r["per_leg"], 3)]
                         + [interval_text((b["rate"], b["ci95"]), 2) for b in r["rate_per_ln_p"]]
                         + [interval_text(r["tau"], 3), f"{r['largest']:.0f}",
+                           _num(r["largest_participation"]),
                            interval_text(r["d_s"], 3),
                            _num(r["nu"]), _num(r["psi"]), _num(r["x_predicted"]),
                            interval_text(r["x_measured"], 2), _fallback_text(r["fallbacks"]),
@@ -234,6 +240,10 @@ class AvalancheStudy:
         for ax in (ax_rate, ax_size):
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=6, frameon=False)
+
+
+def _has(legs, column: str) -> bool:
+    return any(column in leg["aval"] for leg in legs)
 
 
 def _fallbacks(legs) -> list[dict]:

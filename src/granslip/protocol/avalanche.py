@@ -14,7 +14,11 @@ For each such step `avalanche_record` measures, against the state the step start
 from the energy bookkeeping) and how it was dissipated; the contacts that changed status
 (started and stopped sliding, opened and closed); the grains whose non-affine displacement (the
 displacement less the affine map of the walls' gap) exceeds ``slips.avalanche_length``; their
-radius of gyration and the largest cluster of them connected by contacts.
+radius of gyration and the largest cluster of them connected by contacts; and the
+participation number of the non-affine field, (sum |d|^2)^2 / sum |d|^4, the number of disks
+it effectively moves. A local rearrangement strains its surroundings elastically, with a
+field that decays only as 1/r in 2D, so the disks beyond a fixed length can fill the box
+while the participation number counts the rearranging core.
 """
 
 from __future__ import annotations
@@ -54,6 +58,14 @@ def nonaffine_displacement(x0: np.ndarray, x1: np.ndarray, free: np.ndarray,
     """|x1 - x0 - affine part| of each particle (`nonaffine_vectors`)."""
     d = nonaffine_vectors(x0, x1, free, gap0, gap1)
     return np.hypot(d[:, 0], d[:, 1])
+
+
+def participation(d: np.ndarray) -> float:
+    """(sum d^2)^2 / sum d^4 of the displacements ``d``: how many disks share the motion
+    (N for a uniform field, 1 for one disk; 0 without motion)."""
+    d2 = d * d
+    quartic = float(np.sum(d2 * d2))
+    return float(np.sum(d2)) ** 2 / quartic if quartic > 0 else 0.0
 
 
 @dataclass
@@ -99,6 +111,7 @@ def avalanche_record(sim, walls, start, meas: dict, cfg, p_start: float) -> Aval
         "started_sliding": meas["started_sliding"], "stopped_sliding": meas["stopped_sliding"],
         "opened": opened, "closed": closed, "grains": int(moved.sum()), "rg": rg,
         "largest_cluster": int(largest), "max_nonaffine": float(dna.max(initial=0.0)),
+        "participation": participation(dna),
         "x": float(cx), "y": float(cy),
     }, field)
 

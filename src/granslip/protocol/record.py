@@ -151,7 +151,8 @@ CLUSTER_DOCS = {
 AVALANCHE_COLUMNS = ("seed", "cycle", "step", "p_start", "pressure", "strain", "strain_step",
                      "jump_size", "energy_released", "energy_truncated", "energy_damped",
                      "started_sliding", "stopped_sliding", "opened", "closed", "grains",
-                     "rg", "largest_cluster", "max_nonaffine", "x", "y", "snapshot")
+                     "rg", "largest_cluster", "max_nonaffine", "participation", "x", "y",
+                     "snapshot")
 AVALANCHE_DOCS = {
     "seed": "the packing's seed", "cycle": "cycle", "step": "the decompression step",
     "p_start": "P at the start of the step (the onset)",
@@ -171,6 +172,9 @@ AVALANCHE_DOCS = {
     "rg": "radius of gyration of those disks (their start positions; length)",
     "largest_cluster": "disks in the largest cluster of them connected by contacts",
     "max_nonaffine": "the largest non-affine displacement of a free disk (length)",
+    "participation": "participation number of the non-affine field, (sum d^2)^2 / sum d^4 "
+                     "over the free disks: how many disks the rearrangement effectively "
+                     "moves (grains also counts its elastic far field above the threshold)",
     "x": "centre of the moved disks, x", "y": "centre, y",
     "snapshot": "its snapshot in the seed's snapshots/ folder (LAMMPS dump files; the "
                 "particles' file has the non-affine displacement as columns dxna, dyna)",
