@@ -267,3 +267,36 @@ def test_the_event_stepper_settles_to_the_relax_steppers_tolerance_for_the_step(
     out = EventStepper(sim, walls, cfg).advance(strain, None)
     assert out.force_tol == tol.force and out.perturbation == probed
     assert out.relax.force_residual <= tol.force
+
+
+def test_no_slip_mark_from_a_newton_iterate(static_packing):
+    """The corrector's marks come from states of the path only: after it, every contact
+    marked slipped was marked by the path's move or is at the Coulomb cap in the corrected
+    state (an iterate that overshoots the cap on the way leaves no mark). Large moves (3x
+    the next event's load) make the corrector work; with iterates applied one after the
+    other, 5 contacts in these 16 moves carried an iterate's mark."""
+    from granslip.engine.neighbor import pair_keys
+    from granslip.engine.state import TRUNCATED
+
+    cfg, base, walls_array = static_packing
+    sim, walls = _sim(cfg, base, walls_array)
+    stepper = EventStepper(sim, walls, cfg)
+
+    def marked(flag):
+        c = sim.state.pairs
+        keys = pair_keys(sim.state.tag[c.i], sim.state.tag[c.j])
+        return set(keys[(c.flags & flag) > 0].tolist())
+
+    corrected = 0
+    for _ in range(16):
+        u, theta, lam, _ = stepper.prediction(measure.contacts(sim))
+        lam = 3.0 * min(lam, 1e-3)
+        sim.state.reset_slip_marks()
+        sim.displace(u * lam, theta * lam)
+        walls.y_top += lam
+        by_the_move = marked(SLIPPED)
+        stepper.correct(Tolerances(1e-20, 1e-9, 1e-9))
+        after = marked(SLIPPED)
+        corrected += len(after - by_the_move)
+        assert after <= by_the_move | marked(TRUNCATED)
+    assert corrected > 0  # the corrector did slide contacts, all of them at the cap

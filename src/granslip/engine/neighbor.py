@@ -197,8 +197,8 @@ def rebuild(state: State, skin: float) -> None:
     old = state.pairs
     band_start = np.searchsorted(cellid, np.arange(ncy + 1) * ncx).astype(np.int64)
     new = PairList(pi, pj, pshift, np.zeros((npairs, 2)), np.zeros(npairs, np.uint8),
-                         np.zeros(npairs, np.int32), row_start, np.zeros(npairs),
-                         np.zeros(npairs), band_start)
+                   np.zeros(npairs, np.int32), row_start, np.zeros(npairs), np.zeros(npairs),
+                   band_start)
     dropped, lost_onsets, lost_touching = _transfer_history(
         old.i, old.j, old.shear, old.flags, old.onsets, old.slip, old.work, inv, row_start,
         pj, new.shear, new.flags, new.onsets, new.slip, new.work)

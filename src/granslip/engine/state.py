@@ -243,13 +243,13 @@ class State:
         s.imposed_work = float(a["imposed_work"][0]) if "imposed_work" in a else 0.0
         npair = len(a["c_i"])
         s.pairs = PairList(np.array(a["c_i"]), np.array(a["c_j"]),
-                                    np.array(a["c_shift"]), np.array(a["c_shear"]),
-                                    np.array(a["c_flags"]), np.array(a["c_onsets"]),
-                                    np.array(a["c_row_start"]),
-                                    np.array(a.get("c_slip", np.zeros(npair))),
-                                    np.array(a.get("c_work", np.zeros(npair))),
-                                    np.array(a.get("c_band_start",
-                                                   np.array([0, len(a["x"])], np.int64))))
+                           np.array(a["c_shift"]), np.array(a["c_shear"]),
+                           np.array(a["c_flags"]), np.array(a["c_onsets"]),
+                           np.array(a["c_row_start"]),
+                           np.array(a.get("c_slip", np.zeros(npair))),
+                           np.array(a.get("c_work", np.zeros(npair))),
+                           np.array(a.get("c_band_start",
+                                          np.array([0, len(a["x"])], np.int64))))
         s.step, s.lost_onsets = (int(c) for c in a["counters"])
         if "lost_keys" in a:
             s.lost = LostPairs(np.array(a["lost_keys"]), np.array(a["lost_slipped"]),

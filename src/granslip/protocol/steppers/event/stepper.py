@@ -268,8 +268,15 @@ class EventStepper:
         converges linearly, not quadratically); where that does not converge, once more
         from a fresh linearization. A step that raises the residual (Newton on a
         piecewise-linear response can) ends it at once, so that the damped relaxation that
-        then takes over starts near the path."""
+        then takes over starts near the path.
+
+        Every iteration applies the corrections summed so far as one move from the state
+        the corrector started from (the path's): the Coulomb cap, the shear history and the
+        slip marks see the whole correction once, never an iterate on the way (an iterate
+        that overshoots would mark contacts the path does not slide)."""
         sim = self.sim
+        start = sim.state.copy()
+        moved = np.zeros((int(start.tag.max()) + 1, 3))  # the summed correction, by tag
         fresh = retried = self.solver is None
         it = 0
         flipped: set = set()
@@ -305,7 +312,12 @@ class EventStepper:
                 it, retried, fresh, last = 0, True, True, math.inf
                 flipped.clear()
                 continue
-            sim.displace(du, dth)
+            tags = sim.state.tag
+            moved[tags, :2] += du
+            moved[tags, 2] += dth
+            sim.state.assign(start)
+            tags = sim.state.tag
+            sim.displace(moved[tags, :2], moved[tags, 2])
             it += 1
 
     def _rattler_moves(self, con, contact_ft) -> np.ndarray:
