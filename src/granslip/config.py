@@ -424,11 +424,12 @@ def dump(cfg: Config) -> str:
 PRESETS = ("quick", "paper-hertz", "paper-hooke")
 
 
-def _preset_file(name: str) -> str:
+def preset_source(name: str) -> str:
+    """The preset file's text (values only; `config_text.preset_text` adds the meanings)."""
     if name not in PRESETS:
         raise ConfigError(f"preset '{name}': choose one of {', '.join(PRESETS)}")
     return resources.files("granslip").joinpath(f"presets/{name}.toml").read_text()
 
 
 def preset(name: str) -> Config:
-    return from_dict(tomllib.loads(_preset_file(name)), f"preset {name}")
+    return from_dict(tomllib.loads(preset_source(name)), f"preset {name}")

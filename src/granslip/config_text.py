@@ -9,14 +9,14 @@ import textwrap
 import tomli_w
 from pydantic import BaseModel
 
-from granslip.config import Config, _preset_file, preset
+from granslip.config import Config, preset, preset_source
 
 
 def preset_text(name: str) -> str:
     """The preset as a full, commented config file (what ``granslip config`` prints): its
     values, every key, and each key's meaning from the schema (the one place it is
     written). Unset keys are shown commented out."""
-    raw = _preset_file(name)
+    raw = preset_source(name)
     header = []
     for line in raw.splitlines():
         if not line.startswith("#"):

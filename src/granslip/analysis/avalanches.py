@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from granslip.analysis import quasistatic as qs
+from granslip.analysis.html import markdown_table
 from granslip.analysis.schedules import SignedPowerLawFit, interval_text
 from granslip.io import lammps
 from granslip.io.rundir import read_table
@@ -191,32 +192,33 @@ class AvalancheStudy:
         return head, rows
 
     def table_markdown(self) -> str:
-        head, rows = self.table()
-        out = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
-        out += ["| " + " | ".join(r) + " |" for r in rows]
+        out = markdown_table(*self.table())
+
+        def group(c):
+            return ", ".join(map(str, c["group"]))
+
         if self.convergence:
-            out += ["", "| law, N, stepper | two smallest η | per leg apart | rate apart, "
-                    "by band | τ apart |", "| --- | --- | --- | --- | --- |"]
-            for c in self.convergence:
-                bands = ", ".join(_num(s) for s in c["band_separations"])
-                out.append(f"| {', '.join(map(str, c['group']))} | {c['etas'][0]:g}, "
-                           f"{c['etas'][1]:g} | {_num(c['per_leg_separation'])} | {bands} | "
-                           f"{_num(c['tau_separation'])} |")
+            out += [""] + markdown_table(
+                ["law, N, stepper", "two smallest η", "per leg apart", "rate apart, by band",
+                 "τ apart"],
+                [[group(c), f"{c['etas'][0]:g}, {c['etas'][1]:g}",
+                  _num(c["per_leg_separation"]),
+                  ", ".join(_num(s) for s in c["band_separations"]), _num(c["tau_separation"])]
+                 for c in self.convergence])
         if self.steppers:
-            out += ["", "| law, N, η | avalanches per leg, relax / event | apart | largest, "
-                    "relax / event |", "| --- | --- | --- | --- |"]
-            for c in self.steppers:
-                out.append(f"| {', '.join(map(str, c['group']))} | {_num(c['per_leg'][0])} / "
-                           f"{_num(c['per_leg'][1])} | {_num(c['per_leg_separation'])} | "
-                           f"{c['largest'][0]:.0f} / {c['largest'][1]:.0f} |")
+            out += [""] + markdown_table(
+                ["law, N, η", "avalanches per leg, relax / event", "apart",
+                 "largest, relax / event"],
+                [[group(c), f"{_num(c['per_leg'][0])} / {_num(c['per_leg'][1])}",
+                  _num(c["per_leg_separation"]),
+                  f"{c['largest'][0]:.0f} / {c['largest'][1]:.0f}"] for c in self.steppers])
         if self.scaling:
-            out += ["", "| law, η, stepper | N | avalanches per leg ~ N^a: a | largest per leg "
-                    "~ N^b: b |", "| --- | --- | --- | --- |"]
-            for c in self.scaling:
-                out.append(f"| {', '.join(map(str, c['group']))} | "
-                           f"{', '.join(map(str, c['N']))} | "
-                           f"{interval_text(c['per_leg_slope'], 2)} | "
-                           f"{interval_text(c['largest_slope'], 2)} |")
+            out += [""] + markdown_table(
+                ["law, η, stepper", "N", "avalanches per leg ~ N^a: a",
+                 "largest per leg ~ N^b: b"],
+                [[group(c), ", ".join(map(str, c["N"])),
+                  interval_text(c["per_leg_slope"], 2), interval_text(c["largest_slope"], 2)]
+                 for c in self.scaling])
         return "\n".join(out) + "\n"
 
     def draw(self, ax_rate, ax_size) -> None:

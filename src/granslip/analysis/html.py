@@ -1,4 +1,5 @@
-"""The HTML of the reports: one page template, one way to embed a figure, tables and notes.
+"""The text of the reports: one HTML page template, one way to embed a figure, HTML and
+markdown tables, notes.
 
 Figures are embedded as base64 PNG (a report is one file that opens anywhere) and written
 beside it as PNG and PDF."""
@@ -11,7 +12,6 @@ import io
 from pathlib import Path
 from string import Template
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 PAGE = Template("""<!DOCTYPE html>
@@ -33,6 +33,8 @@ def page(title: str, body: str, width: int = 1000) -> str:
 def save_figures(figs: dict, out: Path, dpi: int = 130, tight: bool = False) -> dict[str, str]:
     """Write each figure of ``figs`` (name -> matplotlib figure) to ``out`` as PNG and PDF,
     close it, and return its PNG as base64 for `figure`."""
+    import matplotlib.pyplot as plt  # the tables above need no plotting stack
+
     png = {}
     for name, fig in figs.items():
         if tight:
@@ -88,3 +90,9 @@ def table(head: list[str], rows: list[list]) -> str:
     body = "".join("<tr>" + "".join(f"<td>{html.escape(c if isinstance(c, str) else fmt(c))}"
                                     "</td>" for c in r) + "</tr>" for r in rows)
     return f"<table><tr>{th}</tr>{body}</table>"
+
+
+def markdown_table(head: list[str], rows: list[list[str]]) -> list[str]:
+    """The lines of a markdown table of ``rows`` (strings) under ``head``."""
+    return (["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+            + ["| " + " | ".join(r) + " |" for r in rows])

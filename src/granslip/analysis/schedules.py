@@ -25,6 +25,7 @@ from scipy.optimize import minimize_scalar
 
 from granslip.analysis import quasistatic as qs
 from granslip.analysis.fit import theory_exponent
+from granslip.analysis.html import markdown_table
 
 SCHEDULES = {"strain": "uniform strain", "pressure_drop": "uniform ΔP",
              "overlap": "uniform Δδ/δ", "pressure": "uniform ΔP/P"}
@@ -283,9 +284,7 @@ class ScheduleStudy:
         out = []
         for head, rows in (self.table(), self.convergence_table(), self.sliding_table()):
             if rows:
-                out += ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
-                out += ["| " + " | ".join(r) + " |" for r in rows]
-                out.append("")
+                out += markdown_table(head, rows) + [""]
         return "\n".join(out)
 
     def draw(self, ax, law: str, n: int) -> None:

@@ -190,10 +190,11 @@ def pair_rows(r0, r1, jlo, jhi, pairs, particles, law, dt, mode, rec, out, energ
             wr3 = (wi + radj * omega[j]) * rinv
             meff = pc[0, p]
             damp = meff * gamman * vnnr * rsqinv
-            ccel = kn * (radsum - r) * rinv - damp
-            pn = normal_factor(law, radsum - r, pc[1, p])
+            overlap = radsum - r
+            ccel = kn * overlap * rinv - damp
+            pn = normal_factor(law, overlap, pc[1, p])
             ccel *= pn
-            poly = tangential_factor(law, radsum - r, pc[1, p])
+            pt = tangential_factor(law, overlap, pc[1, p])
             if law.limit_damping and ccel < 0.0:
                 ccel = 0.0
             vtr1 = vt1 + dely * wr3
@@ -208,8 +209,8 @@ def pair_rows(r0, r1, jlo, jhi, pairs, particles, law, dt, mode, rec, out, energ
                 rsht = (s1 * delx + s2 * dely) * rsqinv
                 s1 -= rsht * delx
                 s2 -= rsht * dely
-            fs1 = -poly * (kt * s1 + meff * gammat * vtr1)
-            fs2 = -poly * (kt * s2 + meff * gammat * vtr2)
+            fs1 = -pt * (kt * s1 + meff * gammat * vtr1)
+            fs2 = -pt * (kt * s2 + meff * gammat * vtr2)
             fs2sq = fs1 * fs1 + fs2 * fs2
             fn = xmu * abs(ccel * r)
             truncated = fs2sq > fn * fn  # |F_t| > mu |F_n|; the root only when truncating
@@ -237,9 +238,11 @@ def pair_rows(r0, r1, jlo, jhi, pairs, particles, law, dt, mode, rec, out, energ
                 # tangential one of a sticking contact: with limit_damping a clipped normal
                 # force is left in the residual); a truncated (sliding) contact's whole
                 # tangential force, whose work the kicks book, and its spring's change
-                dashpots += pn * damp * vnnr + (0.0 if truncated else poly * meff * gammat * (
+                dashpots += pn * damp * vnnr + (0.0 if truncated else pt * meff * gammat * (
                     vtr1 * vtr1 + vtr2 * vtr2))
                 if truncated:
+                    # the torque again, not shared with ``tor3`` below: sharing it changes
+                    # how LLVM contracts the multiply-adds, hence the forces' last bits
                     ftor = rinv * (delx * fs2 - dely * fs1)
                     gxi += fs1
                     gyi += fs2
@@ -248,9 +251,9 @@ def pair_rows(r0, r1, jlo, jhi, pairs, particles, law, dt, mode, rec, out, energ
                     energy[j, FRICTION_FORCE + 1] -= fs2
                     energy[j, FRICTION_FORCE + 2] -= radj * ftor
                     # shear[p] still holds the history as last committed
-                    truncations += 0.5 * poly * kt * (shear[p, 0] * shear[p, 0]
-                                                      + shear[p, 1] * shear[p, 1]
-                                                      - (s1 * s1 + s2 * s2))
+                    truncations += 0.5 * pt * kt * (shear[p, 0] * shear[p, 0]
+                                                    + shear[p, 1] * shear[p, 1]
+                                                    - (s1 * s1 + s2 * s2))
             if commit:
                 shear[p, 0] = s1
                 shear[p, 1] = s2

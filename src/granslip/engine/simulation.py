@@ -313,15 +313,13 @@ class Simulation:
         c = s.pairs
         dtheta = np.zeros(s.n) if dtheta is None else np.asarray(dtheta, dtype=np.float64)
         du = np.ascontiguousarray(du, dtype=np.float64)
-        before = measure.elastic_energy(self) if self.books_energy else 0.0
-        load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, dtheta, s.radius)
-        s.x += du
-        if self._past_half_skin(s.x):
-            self.rebuild()
         # the work of the move: the energy it stores in the springs, before the truncations
         # of the evaluation below dissipate some of it (`State.energy`)
-        if self.books_energy:
-            s.imposed_work += measure.elastic_energy(self) - before
+        with self._imposed_work():
+            load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, dtheta, s.radius)
+            s.x += du
+            if self._past_half_skin(s.x):
+                self.rebuild()
         self._evaluate(MODE_SETUP, EMPTY_REC, s.force_torque)
         post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall,
                    self.energy_tally())
@@ -330,13 +328,19 @@ class Simulation:
         """Move every particle by ``du`` (N, 2) without touching the springs or the forces
         (LAMMPS ``fix deform ... remap x``); its work, the change of the elastic energy, is
         booked as `displace`'s."""
-        s = self.state
+        with self._imposed_work():
+            self.state.x += du
+
+    @contextlib.contextmanager
+    def _imposed_work(self):
+        """Book the change of the springs' energy over the block as the work of an imposed
+        move (`State.imposed_work`), where the bookkeeping is on."""
         if not self.books_energy:
-            s.x += du
+            yield
             return
         before = measure.elastic_energy(self)
-        s.x += du
-        s.imposed_work += measure.elastic_energy(self) - before
+        yield
+        self.state.imposed_work += measure.elastic_energy(self) - before
 
     def pair_constants(self) -> np.ndarray:
         """Effective mass, effective radius and contact distance of each listed pair

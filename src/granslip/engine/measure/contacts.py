@@ -49,6 +49,14 @@ def branch_vector(x, shift, i, j, p):
     return x[i, 0] - (x[j, 0] + shift[p, 0]), x[i, 1] - (x[j, 1] + shift[p, 1])
 
 
+@nb.njit(cache=True, inline="always")
+def pair_geometry(x, shift, radius, i, j, p):
+    """Branch vector (bx, by), its length r and the overlap R_i + R_j - r of pair ``p``."""
+    bx, by = branch_vector(x, shift, i, j, p)
+    r = np.sqrt(bx * bx + by * by)
+    return bx, by, r, (radius[i] + radius[j]) - r
+
+
 @nb.njit(cache=True)
 def max_pair_overlap(x, radius, pi, pj, shift):
     """The largest overlap R_i + R_j - r over the neighbor pairs (0 without a touching one)."""
@@ -89,9 +97,8 @@ def _touching(x, radius, wall, tag, pi, pj, shift, shear, flags, rec, xmu):
     for p in range(npair):
         i = pi[p]
         j = pj[p]
-        bx, by = branch_vector(x, shift, i, j, p)
-        r = np.sqrt(bx * bx + by * by)
-        keep[p] = (radius[i] + radius[j]) - r > 0.0
+        bx, by, r, ov = pair_geometry(x, shift, radius, i, j, p)
+        keep[p] = ov > 0.0
         rr[p] = r
         bxs[p] = bx
         bys[p] = by

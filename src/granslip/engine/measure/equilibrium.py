@@ -10,7 +10,7 @@ import numba as nb
 import numpy as np
 
 from granslip.engine.damping import undamped
-from granslip.engine.measure.contacts import Contacts, branch_vector
+from granslip.engine.measure.contacts import Contacts, pair_geometry
 from granslip.engine.measure.packing import _rattler_removal
 from granslip.engine.measure.sums import pairwise_sum
 from granslip.engine.state import TRUNCATED
@@ -59,9 +59,8 @@ def _equilibrium(x, v, mass, radius, wall, pi, pj, shift, rec, contact_ft, area,
     for p in range(npair):
         i = pi[p]
         j = pj[p]
-        bx, by = branch_vector(x, shift, i, j, p)
-        r = np.sqrt(bx * bx + by * by)
-        if (radius[i] + radius[j]) - r > 0.0:
+        bx, by, r, ov = pair_geometry(x, shift, radius, i, j, p)
+        if ov > 0.0:
             fx = rec[p, 0] * (bx / r) + rec[p, 1]
             fy = rec[p, 0] * (by / r) + rec[p, 2]
             norms[c] = np.sqrt(fx * fx + fy * fy)
@@ -134,8 +133,7 @@ def _worst_particle(x, v, omega, mass, moment, radius, wall, pi, pj, shift, flag
     for p in range(npair):
         i = pi[p]
         j = pj[p]
-        bx, by = branch_vector(x, shift, i, j, p)
-        if (radius[i] + radius[j]) - np.sqrt(bx * bx + by * by) > 0.0:
+        if pair_geometry(x, shift, radius, i, j, p)[3] > 0.0:
             ci[c] = i
             cj[c] = j
             c += 1

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from granslip.engine.measure.contacts import Contacts, branch_vector
+from granslip.engine.measure.contacts import Contacts, pair_geometry
 from granslip.engine.measure.sums import pairwise_sum
 from granslip.engine.state import MOBILIZED0
 
@@ -36,9 +36,7 @@ def _packing(x, radius, wall, tag, pi, pj, shift, flags, rec, contact_ft, xmu, a
     for p in range(npair):
         i = pi[p]
         j = pj[p]
-        bx, by = branch_vector(x, shift, i, j, p)
-        r = np.sqrt(bx * bx + by * by)
-        ov = (radius[i] + radius[j]) - r
+        bx, by, r, ov = pair_geometry(x, shift, radius, i, j, p)
         if ov <= 0.0:
             if flags[p] & MOBILIZED0:
                 stopped += 1  # at the cap when the step started, open now
