@@ -12,7 +12,7 @@ from granslip.analysis.report import Analysis
 from granslip.io import lammps
 from granslip.io.rundir import read_table
 from granslip.protocol import experiment
-from granslip.protocol.avalanche import nonaffine_displacement, participation
+from granslip.protocol.avalanche import extent, nonaffine_displacement, participation
 from granslip.protocol.record import AVALANCHE_COLUMNS
 
 
@@ -39,6 +39,32 @@ def test_participation_counts_the_disks_that_share_the_motion():
     r = np.arange(1.0, 2000.0)
     assert participation(np.r_[10.0, 1.0 / r]) < 2.5
     assert participation(np.zeros(5)) == 0.0
+
+
+def _point_source(half: int, core: float):
+    """A disk at the origin moving by ``core`` and the 1/r elastic far field on a square
+    lattice of half-width ``half``."""
+    g = np.arange(-half, half + 1.0)
+    pos = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    r = np.hypot(pos[:, 0], pos[:, 1])
+    return pos, np.where(r > 0, 1.0 / np.maximum(r, 1.0), core)
+
+
+def test_extent_measures_the_core_not_the_far_field():
+    pos = np.array([[0.0, 0.0], [2.0, 0.0], [7.0, 3.0]])
+    assert extent(pos, np.array([0.1, 0.1, 0.0])) == pytest.approx(1.0)
+    assert extent(pos, np.array([0.0, 0.0, 0.3])) == 0.0
+    assert extent(pos, np.zeros(3)) == 0.0
+    # a 1/r far field adds only logarithmically in the box size L with the d^4 weight (a d^2
+    # weight would grow as L / sqrt(ln L))
+    small, large = _point_source(25, 1.0), _point_source(250, 1.0)
+    assert extent(*large) / extent(*small) < 1.3
+    assert extent(*large) < 5.0
+
+    def d2_weighted(pos, d):
+        return extent(pos, np.sqrt(d))  # d^4 of sqrt(d) is d^2
+
+    assert d2_weighted(*large) / d2_weighted(*small) > 5.0
 
 
 def test_size_exponent_recovers_a_power_law():
@@ -77,6 +103,7 @@ def test_avalanche_records_of_a_run(tmp_path):
     gap = (np.abs(aval["energy_released"] - dissipated) / dissipated)[settled]
     assert np.max(gap) < 0.1 and np.median(gap) < 0.03  # measured 0.057, 0.0026
     assert np.all(aval["grains"] >= aval["largest_cluster"])
+    assert np.all((aval["extent"] >= 0) & (aval["extent"] < cfg.system.box[1]))
     assert np.all((aval["opened"] >= 0) & (aval["closed"] >= 0))
     assert np.all(aval["p_start"] >= aval["pressure"])
     # each avalanche's snapshot holds the non-affine field its row was measured from
@@ -94,5 +121,5 @@ def test_avalanche_records_of_a_run(tmp_path):
     a = Analysis([tmp_path / "run"]).compute()
     row, _ = a.largest_avalanche()
     measured = aval["cycle"] >= cfg.protocol.discard_cycles
-    assert row["grains"] == aval["grains"][measured].max()
-    assert ("largest_avalanche" in a.figures()) == (row["grains"] > 0)
+    assert row["participation"] == aval["participation"][measured].max()
+    assert ("largest_avalanche" in a.figures()) == (row["participation"] > 0)

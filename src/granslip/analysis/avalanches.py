@@ -4,14 +4,20 @@ Per sweep point (``avalanches.csv`` and the step table), over its measured decom
 legs, with 95 % bootstrap intervals over legs:
 
 * avalanches per leg, and their rate per unit ln P in bands of P/Pmax (their onsets);
-* the size distribution :math:`p(s) \propto s^{-\tau}` of the disks an avalanche moves
-  (maximum likelihood above ``s_min``), and the largest avalanche of a leg;
+* the size distribution :math:`p(s) \propto s^{-\tau}` of the avalanches (maximum
+  likelihood above ``s_min``), and the largest avalanche of a leg;
 * the theory's exponents: :math:`d_s` of the mass–extent relation
-  :math:`s \propto R_g^{d_s}`; :math:`\xi(P)`, the mean extent of the avalanches in a band,
+  :math:`s \propto R^{d_s}`; :math:`\xi(P)`, the mean extent of the avalanches in a band,
   :math:`\xi \propto P^{-\nu/\psi}` with :math:`\psi` of P(strain) per leg, hence
   :math:`\nu`; the predicted :math:`x = \nu (d - d_s)/\psi` (d = 2) against the measured x of
-  :math:`N_{\rm aval}(P)`, the disks moved by avalanches from Pmax down to P per leg
+  :math:`N_{\rm aval}(P)`, the sizes of the avalanches from Pmax down to P summed per leg
   (`schedules.SignedPowerLawFit`).
+
+An avalanche's size s and extent R are, by default (``size = "participation"``), its
+participation number and its |d|^4-weighted radius of gyration (`protocol.avalanche`), which
+measure the rearranging core; ``size = "grains"`` uses the disks moved beyond
+``slips.avalanche_length`` and their radius of gyration, which count the 1/r elastic far
+field of the core too.
 """
 
 from __future__ import annotations
@@ -24,11 +30,17 @@ from granslip.analysis.schedules import SignedPowerLawFit, interval_text
 from granslip.io import lammps
 from granslip.io.rundir import read_table
 
+NAN = float("nan")
 BANDS = ((0.3, 1.0), (0.1, 0.3), (0.03, 0.1), (0.001, 0.03))  # of P/Pmax at the onset
 
 
+def core_size(row: dict) -> float:
+    """An avalanche's size: its participation number (tables before it: the disks moved)."""
+    return float(row["participation"] if "participation" in row else row["grains"])
+
+
 def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
-    """The avalanche of the measured legs of ``run_dir`` that moved the most disks: its row
+    """The largest avalanche (`core_size`) of the measured legs of ``run_dir``: its row
     of ``avalanches.csv`` and its snapshot's particles (`lammps.read_dump`, with the
     non-affine displacement); None where there is none (or its snapshot is missing: runs
     before granslip 0.3 wrote none)."""
@@ -39,7 +51,8 @@ def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
     measured = np.flatnonzero(table["cycle"] >= discard_cycles)
     if not len(measured):
         return None
-    k = int(measured[np.argmax(table["grains"][measured])])
+    sizes = table["participation"] if "participation" in table else table["grains"]
+    k = int(measured[np.argmax(sizes[measured])])
     row = {c: v[k] for c, v in table.items()}
     snap = (run_dir / "seeds" / f"seed_{int(row['seed'])}" / "snapshots"
             / f"{row['snapshot']}.particles.dump")
@@ -48,14 +61,15 @@ def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
     return row, lammps.read_dump(snap)[0]
 
 
-def size_exponent(sizes: np.ndarray, s_min: int = 2) -> float:
-    """tau of p(s) ~ s^-tau for integer sizes >= s_min (the discrete maximum likelihood in
-    its continuous approximation, Clauset et al. 2009); NaN with fewer than 5."""
+def size_exponent(sizes: np.ndarray, s_min: float = 2, discrete: bool = True) -> float:
+    """tau of p(s) ~ s^-tau for sizes >= s_min, by maximum likelihood (Clauset et al.
+    2009): for integer sizes (``discrete``) in its continuous approximation, else the
+    continuous estimator; NaN with fewer than 5."""
     s = np.asarray(sizes, float)
     s = s[s >= s_min]
     if len(s) < 5:
-        return float("nan")
-    return float(1.0 + len(s) / np.sum(np.log(s / (s_min - 0.5))))
+        return NAN
+    return float(1.0 + len(s) / np.sum(np.log(s / (s_min - 0.5 if discrete else s_min))))
 
 
 def _slope(x, y) -> float:
@@ -71,9 +85,16 @@ class AvalancheStudy:
     ``points`` are ``(name, run directory, analysis)`` triples (`report.Analysis`,
     computed); a point without ``avalanches.csv`` is left out."""
 
-    def __init__(self, samples: int = 500, s_min: int = 2):
+    # (size, extent) columns of avalanches.csv per measure of size
+    SIZES = {"participation": ("participation", "extent"), "grains": ("grains", "rg")}
+
+    def __init__(self, samples: int = 500, s_min: int = 2, size: str = "participation"):
+        if size not in self.SIZES:
+            raise ValueError(f"AvalancheStudy: size = {size!r}; one of {list(self.SIZES)}")
         self.samples = samples
         self.s_min = s_min
+        self.size = size
+        self.size_column, self.extent_column = self.SIZES[size]
 
     def _legs(self, run_dir, a) -> list[dict]:
         table = read_table(run_dir / "avalanches.csv")
@@ -87,6 +108,8 @@ class AvalancheStudy:
 
     def compute(self, points) -> AvalancheStudy:
         rows = []
+        size, ext = self.size_column, self.extent_column
+        discrete = self.size == "grains"
         for name, run_dir, a in points:
             if not (run_dir / "avalanches.csv").exists():
                 continue
@@ -95,35 +118,38 @@ class AvalancheStudy:
             psi = np.nanmean([qs.pressure_exponent(leg) for leg in legs])
             row = {"point": name, "law": cfg.contact.model, "N": cfg.system.n,
                    "eta": cfg.protocol.step_fraction, "stepper": cfg.protocol.stepper,
-                   "legs": len(legs), "psi": float(psi)}
+                   "legs": len(legs), "psi": float(psi), "size": self.size}
+            # tables without the columns (participation and extent: granslip 0.3) give NaN
+            sized = _has(legs, size) and _has(legs, ext)
             row["per_leg"] = qs.bootstrap(legs, lambda ls: np.mean([_n(leg) for leg in ls]),
                                    self.samples)
             row["rate_per_ln_p"] = [
                 {"band": list(b), **dict(zip(("rate", "ci95"),
                                              qs.bootstrap(legs, _band_rate(b), self.samples)))}
                 for b in BANDS]
-            row["tau"] = qs.bootstrap(legs, lambda ls: size_exponent(_cat(ls, "grains"),
-                                                              self.s_min), self.samples)
-            row["largest"] = float(max((_cat([leg], "grains").max(initial=0)
-                                        for leg in legs), default=0))
-            # tables before 0.3's participation column give NaN
-            row["largest_participation"] = float(max((_cat([leg], "participation").max(
-                initial=0) for leg in legs), default=0)) if _has(legs, "participation") \
-                else float("nan")
-            row["largest_per_leg"] = qs.bootstrap(legs, lambda ls: np.mean(
-                [_cat([leg], "grains").max(initial=0) for leg in ls]), self.samples)
-            row["d_s"] = qs.bootstrap(legs, _mass_extent, self.samples)
-            row["xi_slope"] = qs.bootstrap(legs, _xi_slope, self.samples)
+            row["tau"] = qs.bootstrap(legs, lambda ls: size_exponent(
+                _cat(ls, size), self.s_min, discrete), self.samples) if sized else (NAN, None)
+            row["largest_grains"] = float(max((_cat([leg], "grains").max(initial=0)
+                                               for leg in legs), default=0))
+            row["largest"] = float(max((_cat([leg], size).max(initial=0) for leg in legs),
+                                       default=0)) if sized else NAN
+            row["largest_per_leg"] = qs.bootstrap(
+                legs, lambda ls: _largest(ls, size), self.samples) if sized else (NAN, None)
+            row["d_s"] = qs.bootstrap(legs, lambda ls: _mass_extent(
+                ls, size, ext, self.s_min), self.samples) if sized else (NAN, None)
+            row["xi_slope"] = qs.bootstrap(legs, lambda ls: _xi_slope(
+                ls, size, ext, self.s_min), self.samples) if sized else (NAN, None)
             slope = row["xi_slope"][0]
             nu = -psi * slope if np.isfinite(slope) else float("nan")
             d_s = row["d_s"][0]
             row["nu"] = nu
             row["x_predicted"] = nu * (2.0 - d_s) / psi if np.isfinite(nu) else float("nan")
-            row["x_measured"] = _aval_exponent(legs, self.samples)
+            row["x_measured"] = _aval_exponent(legs, size, self.samples) if sized \
+                else (NAN, None)
             row["energy_released_total"] = float(np.sum(_cat(legs, "energy_released")))
             row["cpu_seconds"] = float(sum(np.sum(t["wall_time"]) for t in a.tables))
             row["fallbacks"] = _fallbacks(legs) if cfg.protocol.stepper == "event" else None
-            row["_sizes"] = _cat(legs, "grains")
+            row["_sizes"] = _cat(legs, size)
             row["_legs"] = legs
             rows.append(row)
         rows.sort(key=lambda r: (r["law"], r["N"], r["stepper"], -r["eta"]))
@@ -162,7 +188,8 @@ class AvalancheStudy:
             if len({r["N"] for r in rs}) >= 2:
                 self.scaling.append({"group": list(key), "N": [r["N"] for r in rs],
                                      "per_leg_slope": _n_slope(rs, _per_leg, self.samples),
-                                     "largest_slope": _n_slope(rs, _largest, self.samples)})
+                                     "largest_slope": _n_slope(
+                                         rs, lambda ls: _largest(ls, size), self.samples)})
         return self
 
     def results(self) -> dict:
@@ -174,7 +201,7 @@ class AvalancheStudy:
     def table(self) -> tuple[list[str], list[list[str]]]:
         head = ["law, N", "η", "legs", "avalanches per leg"] + [
             f"rate per ln P, P/Pmax in [{lo:g}, {hi:g}]" for lo, hi in BANDS] + [
-            "τ (disks moved)", "largest (disks)", "largest participation (disks)", "d_s",
+            f"τ ({self.size})", f"largest ({self.size})", "largest (disks moved)", "d_s",
             "ν", "ψ", "x predicted",
             "x of N_aval", "event stepper's fallbacks per band: instability / numerical of "
             "the steps", "CPU time"]
@@ -183,8 +210,8 @@ class AvalancheStudy:
             rows.append([f"{r['law']}, {r['N']}", f"{r['eta']:g}", str(r["legs"]),
                          interval_text(r["per_leg"], 3)]
                         + [interval_text((b["rate"], b["ci95"]), 2) for b in r["rate_per_ln_p"]]
-                        + [interval_text(r["tau"], 3), f"{r['largest']:.0f}",
-                           _num(r["largest_participation"]),
+                        + [interval_text(r["tau"], 3), _num(r["largest"]),
+                           f"{r['largest_grains']:.0f}",
                            interval_text(r["d_s"], 3),
                            _num(r["nu"]), _num(r["psi"]), _num(r["x_predicted"]),
                            interval_text(r["x_measured"], 2), _fallback_text(r["fallbacks"]),
@@ -211,7 +238,8 @@ class AvalancheStudy:
                  "largest, relax / event"],
                 [[group(c), f"{_num(c['per_leg'][0])} / {_num(c['per_leg'][1])}",
                   _num(c["per_leg_separation"]),
-                  f"{c['largest'][0]:.0f} / {c['largest'][1]:.0f}"] for c in self.steppers])
+                  f"{_num(c['largest'][0])} / {_num(c['largest'][1])}"]
+                 for c in self.steppers])
         if self.scaling:
             out += [""] + markdown_table(
                 ["law, η, stepper", "N", "avalanches per leg ~ N^a: a",
@@ -237,7 +265,8 @@ class AvalancheStudy:
         ax_rate.set_xscale("log")
         ax_rate.set_xlabel("P / Pmax at the onset")
         ax_rate.set_ylabel("avalanches per leg per unit ln P")
-        ax_size.set_xlabel("disks moved non-affinely, s")
+        ax_size.set_xlabel("participation number, s" if self.size == "participation"
+                           else "disks moved non-affinely, s")
         ax_size.set_ylabel("avalanches per leg moving at least s")
         for ax in (ax_rate, ax_size):
             if ax.get_legend_handles_labels()[0]:
@@ -278,8 +307,9 @@ def _per_leg(legs) -> float:
     return float(np.mean([_n(leg) for leg in legs]))
 
 
-def _largest(legs) -> float:
-    return float(np.mean([_cat([leg], "grains").max(initial=0) for leg in legs]))
+def _largest(legs, size: str) -> float:
+    """The mean over ``legs`` of each leg's largest avalanche (0 for a leg without)."""
+    return float(np.mean([_cat([leg], size).max(initial=0) for leg in legs]))
 
 
 def _n_slope(rows, stat, samples, seed=0):
@@ -326,41 +356,43 @@ def _band_rate(band):
     return stat
 
 
-def _mass_extent(legs) -> float:
-    s, rg = _cat(legs, "grains"), _cat(legs, "rg")
-    keep = s >= 3
+def _mass_extent(legs, size: str, ext: str, s_min: float) -> float:
+    """d_s of s ~ R^d_s over the avalanches of at least ``s_min``."""
+    s, rg = _cat(legs, size), _cat(legs, ext)
+    keep = s >= s_min
     return _slope(rg[keep], s[keep])
 
 
-def _xi_slope(legs) -> float:
-    """d ln xi / d ln P: xi the mean extent of the avalanches of a band (at least 3 disks)."""
+def _xi_slope(legs, size: str, ext: str, s_min: float) -> float:
+    """d ln xi / d ln P: xi the mean extent of the avalanches of a band (of at least
+    ``s_min``)."""
     p, rg, s = [], [], []
     for leg in legs:
         if leg["aval"]:
             p.append(leg["aval"]["p_start"] / leg["p_max"])
-            rg.append(leg["aval"]["rg"])
-            s.append(leg["aval"]["grains"])
+            rg.append(leg["aval"][ext])
+            s.append(leg["aval"][size])
     if not p:
         return float("nan")
     p, rg, s = np.concatenate(p), np.concatenate(rg), np.concatenate(s)
     mids, xi = [], []
     for lo, hi in BANDS:
-        sel = (p >= lo) & (p < hi) & (s >= 3)
+        sel = (p >= lo) & (p < hi) & (s >= s_min)
         if sel.sum() >= 2:
             mids.append(np.sqrt(lo * hi))
             xi.append(rg[sel].mean())
     return _slope(mids, xi) if len(mids) >= 3 else float("nan")
 
 
-def _aval_exponent(legs, samples) -> tuple[float, list | None]:
-    """x of N_aval(P)/legs = A [1 - (P/Pmax)^x]: the disks moved by avalanches, cumulated
-    from Pmax down (per leg on a grid of P/Pmax, averaged)."""
+def _aval_exponent(legs, size: str, samples) -> tuple[float, list | None]:
+    """x of N_aval(P)/legs = A [1 - (P/Pmax)^x]: the avalanches' sizes, cumulated from Pmax
+    down (per leg on a grid of P/Pmax, averaged)."""
     u = np.linspace(1e-3, 0.999, 200)
     curves = []
     for leg in legs:
         if leg["aval"]:
             uo = leg["aval"]["p_start"] / leg["p_max"]
-            w = leg["aval"]["grains"]
+            w = leg["aval"][size]
             curves.append(np.array([w[uo >= x].sum() for x in u], float))
         else:
             curves.append(np.zeros_like(u))

@@ -23,7 +23,7 @@ from granslip import config as config_mod
 from granslip.analysis import figures
 from granslip.analysis import html as hx
 from granslip.analysis import quasistatic as qs
-from granslip.analysis.avalanches import largest_avalanche
+from granslip.analysis.avalanches import core_size, largest_avalanche
 from granslip.analysis.fit import PowerLawFit, theory_amplitude, theory_exponent
 from granslip.analysis.report_page import report_html
 from granslip.analysis.slips import SlipCurve, decompression_legs
@@ -229,11 +229,11 @@ class Analysis:
                                   f"P = {p:.3g} (decompression); red: slipped in this step")
 
     def largest_avalanche(self) -> tuple[dict, dict] | None:
-        """The avalanche of the measured legs that moved the most disks, and its snapshot
-        (`avalanches.largest_avalanche`), over the runs; None without one."""
+        """The largest avalanche of the measured legs (`avalanches.core_size`), and its
+        snapshot (`avalanches.largest_avalanche`), over the runs; None without one."""
         found = [f for d in self.run_dirs
                  if (f := largest_avalanche(d, self.cfg.protocol.discard_cycles))]
-        return max(found, key=lambda f: f[0]["grains"]) if found else None
+        return max(found, key=lambda f: core_size(f[0])) if found else None
 
     def plot_largest_avalanche(self, ax) -> None:
         found = self.largest_avalanche()
@@ -242,7 +242,8 @@ class Analysis:
         row, part = found
         figures.draw_avalanche(
             ax, part, self.cfg.slips.avalanche_length,
-            f"largest avalanche: {int(row['grains'])} disks moved, P/Pmax "
+            f"largest avalanche: participation {core_size(row):.3g} "
+            f"({int(row['grains'])} disks moved), P/Pmax "
             f"{row['p_start'] / self.curve.p_max:.2g} → {row['pressure'] / self.curve.p_max:.2g}"
             f"\n(seed {int(row['seed'])}, cycle {int(row['cycle'])}, step {int(row['step'])})")
 
@@ -276,7 +277,7 @@ class Analysis:
             layout["coulomb_pdf"] = [self.plot_coulomb_pdf]
             layout["force_chains"] = [self.plot_force_chains]
         largest = self.largest_avalanche()
-        if largest and largest[0]["grains"] > 0:
+        if largest and core_size(largest[0]) > 0:
             layout["largest_avalanche"] = [self.plot_largest_avalanche]
         out = {}
         for name, panels in layout.items():

@@ -48,7 +48,7 @@ def schedule_study(points) -> dict | None:
 def avalanche_study(sweep_dir: Path, points) -> dict | None:
     """The avalanches of the quasistatic path (`granslip.analysis.avalanches`), for the
     points that recorded them (relative steps, avalanches.csv)."""
-    from granslip.analysis.avalanches import AvalancheStudy, largest_avalanche
+    from granslip.analysis.avalanches import AvalancheStudy, core_size, largest_avalanche
     from granslip.analysis.figures import draw_avalanche
 
     chosen = [(name, sweep_dir / "points" / name, a) for name, a, _ in points
@@ -64,19 +64,22 @@ def avalanche_study(sweep_dir: Path, points) -> dict | None:
             "step whose overlap change stayed beyond its band after the refinements (the "
             "path jumped); per point, with 95 % bootstrap intervals over legs: avalanches "
             "per leg, their rate per unit ln P by band of P/Pmax at the onset, the exponent "
-            "τ of the distribution of the disks they move non-affinely, the largest, d_s of "
-            "disks ~ R_g^d_s, ν from ξ(P) ~ P^(-ν/ψ), the theory's x = ν (2 - d_s)/ψ and the "
-            "measured x of N_aval(P), the disks moved by avalanches from Pmax down to P.</p>"
+            "τ of the distribution of their sizes s (participation numbers of the non-affine "
+            "field), the largest (and the most disks one moved beyond slips.avalanche_length), "
+            "d_s of s ~ R^d_s (R: the extent, the radius of gyration weighted as the "
+            "participation number), ν from ξ(P) ~ P^(-ν/ψ), the theory's x = ν (2 - d_s)/ψ "
+            "and the measured x of N_aval(P), the sizes summed from Pmax down to P.</p>"
             + hx.table(head, rows))
     figs = {"avalanches_of_the_path": fig}
     found = [(name, a, f) for name, d, a in chosen
              if (f := largest_avalanche(d, a.cfg.protocol.discard_cycles))]
-    found = [f for f in found if f[2][0]["grains"] > 0]
+    found = [f for f in found if core_size(f[2][0]) > 0]
     if found:  # where a physicist would rather look than read
-        name, a, (row, part) = max(found, key=lambda t: t[2][0]["grains"])
+        name, a, (row, part) = max(found, key=lambda t: core_size(t[2][0]))
         fig, ax = plt.subplots(figsize=(6, 8))
         draw_avalanche(ax, part, a.cfg.slips.avalanche_length,
-                       f"{name}: the largest avalanche,\n{int(row['grains'])} disks moved at "
+                       f"{name}: the largest avalanche, participation "
+                       f"{core_size(row):.3g}\n({int(row['grains'])} disks moved) at "
                        f"P = {row['p_start']:.3g} → {row['pressure']:.3g}")
         figs["avalanche_largest"] = fig
     return {"results": st.results(), "figures": figs, "html": text,

@@ -14,11 +14,14 @@ For each such step `avalanche_record` measures, against the state the step start
 from the energy bookkeeping) and how it was dissipated; the contacts that changed status
 (started and stopped sliding, opened and closed); the grains whose non-affine displacement (the
 displacement less the affine map of the walls' gap) exceeds ``slips.avalanche_length``; their
-radius of gyration and the largest cluster of them connected by contacts; and the
+radius of gyration and the largest cluster of them connected by contacts; the
 participation number of the non-affine field, (sum |d|^2)^2 / sum |d|^4, the number of disks
-it effectively moves. A local rearrangement strains its surroundings elastically, with a
-field that decays only as 1/r in 2D, so the disks beyond a fixed length can fill the box
-while the participation number counts the rearranging core.
+it effectively moves; and its extent, the radius of gyration of the disks weighted by
+|d|^4. A local rearrangement strains its surroundings elastically, with a field that decays
+only as 1/r in 2D, so the disks beyond a fixed length can fill the box while the
+participation number and the |d|^4-weighted extent measure the rearranging core (the far
+field adds to them only logarithmically in the box size: sum |d|^4 r^2 ~ ln L, where a
+|d|^2 weight would give ~ L^2).
 """
 
 from __future__ import annotations
@@ -68,6 +71,18 @@ def participation(d: np.ndarray) -> float:
     return float(np.sum(d2)) ** 2 / quartic if quartic > 0 else 0.0
 
 
+def extent(pos: np.ndarray, d: np.ndarray) -> float:
+    """sqrt(sum w |r - r_c|^2 / sum w), w = |d|^4 and r_c the w-weighted centre: the radius
+    of gyration of the positions ``pos`` (N, 2) weighted as the participation number weighs
+    the displacements ``d`` (N,) (0 without motion)."""
+    w = (d * d) ** 2
+    total = float(np.sum(w))
+    if total <= 0:
+        return 0.0
+    centre = (w @ pos) / total
+    return float(np.sqrt(np.sum(w * np.sum((pos - centre) ** 2, axis=1)) / total))
+
+
 @dataclass
 class Avalanche:
     """An avalanche: its row of ``avalanches.csv`` and the non-affine displacement of every
@@ -111,7 +126,7 @@ def avalanche_record(sim, walls, start, meas: dict, cfg, p_start: float) -> Aval
         "started_sliding": meas["started_sliding"], "stopped_sliding": meas["stopped_sliding"],
         "opened": opened, "closed": closed, "grains": int(moved.sum()), "rg": rg,
         "largest_cluster": int(largest), "max_nonaffine": float(dna.max(initial=0.0)),
-        "participation": participation(dna),
+        "participation": participation(dna), "extent": extent(start.x, dna),
         "x": float(cx), "y": float(cy),
     }, field)
 

@@ -142,6 +142,9 @@ class SeedRun:
         self.relaxer = make_relaxer(self.sim, cfg)
         self.stepper = make_stepper(self.sim, self.walls, cfg, self.relaxer)
         self.quasistatic = QuasistaticStep(self.sim, self.walls, cfg, self.stepper)
+        # the step the next one follows: nothing moves the state between a leg's steps
+        # (records, snapshots and checkpoints read it), so its end is the next one's start
+        self.last_step: TakenStep | None = None
         self.last_ckpt = time.perf_counter()
 
     def flush(self) -> None:
@@ -239,8 +242,10 @@ class SeedRun:
         def accept(meas):
             return pc.p_max is None or meas["pressure"] <= pc.p_max * (1.0 + pc.p_max_tolerance)
 
-        return self.quasistatic.take(strain, p_floor, pc.loose_relax_time if loose else None,
-                                     accept, pc.max_refinements if pc.p_max is not None else 0)
+        self.last_step = self.quasistatic.take(
+            strain, p_floor, pc.loose_relax_time if loose else None, accept,
+            pc.max_refinements if pc.p_max is not None else 0, self.last_step)
+        return self.last_step
 
     def decompression_leg(self) -> None:
         """From the turnaround down to unjamming, in steps of the decompression policy."""
@@ -252,9 +257,9 @@ class SeedRun:
         p_unjam = pc.p_floor * cur.p_turn
         while True:
             strain = policy.next_strain(history)
-            taken = self.quasistatic.take(-strain, p_unjam, None,
-                                          lambda m: policy.accepts(history, m),
-                                          pc.jump_refinements)
+            taken = self.last_step = self.quasistatic.take(
+                -strain, p_unjam, None, lambda m: policy.accepts(history, m),
+                pc.jump_refinements, self.last_step)
             out, meas = taken.outcome, taken.measurements
             end = (out.relax.unjammed or meas["pressure"] < p_unjam or meas["z"] < pc.z_floor
                    or cur.step + 1 >= pc.max_steps_per_leg)

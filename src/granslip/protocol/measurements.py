@@ -48,7 +48,8 @@ def _overlaps_now(sorted_keys, order, tag, x, radius, pi, pj, shift):
 class StepStart:
     """The load-bearing contacts of the equilibrium a step starts from (by pair key) and their
     overlaps, what the step's overlap change is measured on; its elastic and kinetic
-    energy, the start of the step's energy balance; and what an avalanche is measured
+    energy, the start of the step's energy balance; the contacts mobilized there (a redo
+    of the step resets its slip marks with them); and what an avalanche is measured
     against (`protocol.avalanche`): the particles' tags and unwrapped positions in tag order,
     the walls' gap (bottom y, height) and the keys of the touching contacts."""
 
@@ -56,6 +57,7 @@ class StepStart:
     overlap: np.ndarray
     elastic: float = 0.0
     kinetic: float = 0.0
+    mobilized: np.ndarray | None = None  # pairs (list indices) at the Coulomb limit there
     tags: np.ndarray | None = None
     x: np.ndarray | None = None
     gap: tuple[float, float] | None = None
@@ -80,16 +82,31 @@ class StepStart:
         return (total - float(now.sum())) / total
 
 
-def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None = None) -> dict:
+@dataclass(frozen=True)
+class StepEnd:
+    """What a step measured of the state it ended in: the step's measurements (`StepRecord`'s
+    measured columns) and the packing and energies they came from, which are also the start
+    of the next step if nothing moves the state in between (`start_step`'s ``end``)."""
+
+    measurements: dict
+    packing: measure.Packing
+    elastic: float
+    kinetic: float
+
+
+def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None = None
+                    ) -> StepEnd:
     """Static measurements of the current state (`measure.packing`), the slip measures of
-    the step so far (`State.slip_counts`) and, given the step's start, its overlap
-    change."""
+    the step so far (`State.slip_counts`), its energy balance (`energy_balance`) and, given
+    the step's start, its overlap change."""
     st = sim.state
     pk = measure.packing(sim, walls.area, cfg.slips.rattler_contacts,
                          cfg.slips.mobilized_eps, TOP)
     sigma, p = pk.sigma, pk.pressure
     slips = st.slip_counts(cfg.slips.moved_length)
-    return {
+    normal, tangential = measure.elastic_energies(sim)
+    kinetic = sum(measure.kinetic_energy(st))
+    meas = {
         "phi": pk.phi, "pressure": p,
         "p_over_p0": p / sim.law.p0, "sxx": sigma[0, 0], "syy": sigma[1, 1],
         "sxy": 0.5 * (sigma[0, 1] + sigma[1, 0]), "z": pk.z, "z_all": pk.z_all,
@@ -107,19 +124,20 @@ def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None 
         "top_wall_force": pk.wall_force_y,
         "sliding_end": pk.at_cap, "started_sliding": pk.started,
         "stopped_sliding": pk.stopped,
-        **energy_balance(sim, start),
+        **energy_balance(sim, start, normal, tangential, kinetic),
     }
+    return StepEnd(meas, pk, normal + tangential, kinetic)
 
 
-def energy_balance(sim: Simulation, start: StepStart | None) -> dict:
-    """The step's energy bookkeeping (`State.energy`): the elastic energy at its end (and of
-    it the tangential springs'), the work of its imposed moves, the spring energy its
-    Coulomb truncations removed, the energy damped (of it by the contact dashpots), and the
-    balance's residual, imposed work - d(elastic) - d(kinetic) - truncated - damped."""
+def energy_balance(sim: Simulation, start: StepStart | None, normal: float,
+                   tangential: float, kinetic: float) -> dict:
+    """The step's energy bookkeeping (`State.energy`), given the elastic energy at its end
+    (normal and tangential springs) and the kinetic: the work of its imposed moves, the
+    spring energy its Coulomb truncations removed, the energy damped (of it by the contact
+    dashpots), and the balance's residual, imposed work - d(elastic) - d(kinetic) -
+    truncated - damped."""
     st = sim.state
-    normal, tangential = measure.elastic_energies(sim)
     elastic = normal + tangential
-    kinetic = sum(measure.kinetic_energy(st))
     dashpots = float(st.energy[:, DASHPOTS].sum())
     damped = dashpots + float(st.energy[:, DAMPING].sum())
     truncated = float(st.energy[:, TRUNCATIONS].sum())
@@ -145,21 +163,32 @@ def affine_overlap_rate(sim: Simulation, cfg) -> float:
     return float(np.sum(branch[:, 1] ** 2 / r) / np.sum(con.overlap[bearing]))
 
 
-def start_step(sim: Simulation, cfg, walls: Walls | None = None) -> StepStart:
+def start_step(sim: Simulation, cfg, walls: Walls | None = None, end: StepEnd | None = None
+               ) -> StepStart:
     """Reset the slip marks for a new step, remembering which contacts are mobilized in the
     equilibrium it starts from (so that `slips_new` counts only contacts the step brought to
     the Coulomb limit), and return the step's start (`StepStart`; with ``walls``, what an
-    avalanche is measured against too)."""
+    avalanche is measured against too). ``end``: the previous step's `StepEnd`, whose
+    measurements are of this very state (nothing moved it since), so it is not evaluated
+    again."""
     st = sim.state
-    pk = measure.packing(sim, 1.0, cfg.slips.rattler_contacts, cfg.slips.mobilized_eps)
-    st.reset_slip_marks(pk.pair[pk.mobilized_mask])
-    extra = {}
-    if walls is not None:
-        order = np.argsort(st.tag, kind="stable")
-        extra = {"tags": st.tag[order], "x": st.unwrapped()[order],
-                 "gap": (walls.y_bottom, walls.height), "contact_keys": pk.keys}
-    return StepStart(pk.keys[pk.load_bearing], pk.overlap[pk.load_bearing],
-                     measure.elastic_energy(sim), sum(measure.kinetic_energy(st)), **extra)
+    if end is None:
+        pk = measure.packing(sim, 1.0, cfg.slips.rattler_contacts, cfg.slips.mobilized_eps)
+        elastic, kinetic = measure.elastic_energy(sim), sum(measure.kinetic_energy(st))
+    else:
+        pk, elastic, kinetic = end.packing, end.elastic, end.kinetic
+    start = StepStart(pk.keys[pk.load_bearing], pk.overlap[pk.load_bearing], elastic, kinetic,
+                      pk.pair[pk.mobilized_mask], **_avalanche_reference(st, walls, pk.keys))
+    st.reset_slip_marks(start.mobilized)
+    return start
+
+
+def _avalanche_reference(st, walls: Walls | None, contact_keys: np.ndarray) -> dict:
+    if walls is None:
+        return {}
+    order = np.argsort(st.tag, kind="stable")
+    return {"tags": st.tag[order], "x": st.unwrapped()[order],
+            "gap": (walls.y_bottom, walls.height), "contact_keys": contact_keys}
 
 
 def check_overlaps(sim: Simulation, max_overlap: float) -> None:

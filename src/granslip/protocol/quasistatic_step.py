@@ -15,7 +15,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from granslip.protocol.measurements import StepStart, check_overlaps, measure_packing, start_step
+from granslip.protocol.measurements import (
+    StepEnd,
+    StepStart,
+    check_overlaps,
+    measure_packing,
+    start_step,
+)
 from granslip.protocol.packing import Walls
 from granslip.protocol.steppers import StepOutcome
 
@@ -29,11 +35,15 @@ class TakenStep:
     simulation's dynamics seconds and force evaluations)."""
 
     outcome: StepOutcome
-    measurements: dict
+    end: StepEnd
     start: StepStart
     t0: float
     dynamics0: float
     evaluations0: int
+
+    @property
+    def measurements(self) -> dict:
+        return self.end.measurements
 
 
 class QuasistaticStep:
@@ -43,10 +53,12 @@ class QuasistaticStep:
         self.sim, self.walls, self.cfg, self.stepper = sim, walls, cfg, stepper
 
     def take(self, strain: float, p_unjam: float | None, max_time: float | None = None,
-             accept: Callable[[dict], bool] | None = None, refinements: int = 0) -> TakenStep:
+             accept: Callable[[dict], bool] | None = None, refinements: int = 0,
+             after: TakenStep | None = None) -> TakenStep:
         """Apply and settle a step of ``strain`` (compressive > 0), measure; while
         ``accept(measurements)`` is False, undo it and redo it at half the strain, at most
-        ``refinements`` times."""
+        ``refinements`` times. ``after``: the step this one follows, when nothing has moved
+        the state since it ended (its end measurements are then this step's start)."""
         sim = self.sim
         t0, dyn0, evals0 = time.perf_counter(), sim.dynamics_seconds, sim.force_evaluations
         saved = None
@@ -54,11 +66,15 @@ class QuasistaticStep:
         for attempt in range(refinements + 1):
             if attempt < refinements:
                 saved = saved or (sim.state.copy(), self.walls.to_array())
-            start = start_step(sim, self.cfg, self.walls)
+            if attempt == 0:
+                start = start_step(sim, self.cfg, self.walls, after and after.end)
+            else:  # the state is the start's again
+                sim.state.reset_slip_marks(start.mobilized)
             out = self.stepper.advance(strain, p_unjam, max_time)
             timesteps += out.timesteps
             check_overlaps(sim, self.cfg.integration.max_overlap)
-            meas = measure_packing(sim, self.walls, self.cfg, start)
+            end = measure_packing(sim, self.walls, self.cfg, start)
+            meas = end.measurements
             accepted = accept is None or accept(meas)
             if accepted or attempt == refinements:
                 break
@@ -68,4 +84,4 @@ class QuasistaticStep:
         out.timesteps = timesteps
         meas["refinements"] = attempt
         meas["jump"] = int(not accepted)
-        return TakenStep(out, meas, start, t0, dyn0, evals0)
+        return TakenStep(out, end, start, t0, dyn0, evals0)

@@ -7,7 +7,7 @@ builds one record per step and hands it to its reporters (`granslip.io.reporters
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 
@@ -127,7 +127,8 @@ class StepRecord:
         "loaded spring")
 
     def as_row(self) -> dict:
-        return asdict(self)
+        # the fields are scalars: no deep copy (`dataclasses.asdict`) on every step
+        return {name: getattr(self, name) for name in COLUMNS}
 
 
 COLUMNS = tuple(f.name for f in fields(StepRecord))
@@ -151,8 +152,8 @@ CLUSTER_DOCS = {
 AVALANCHE_COLUMNS = ("seed", "cycle", "step", "p_start", "pressure", "strain", "strain_step",
                      "jump_size", "energy_released", "energy_truncated", "energy_damped",
                      "started_sliding", "stopped_sliding", "opened", "closed", "grains",
-                     "rg", "largest_cluster", "max_nonaffine", "participation", "x", "y",
-                     "snapshot")
+                     "rg", "largest_cluster", "max_nonaffine", "participation", "extent",
+                     "x", "y", "snapshot")
 AVALANCHE_DOCS = {
     "seed": "the packing's seed", "cycle": "cycle", "step": "the decompression step",
     "p_start": "P at the start of the step (the onset)",
@@ -175,6 +176,8 @@ AVALANCHE_DOCS = {
     "participation": "participation number of the non-affine field, (sum d^2)^2 / sum d^4 "
                      "over the free disks: how many disks the rearrangement effectively "
                      "moves (grains also counts its elastic far field above the threshold)",
+    "extent": "radius of gyration of the free disks weighted by d^4 (the participation "
+              "number's weight), at the step's start: the size of the rearranging core",
     "x": "centre of the moved disks, x", "y": "centre, y",
     "snapshot": "its snapshot in the seed's snapshots/ folder (LAMMPS dump files; the "
                 "particles' file has the non-affine displacement as columns dxna, dyna)",

@@ -34,6 +34,7 @@ jump in the step table.
 
 from __future__ import annotations
 
+import statistics
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -99,7 +100,8 @@ class LegHistory:
         """The relative change per unit strain: the median over the last ``last`` steps of
         those that changed it the right way, or None."""
         rates = [c / e for c, e in zip(changes[-last:], self.strain_steps[-last:]) if c > 0]
-        return float(np.median(rates)) if rates else None
+        # statistics.median of a few floats: numpy's value, without its overhead per step
+        return float(statistics.median(rates)) if rates else None
 
     def to_json(self) -> dict:
         return {"p_turn": self.p_turn, "affine_overlap_rate": self.affine_overlap_rate,
