@@ -144,7 +144,14 @@ class AvalancheStudy:
             d_s = row["d_s"][0]
             row["nu"] = nu
             row["x_predicted"] = nu * (2.0 - d_s) / psi if np.isfinite(nu) else float("nan")
-            row["x_measured"] = _aval_exponent(legs, size, self.samples) if sized \
+            fit = _aval_fit(legs, size, self.samples) if sized else None
+            row["x_measured"] = (fit.x, fit.x_ci95) if fit else (NAN, None)
+            row["a_measured"] = (fit.a, fit.a_ci95) if fit else (NAN, None)
+            row["total_per_leg"] = qs.bootstrap(legs, lambda ls: float(np.mean(
+                [_cat([leg], size).sum() for leg in ls])), self.samples) if sized \
+                else (NAN, None)
+            row["largest_near_unjamming"] = qs.bootstrap(
+                legs, lambda ls: _largest(ls, size, BANDS[-1]), self.samples) if sized \
                 else (NAN, None)
             row["energy_released_total"] = float(np.sum(_cat(legs, "energy_released")))
             row["cpu_seconds"] = float(sum(np.sum(t["wall_time"]) for t in a.tables))
@@ -186,10 +193,15 @@ class AvalancheStudy:
             by_n.setdefault((r["law"], r["eta"], r["stepper"]), []).append(r)
         for key, rs in by_n.items():
             if len({r["N"] for r in rs}) >= 2:
-                self.scaling.append({"group": list(key), "N": [r["N"] for r in rs],
-                                     "per_leg_slope": _n_slope(rs, _per_leg, self.samples),
-                                     "largest_slope": _n_slope(
-                                         rs, lambda ls: _largest(ls, size), self.samples)})
+                self.scaling.append({
+                    "group": list(key), "N": [r["N"] for r in rs],
+                    "per_leg_slope": _n_slope(rs, _per_leg, self.samples),
+                    "total_slope": _n_slope(rs, lambda ls: float(np.mean(
+                        [_cat([leg], size).sum() for leg in ls])), self.samples),
+                    "largest_slope": _n_slope(rs, lambda ls: _largest(ls, size),
+                                              self.samples),
+                    "largest_unjamming_slope": _n_slope(
+                        rs, lambda ls: _largest(ls, size, BANDS[-1]), self.samples)})
         return self
 
     def results(self) -> dict:
@@ -202,9 +214,10 @@ class AvalancheStudy:
         head = ["law, N", "η", "legs", "avalanches per leg"] + [
             f"rate per ln P, P/Pmax in [{lo:g}, {hi:g}]" for lo, hi in BANDS] + [
             f"τ ({self.size})", f"largest ({self.size})", "largest (disks moved)", "d_s",
-            "ν", "ψ", "x predicted",
-            "x of N_aval", "event stepper's fallbacks per band: instability / numerical of "
-            "the steps", "CPU time"]
+            "ν", "ψ", "x predicted", "x of N_aval", "A of N_aval", "N_aval per leg (end)",
+            "largest near unjamming, per leg (P/Pmax < 0.03)",
+            "event stepper's fallbacks per band: instability / numerical of the steps",
+            "CPU time"]
         rows = []
         for r in self.rows:
             rows.append([f"{r['law']}, {r['N']}", f"{r['eta']:g}", str(r["legs"]),
@@ -214,7 +227,10 @@ class AvalancheStudy:
                            f"{r['largest_grains']:.0f}",
                            interval_text(r["d_s"], 3),
                            _num(r["nu"]), _num(r["psi"]), _num(r["x_predicted"]),
-                           interval_text(r["x_measured"], 2), _fallback_text(r["fallbacks"]),
+                           interval_text(r["x_measured"], 2), interval_text(r["a_measured"], 3),
+                           interval_text(r["total_per_leg"], 3),
+                           interval_text(r["largest_near_unjamming"], 3),
+                           _fallback_text(r["fallbacks"]),
                            f"{int(r['cpu_seconds'] // 60)}m{int(r['cpu_seconds'] % 60):02d}s"])
         return head, rows
 
@@ -243,9 +259,12 @@ class AvalancheStudy:
         if self.scaling:
             out += [""] + markdown_table(
                 ["law, η, stepper", "N", "avalanches per leg ~ N^a: a",
-                 "largest per leg ~ N^b: b"],
+                 "N_aval per leg (end) ~ N^c: c", "largest per leg ~ N^b: b",
+                 "largest near unjamming ~ N^b: b"],
                 [[group(c), ", ".join(map(str, c["N"])),
-                  interval_text(c["per_leg_slope"], 2), interval_text(c["largest_slope"], 2)]
+                  interval_text(c["per_leg_slope"], 2), interval_text(c["total_slope"], 2),
+                  interval_text(c["largest_slope"], 2),
+                  interval_text(c["largest_unjamming_slope"], 2)]
                  for c in self.scaling])
         return "\n".join(out) + "\n"
 
@@ -307,9 +326,17 @@ def _per_leg(legs) -> float:
     return float(np.mean([_n(leg) for leg in legs]))
 
 
-def _largest(legs, size: str) -> float:
-    """The mean over ``legs`` of each leg's largest avalanche (0 for a leg without)."""
-    return float(np.mean([_cat([leg], size).max(initial=0) for leg in legs]))
+def _largest(legs, size: str, band=None) -> float:
+    """The mean over ``legs`` of each leg's largest avalanche (0 for a leg without), of
+    those with onsets in ``band`` of P/Pmax if given."""
+    out = []
+    for leg in legs:
+        s = _cat([leg], size)
+        if band is not None and len(s):
+            u = leg["aval"]["p_start"] / leg["p_max"]
+            s = s[(u >= band[0]) & (u < band[1])]
+        out.append(s.max(initial=0))
+    return float(np.mean(out))
 
 
 def _n_slope(rows, stat, samples, seed=0):
@@ -384,9 +411,9 @@ def _xi_slope(legs, size: str, ext: str, s_min: float) -> float:
     return _slope(mids, xi) if len(mids) >= 3 else float("nan")
 
 
-def _aval_exponent(legs, size: str, samples) -> tuple[float, list | None]:
-    """x of N_aval(P)/legs = A [1 - (P/Pmax)^x]: the avalanches' sizes, cumulated from Pmax
-    down (per leg on a grid of P/Pmax, averaged)."""
+def _aval_fit(legs, size: str, samples) -> SignedPowerLawFit | None:
+    """The fit N_aval(P)/legs = A [1 - (P/Pmax)^x] of the avalanches' sizes, cumulated from
+    Pmax down (per leg on a grid of P/Pmax, averaged); None without avalanches."""
     u = np.linspace(1e-3, 0.999, 200)
     curves = []
     for leg in legs:
@@ -398,10 +425,9 @@ def _aval_exponent(legs, size: str, samples) -> tuple[float, list | None]:
             curves.append(np.zeros_like(u))
     per_leg = np.array(curves)
     if not per_leg.any():
-        return float("nan"), None
-    fit = SignedPowerLawFit(bootstrap=min(samples, 200)).compute(u, per_leg.mean(axis=0), 1.0,
-                                                                 per_leg)
-    return fit.x, fit.x_ci95
+        return None
+    return SignedPowerLawFit(bootstrap=min(samples, 200)).compute(u, per_leg.mean(axis=0), 1.0,
+                                                                  per_leg)
 
 
 def _num(v) -> str:

@@ -37,7 +37,7 @@ PAST = 1e-6  # move this fraction past a predicted event (and at least this frac
 NEWTON = 4  # corrector iterations before a fresh linearization (then a damped
 # relaxation) takes over
 NEWTON_MOVE = 0.02  # of the skin: a larger correction is not a correction
-DIVERGING = 1.5  # a Newton step that raises the force residual this much ends the corrector
+BACKTRACKS = 3  # halvings of a Newton step that raises the force residual
 FLOPPY = 50.0  # a disk moving this much faster than the wall: a near-mechanism
 MAX_MOVES = 400  # linear moves in one step; beyond, damped dynamics take the rest of it (a
 # contact that opens and closes at zero force without end, a spin that keeps the moves tiny)
@@ -267,8 +267,10 @@ class EventStepper:
         factorization in hand (its stiffness may be some events old: the iteration then
         converges linearly, not quadratically); where that does not converge, once more
         from a fresh linearization. A step that raises the residual (Newton on a
-        piecewise-linear response can) ends it at once, so that the damped relaxation that
-        then takes over starts near the path.
+        piecewise-linear response can: a stale stiffness, a contact crossing the cap) is
+        halved up to `BACKTRACKS` times; where it still does not lower it, the stale
+        factorization gives way to a fresh one from the best state so far, and a fresh one
+        to damped relaxation from there (so that it starts near the path).
 
         Every iteration applies the corrections summed so far as one move from the state
         the corrector started from (the path's): the Coulomb cap, the shear history and the
@@ -280,15 +282,11 @@ class EventStepper:
         fresh = retried = self.solver is None
         it = 0
         flipped: set = set()
-        last = math.inf
+        con, contact_ft = measure.contacts_and_forces(sim)
+        last, tres = measure.residuals(sim.state, contact_ft, con)
         while True:
-            con, contact_ft = measure.contacts_and_forces(sim)
-            fres, tres = measure.residuals(sim.state, contact_ft, con)
-            if fres <= tol.force and tres <= tol.torque:
+            if last <= tol.force and tres <= tol.torque:
                 return Correction(True, con, contact_ft)
-            if fres > DIVERGING * last:
-                return Correction(False, con, contact_ft)
-            last = fres
             du = None
             if self.solver is not None:
                 try:
@@ -301,24 +299,49 @@ class EventStepper:
                     du = None  # a near-floppy mode amplifies the residual
                 else:
                     du += self._rattler_moves(con, contact_ft)
-            if du is None:
-                if retried:
-                    # the linear model does not describe the packing here: damped dynamics do
-                    return Correction(False, con, contact_ft)
-                try:
-                    self._new_solver(con)
-                except NoLinearPath:
-                    return Correction(False, con, contact_ft)
-                it, retried, fresh, last = 0, True, True, math.inf
-                flipped.clear()
-                continue
-            tags = sim.state.tag
-            moved[tags, :2] += du
-            moved[tags, 2] += dth
-            sim.state.assign(start)
-            tags = sim.state.tag
-            sim.displace(moved[tags, :2], moved[tags, 2])
-            it += 1
+            if du is not None:
+                step = np.zeros_like(moved)
+                tags = sim.state.tag
+                step[tags, :2] = du
+                step[tags, 2] = dth
+                trial = self._line_search(start, moved, step, last)
+                if trial is not None:
+                    moved, (con, contact_ft, last, tres) = trial
+                    it += 1
+                    continue
+                self._apply(start, moved)  # back to the best state so far
+                con, contact_ft = measure.contacts_and_forces(sim)
+            if retried:
+                # the linear model does not describe the packing here: damped dynamics do
+                return Correction(False, con, contact_ft)
+            try:
+                self._new_solver(con)
+            except NoLinearPath:
+                return Correction(False, con, contact_ft)
+            it, retried, fresh = 0, True, True
+            flipped.clear()
+
+    def _apply(self, start, moved: np.ndarray) -> None:
+        """The state ``start`` moved by ``moved`` (by tag: displacement, turn) in one move."""
+        sim = self.sim
+        sim.state.assign(start)
+        tags = sim.state.tag
+        sim.displace(moved[tags, :2], moved[tags, 2])
+
+    def _line_search(self, start, moved, step, residual: float):
+        """``moved + a step`` for a = 1, 1/2, ... (`BACKTRACKS` halvings): the first that
+        lowers the force residual below ``residual``, as (moved, (contacts, contact_ft,
+        force and torque residuals)) in the state it leaves; None if none does."""
+        a = 1.0
+        for _ in range(BACKTRACKS + 1):
+            trial = moved + a * step
+            self._apply(start, trial)
+            con, contact_ft = measure.contacts_and_forces(self.sim)
+            fres, tres = measure.residuals(self.sim.state, contact_ft, con)
+            if fres < residual:
+                return trial, (con, contact_ft, fres, tres)
+            a *= 0.5
+        return None
 
     def _rattler_moves(self, con, contact_ft) -> np.ndarray:
         """Displacements (N, 2) that take the rattlers' contacts towards zero force: the
