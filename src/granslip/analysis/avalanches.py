@@ -34,9 +34,10 @@ NAN = float("nan")
 BANDS = ((0.3, 1.0), (0.1, 0.3), (0.03, 0.1), (0.001, 0.03))  # of P/Pmax at the onset
 
 
-def core_size(row: dict) -> float:
-    """An avalanche's size: its participation number (tables before it: the disks moved)."""
-    return float(row["participation"] if "participation" in row else row["grains"])
+def core_size(row: dict):
+    """An avalanche's size: its participation number (tables before it: the disks moved);
+    of a table, the column."""
+    return row["participation"] if "participation" in row else row["grains"]
 
 
 def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
@@ -51,8 +52,7 @@ def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
     measured = np.flatnonzero(table["cycle"] >= discard_cycles)
     if not len(measured):
         return None
-    sizes = table["participation"] if "participation" in table else table["grains"]
-    k = int(measured[np.argmax(sizes[measured])])
+    k = int(measured[np.argmax(core_size(table)[measured])])
     row = {c: v[k] for c, v in table.items()}
     snap = (run_dir / "seeds" / f"seed_{int(row['seed'])}" / "snapshots"
             / f"{row['snapshot']}.particles.dump")
@@ -121,24 +121,24 @@ class AvalancheStudy:
                    "legs": len(legs), "psi": float(psi), "size": self.size}
             # tables without the columns (participation and extent: granslip 0.3) give NaN
             sized = _has(legs, size) and _has(legs, ext)
+
+            def boot(stat, legs=legs, sized=sized):
+                return qs.bootstrap(legs, stat, self.samples) if sized else (NAN, None)
+
             row["per_leg"] = qs.bootstrap(legs, lambda ls: np.mean([_n(leg) for leg in ls]),
                                    self.samples)
             row["rate_per_ln_p"] = [
                 {"band": list(b), **dict(zip(("rate", "ci95"),
                                              qs.bootstrap(legs, _band_rate(b), self.samples)))}
                 for b in BANDS]
-            row["tau"] = qs.bootstrap(legs, lambda ls: size_exponent(
-                _cat(ls, size), self.s_min, discrete), self.samples) if sized else (NAN, None)
+            row["tau"] = boot(lambda ls: size_exponent(_cat(ls, size), self.s_min, discrete))
             row["largest_grains"] = float(max((_cat([leg], "grains").max(initial=0)
                                                for leg in legs), default=0))
             row["largest"] = float(max((_cat([leg], size).max(initial=0) for leg in legs),
                                        default=0)) if sized else NAN
-            row["largest_per_leg"] = qs.bootstrap(
-                legs, lambda ls: _largest(ls, size), self.samples) if sized else (NAN, None)
-            row["d_s"] = qs.bootstrap(legs, lambda ls: _mass_extent(
-                ls, size, ext, self.s_min), self.samples) if sized else (NAN, None)
-            row["xi_slope"] = qs.bootstrap(legs, lambda ls: _xi_slope(
-                ls, size, ext, self.s_min), self.samples) if sized else (NAN, None)
+            row["largest_per_leg"] = boot(lambda ls: _largest(ls, size))
+            row["d_s"] = boot(lambda ls: _mass_extent(ls, size, ext, self.s_min))
+            row["xi_slope"] = boot(lambda ls: _xi_slope(ls, size, ext, self.s_min))
             slope = row["xi_slope"][0]
             nu = -psi * slope if np.isfinite(slope) else float("nan")
             d_s = row["d_s"][0]
@@ -147,12 +147,8 @@ class AvalancheStudy:
             fit = _aval_fit(legs, size, self.samples) if sized else None
             row["x_measured"] = (fit.x, fit.x_ci95) if fit else (NAN, None)
             row["a_measured"] = (fit.a, fit.a_ci95) if fit else (NAN, None)
-            row["total_per_leg"] = qs.bootstrap(legs, lambda ls: float(np.mean(
-                [_cat([leg], size).sum() for leg in ls])), self.samples) if sized \
-                else (NAN, None)
-            row["largest_near_unjamming"] = qs.bootstrap(
-                legs, lambda ls: _largest(ls, size, BANDS[-1]), self.samples) if sized \
-                else (NAN, None)
+            row["total_per_leg"] = boot(lambda ls: _total(ls, size))
+            row["largest_near_unjamming"] = boot(lambda ls: _largest(ls, size, BANDS[-1]))
             row["energy_released_total"] = float(np.sum(_cat(legs, "energy_released")))
             row["cpu_seconds"] = float(sum(np.sum(t["wall_time"]) for t in a.tables))
             row["fallbacks"] = _fallbacks(legs) if cfg.protocol.stepper == "event" else None
@@ -196,8 +192,7 @@ class AvalancheStudy:
                 self.scaling.append({
                     "group": list(key), "N": [r["N"] for r in rs],
                     "per_leg_slope": _n_slope(rs, _per_leg, self.samples),
-                    "total_slope": _n_slope(rs, lambda ls: float(np.mean(
-                        [_cat([leg], size).sum() for leg in ls])), self.samples),
+                    "total_slope": _n_slope(rs, lambda ls: _total(ls, size), self.samples),
                     "largest_slope": _n_slope(rs, lambda ls: _largest(ls, size),
                                               self.samples),
                     "largest_unjamming_slope": _n_slope(
@@ -324,6 +319,11 @@ def _fallback_text(fallbacks) -> str:
 
 def _per_leg(legs) -> float:
     return float(np.mean([_n(leg) for leg in legs]))
+
+
+def _total(legs, size: str) -> float:
+    """The mean over ``legs`` of the sizes of a leg's avalanches summed (N_aval at its end)."""
+    return float(np.mean([_cat([leg], size).sum() for leg in legs]))
 
 
 def _largest(legs, size: str, band=None) -> float:

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from granslip.engine import measure
-from granslip.protocol.packing import TOP
 
 
 def jump_size(meas: dict, p_start: float, pc) -> float:
@@ -92,10 +91,11 @@ class Avalanche:
     nonaffine: np.ndarray
 
 
-def avalanche_record(sim, walls, start, meas: dict, cfg, p_start: float) -> Avalanche:
+def avalanche_record(sim, walls, start, end, cfg, p_start: float) -> Avalanche:
     """The avalanche of the step just settled (see the module docstring), from its
-    start (`measurements.StepStart`, taken with the walls), its measurements (``meas``,
-    `measure_packing`) and the pressure it started from."""
+    start (`measurements.StepStart`, taken with the walls), its end
+    (`measurements.StepEnd`, of the current state) and the pressure it started from."""
+    meas = end.measurements
     st = sim.state
     order = np.argsort(st.tag, kind="stable")
     if start.tags is None or not np.array_equal(st.tag[order], start.tags):
@@ -107,10 +107,9 @@ def avalanche_record(sim, walls, start, meas: dict, cfg, p_start: float) -> Aval
     vec = nonaffine_vectors(start.x, x1, free, start.gap, gap1)
     dna = np.hypot(vec[:, 0], vec[:, 1])
     moved = dna > cfg.slips.avalanche_length
-    pk = measure.packing(sim, walls.area, cfg.slips.rattler_contacts,
-                         cfg.slips.mobilized_eps, TOP)
-    opened = int(np.count_nonzero(~np.isin(start.contact_keys, pk.keys)))
-    closed = int(np.count_nonzero(~np.isin(pk.keys, start.contact_keys)))
+    keys = end.packing.keys
+    opened = int(np.count_nonzero(~np.isin(start.contact_keys, keys)))
+    closed = int(np.count_nonzero(~np.isin(keys, start.contact_keys)))
     rg, cx, cy, largest = 0.0, np.nan, np.nan, 0
     if moved.any():
         pos = start.x[moved]

@@ -303,7 +303,7 @@ class SeedRun:
             cur.p_turn
         avalanche = None
         if direction == "decompress" and meas["jump"]:
-            avalanche = avalanche_record(self.sim, self.walls, taken.start, meas, cfg,
+            avalanche = avalanche_record(self.sim, self.walls, taken.start, taken.end, cfg,
                                          cur.p_last)
         report = StepReport(
             record, clusters, self.sim, d.sentence(), res.steps,

@@ -309,7 +309,9 @@ class EventStepper:
                     moved, (con, contact_ft, last, tres) = trial
                     it += 1
                     continue
-                self._apply(start, moved)  # back to the best state so far
+                # back to the best state so far, evaluated again: re-applied as a move
+                # (`Simulation.displace`), it is not bit for bit the state first evaluated
+                self._apply(start, moved)
                 con, contact_ft = measure.contacts_and_forces(sim)
             if retried:
                 # the linear model does not describe the packing here: damped dynamics do
