@@ -224,3 +224,65 @@ def test_table_rows_reach_the_disk_at_flush(tmp_path):
     assert again.rows() == 7
     again.truncate(3)
     assert again.rows() == 3 and len(again.path.read_text().splitlines()) == 4
+
+
+def test_many_rows_at_once_are_the_csv_writers_rows(tmp_path):
+    """`Table.append_columns` (one %-formatting of all rows) writes what the csv module writes
+    row by row, a shared text with a % and a comma included."""
+    import csv
+
+    rng = np.random.default_rng(3)
+    cols = {"n": rng.integers(-5, 90, 40), "x": rng.normal(0, 1e3, 40) ** 3,
+            "y": np.r_[0.0, -0.0, 1e-300, np.inf, rng.random(36)]}
+    shared = {"tag": "a%s,b", "p": 0.1 + 0.2}
+    t = Table(tmp_path / "t.csv", ["tag", "p", "n", "x", "y"])
+    t.append_columns(cols, shared=shared)
+    t.flush()
+    with open(tmp_path / "r.csv", "w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(["tag", "p", "n", "x", "y"])
+        for k in range(40):
+            w.writerow([shared["tag"], repr(shared["p"]), int(cols["n"][k]),
+                        repr(float(cols["x"][k])), repr(float(cols["y"][k]))])
+    assert t.path.read_text() == (tmp_path / "r.csv").read_text()
+
+
+def test_overlap_change_on_the_same_list_is_the_key_lookups(slipping_packing):
+    """A step's overlap change through the start's pair indices (no rebuild since) equals the
+    lookup of the start's contacts by key, to the bit."""
+    from dataclasses import replace
+
+    sim, walls, cfg = slipping_packing
+    saved = sim.state.copy()
+    try:
+        st = sim.state
+        start = start_step(sim, cfg, walls)
+        free = st.wall < 0
+        st.x[free] += np.random.default_rng(4).normal(0, 2e-4, (np.count_nonzero(free), 2))
+        assert start.pairs is st.pairs
+        by_key = replace(start, pairs=None, pair_index=None)
+        assert start.overlap_change(st) == by_key.overlap_change(st) != 0.0
+    finally:
+        sim.state.assign(saved)
+
+
+def test_reset_slip_marks_is_the_flag_arithmetic(slipping_packing):
+    """The compiled reset equals the bit operations it replaces (granslip 0.3's numpy)."""
+    from granslip.engine.state import MOBILIZED0, SLIPPED_BEFORE, TOUCHED, TOUCHING
+
+    st = slipping_packing[0].state.copy()
+    c = st.pairs
+    rng = np.random.default_rng(5)
+    c.flags[:] = rng.integers(0, 64, len(c.flags)).astype(np.uint8)
+    mobilized = np.flatnonzero(rng.random(len(c.flags)) < 0.2)
+    want = c.flags.copy()
+    before = (want & SLIPPED) > 0
+    want &= np.uint8(~(SLIPPED | MOBILIZED0 | TOUCHED | SLIPPED_BEFORE) & 0xFF)
+    want[before] |= SLIPPED_BEFORE
+    want[(want & TOUCHING) > 0] |= TOUCHED
+    want[mobilized] |= MOBILIZED0
+    st.energy[:] = 1.0
+    st.reset_slip_marks(mobilized)
+    assert np.array_equal(c.flags, want)
+    assert not c.slip.any() and not c.work.any() and not c.onsets.any()
+    assert not st.energy[:, :3].any() and (st.energy[:, 3:] == 1.0).all()

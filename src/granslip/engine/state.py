@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 
 # Per-contact flag bits.
@@ -172,16 +173,9 @@ class State:
         (indices into the pair list) are the contacts mobilized in the equilibrium the step
         starts from: a slip of one of them is not a new slip (`slip_counts`)."""
         c = self.pairs
-        before = (c.flags & SLIPPED) > 0
-        c.flags &= np.uint8(~(SLIPPED | MOBILIZED0 | TOUCHED | SLIPPED_BEFORE) & 0xFF)
-        c.flags[before] |= SLIPPED_BEFORE
-        c.flags[(c.flags & TOUCHING) > 0] |= TOUCHED
-        if mobilized_pairs is not None:
-            c.flags[mobilized_pairs] |= MOBILIZED0
-        c.onsets[:] = 0
-        c.slip[:] = 0.0
-        c.work[:] = 0.0
-        self.energy[:, :DAMPING_FORCE] = 0.0  # the forces of the last evaluation stay
+        _reset_marks(c.flags, c.onsets, c.slip, c.work, self.energy,
+                     _NO_PAIRS if mobilized_pairs is None else np.asarray(mobilized_pairs,
+                                                                          np.int64))
         self.imposed_work = 0.0
         self.lost = LostPairs()
         self.lost_onsets = 0
@@ -271,6 +265,33 @@ class State:
         how a step that has to be redone is undone."""
         twin = other.copy()
         self.__dict__.update(twin.__dict__)
+
+
+_NO_PAIRS = np.zeros(0, np.int64)
+_CLEAR_MARKS = np.uint8(~(SLIPPED | MOBILIZED0 | TOUCHED | SLIPPED_BEFORE) & 0xFF)
+
+
+@nb.njit(cache=True)
+def _reset_marks(flags, onsets, slip, work, energy, mobilized):
+    """`State.reset_slip_marks` in one pass: a slip mark becomes SLIPPED_BEFORE, the other
+    marks are cleared, touching pairs are marked TOUCHED and ``mobilized`` MOBILIZED0; the
+    step's tallies are zeroed (the energy's forces of the last evaluation stay)."""
+    for p in range(flags.shape[0]):
+        f = flags[p]
+        g = f & _CLEAR_MARKS
+        if f & SLIPPED:
+            g |= SLIPPED_BEFORE
+        if g & TOUCHING:
+            g |= TOUCHED
+        flags[p] = g
+        onsets[p] = 0
+        slip[p] = 0.0
+        work[p] = 0.0
+    for k in range(mobilized.shape[0]):
+        flags[mobilized[k]] |= MOBILIZED0
+    for i in range(energy.shape[0]):
+        for k in range(DAMPING_FORCE):
+            energy[i, k] = 0.0
 
 
 @dataclass

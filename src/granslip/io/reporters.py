@@ -143,22 +143,30 @@ class MissLog(Reporter):
 
 
 class Progress(Reporter):
-    """One line per quasistatic step with speed and time left (on a terminal, in place)."""
+    """A line with the current step, speed and time left (on a terminal, in place), at most
+    every ``interval`` seconds (default 0.2 s on a terminal, 1 s into a file): small steps
+    come by the hundred per second."""
 
-    def __init__(self, total_legs: int, stream=None, log=None):
+    def __init__(self, total_legs: int, stream=None, log=None, interval: float | None = None):
         self.total_legs = total_legs
         self.stream = stream if stream is not None else sys.stderr
         self.log = log
         self.t0 = time.perf_counter()
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.interval = interval if interval is not None else (0.2 if self.tty else 1.0)
+        self._shown = -math.inf
 
     def report(self, step: StepReport) -> None:
+        now = time.perf_counter()
+        if now - self._shown < self.interval:
+            return
+        self._shown = now
         r = step.record
         frac_leg = min(r.pressure / step.p_target, 1.0) if step.p_target > 0 else 0.0
         if r.direction == "decompress":
             frac_leg = 1.0 - frac_leg
         done = (step.leg_index + 0.5 * frac_leg) / self.total_legs
-        spent = time.perf_counter() - self.t0
+        spent = now - self.t0
         eta = spent * (1 - done) / done if done > 0.01 else math.nan
         line = (f"seed {r.seed} cycle {r.cycle} {r.direction:>10} "
                 f"step {r.step:4d}  P={r.pressure:.4g} phi={r.phi:.4f} "

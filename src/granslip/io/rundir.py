@@ -27,6 +27,7 @@ import csv
 import fcntl
 import hashlib
 import io
+import itertools
 import json
 import os
 import platform
@@ -213,13 +214,16 @@ class Table:
         head = io.StringIO()
         csv.writer(head, lineterminator="").writerow([_fmt(shared[k]) for k in self.columns
                                                       if k in shared])
-        prefix = head.getvalue() + "," if shared else ""
-        # Python ints and floats, written with repr as `_fmt` and the csv module write them
+        prefix = head.getvalue().replace("%", "%%") + "," if shared else ""
+        # Python ints and floats, written with repr as `_fmt` and the csv module write them;
+        # all rows in one %-formatting of a row template repeated (a join per row costs 3x)
         values = [np.asarray(columns[k]).tolist() for k in self.columns if k not in shared]
-        rows = [prefix + ",".join(map(repr, r)) for r in zip(*values)]
-        if rows:
-            self._pending.write("\n".join(rows) + "\n")
-        self._buffered += len(rows)
+        nrows = len(values[0]) if values else 0
+        if nrows:
+            row = prefix + ",".join(["%r"] * len(values)) + "\n"
+            self._pending.write((row * nrows) % tuple(itertools.chain.from_iterable(
+                zip(*values))))
+        self._buffered += nrows
 
     def flush(self) -> None:
         """Append the buffered rows to the file (the header first if it is new), fsync'ed."""
@@ -242,6 +246,11 @@ class Table:
 
 
 def _fmt(v):
+    t = type(v)
+    if t is float:
+        return repr(v)
+    if t is int or t is str:
+        return v
     if isinstance(v, float | np.floating):
         return repr(float(v))
     if isinstance(v, np.integer):

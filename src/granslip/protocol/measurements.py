@@ -15,6 +15,7 @@ unjamming). Cycles alternate them; the first ``discard_cycles`` are conditioning
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -44,30 +45,63 @@ def _overlaps_now(sorted_keys, order, tag, x, radius, pi, pj, shift):
     return now
 
 
+@nb.njit(cache=True)
+def _overlaps_at(pairs, x, radius, pi, pj, shift):
+    """`_overlaps_now` where the pair list is still the start's: the start contacts are
+    the pairs ``pairs`` of it."""
+    now = np.empty(pairs.shape[0])
+    for k in range(pairs.shape[0]):
+        p = pairs[k]
+        i = pi[p]
+        j = pj[p]
+        bx, by = measure.branch_vector(x, shift, i, j, p)
+        now[k] = max((radius[i] + radius[j]) - np.hypot(bx, by), 0.0)
+    return now
+
+
 @dataclass(frozen=True)
 class StepStart:
-    """The load-bearing contacts of the equilibrium a step starts from (by pair key) and their
-    overlaps, what the step's overlap change is measured on; its elastic and kinetic
-    energy, the start of the step's energy balance; the contacts mobilized there (a redo
-    of the step resets its slip marks with them); and what an avalanche is measured
-    against (`protocol.avalanche`): the particles' tags and unwrapped positions in tag order,
-    the walls' gap (bottom y, height) and the keys of the touching contacts."""
+    """The load-bearing contacts of the equilibrium a step starts from (by pair key, and by
+    index into the pair list ``pairs`` of then) and their overlaps, what the step's overlap
+    change is measured on; its elastic and kinetic energy, the start of the step's energy
+    balance; the contacts mobilized there (a redo of the step resets its slip marks with
+    them); and what an avalanche is measured against (`protocol.avalanche`): the particles'
+    tags and unwrapped positions in tag order (`tags`, `x`), the walls' gap (bottom y,
+    height) and the keys of the touching contacts."""
 
     keys: np.ndarray
     overlap: np.ndarray
     elastic: float = 0.0
     kinetic: float = 0.0
     mobilized: np.ndarray | None = None  # pairs (list indices) at the Coulomb limit there
-    tags: np.ndarray | None = None
-    x: np.ndarray | None = None
+    state_tags: np.ndarray | None = None  # the particles' tags, in the state's order then
+    state_x: np.ndarray | None = None  # and their unwrapped positions
     gap: tuple[float, float] | None = None
     contact_keys: np.ndarray | None = None
+    pairs: object | None = None  # the state's `PairList` then
+    pair_index: np.ndarray | None = None  # the contacts' indices into it
 
     def __post_init__(self) -> None:
-        order = np.argsort(self.keys, kind="stable")
-        object.__setattr__(self, "_order", order)
-        object.__setattr__(self, "_sorted_keys", self.keys[order])
         object.__setattr__(self, "_total", float(self.overlap.sum()))
+
+    @functools.cached_property
+    def _by_key(self) -> tuple[np.ndarray, np.ndarray]:
+        order = np.argsort(self.keys, kind="stable")
+        return order, self.keys[order]
+
+    @functools.cached_property
+    def _tag_order(self) -> np.ndarray:
+        return np.argsort(self.state_tags, kind="stable")
+
+    @property
+    def tags(self) -> np.ndarray | None:
+        """The particles' tags, sorted."""
+        return None if self.state_tags is None else self.state_tags[self._tag_order]
+
+    @property
+    def x(self) -> np.ndarray | None:
+        """The particles' unwrapped positions, in tag order."""
+        return None if self.state_x is None else self.state_x[self._tag_order]
 
     def overlap_change(self, state) -> float:
         """The relative fall of these contacts' total overlap, sum(d0 - d1) / sum(d0), with
@@ -77,8 +111,12 @@ class StepStart:
         if not total:
             return 0.0
         c = state.pairs
-        now = _overlaps_now(self._sorted_keys, self._order, state.tag, state.x, state.radius,
-                            c.i, c.j, c.shift)
+        if c is self.pairs and self.pair_index is not None:  # no rebuild since: same pairs
+            now = _overlaps_at(self.pair_index, state.x, state.radius, c.i, c.j, c.shift)
+        else:
+            order, sorted_keys = self._by_key
+            now = _overlaps_now(sorted_keys, order, state.tag, state.x, state.radius, c.i,
+                                c.j, c.shift)
         return (total - float(now.sum())) / total
 
 
@@ -178,7 +216,8 @@ def start_step(sim: Simulation, cfg, walls: Walls | None = None, end: StepEnd | 
     else:
         pk, elastic, kinetic = end.packing, end.elastic, end.kinetic
     start = StepStart(pk.keys[pk.load_bearing], pk.overlap[pk.load_bearing], elastic, kinetic,
-                      pk.pair[pk.mobilized_mask], **_avalanche_reference(st, walls, pk.keys))
+                      pk.pair[pk.mobilized_mask], **_avalanche_reference(st, walls, pk.keys),
+                      pairs=st.pairs, pair_index=pk.pair[pk.load_bearing])
     st.reset_slip_marks(start.mobilized)
     return start
 
@@ -186,8 +225,7 @@ def start_step(sim: Simulation, cfg, walls: Walls | None = None, end: StepEnd | 
 def _avalanche_reference(st, walls: Walls | None, contact_keys: np.ndarray) -> dict:
     if walls is None:
         return {}
-    order = np.argsort(st.tag, kind="stable")
-    return {"tags": st.tag[order], "x": st.unwrapped()[order],
+    return {"state_tags": st.tag.copy(), "state_x": st.unwrapped(),
             "gap": (walls.y_bottom, walls.height), "contact_keys": contact_keys}
 
 

@@ -20,6 +20,7 @@ linearizes with, the contact and damping times. `register` makes the law known t
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import inspect
 import math
@@ -197,10 +198,9 @@ class ContactLaw:
         return float(self.kn)
 
     def kernel(self):
-        """The constants the compiled kernels take, as the law's own named tuple."""
-        return self.contact_model.kernel_type(
-            float(self.kn), self.kt_value, float(self.gamman), self.gammat_value,
-            float(self.xmu), bool(self.limit_damping))
+        """The constants the compiled kernels take, as the law's own named tuple (built once
+        per law: every force evaluation asks for it)."""
+        return _kernel_constants(self)
 
     @classmethod
     def from_lammps(cls, text: str) -> ContactLaw:
@@ -236,6 +236,13 @@ class ContactLaw:
         s = (f"{style} {self.kn!r} {fmt(self.kt)} {self.gamman!r} "
              f"{fmt(self.gammat)} {self.xmu!r} {self.dampflag}")
         return s + (" limit_damping" if self.limit_damping else "")
+
+
+@functools.lru_cache(maxsize=64)
+def _kernel_constants(law: ContactLaw):
+    return law.contact_model.kernel_type(
+        float(law.kn), law.kt_value, float(law.gamman), law.gammat_value, float(law.xmu),
+        bool(law.limit_damping))
 
 
 def as_array(value, like):
