@@ -300,3 +300,54 @@ def test_no_slip_mark_from_a_newton_iterate(static_packing):
         corrected += len(after - by_the_move)
         assert after <= by_the_move | marked(TRUNCATED)
     assert corrected > 0  # the corrector did slide contacts, all of them at the cap
+
+
+def test_the_newton_step_takes_statuses_consistent_with_it(static_packing):
+    """The corrector's Newton step is solved again on statuses it does not contradict: after
+    `_consistent_correction` no contact it left unswitched slides while the step unloads it
+    or sticks at the cap while the step loads it beyond (moves of 3x the next event's load,
+    as above, give it contradictions to resolve)."""
+    cfg, base, walls_array = static_packing
+    sim, walls = _sim(cfg, base, walls_array)
+    stepper = EventStepper(sim, walls, cfg)
+    switched = 0
+    for _ in range(12):
+        u, theta, lam, _ = stepper.prediction(measure.contacts(sim))
+        lam = 3.0 * min(lam, 1e-3)
+        sim.displace(u * lam, theta * lam)
+        walls.y_top += lam
+        con, contact_ft = measure.contacts_and_forces(sim)
+        flipped: set = set()
+        du, dth = stepper._consistent_correction(con, contact_ft, flipped)
+        s = stepper.solver
+        act, c, _ = s.current(sim, con)
+        rest = ~np.isin(s.keys[act], list(flipped))
+        r = s.rates(c, du, dth)
+        assert not (s.unloading(c, r, act) & rest).any()
+        assert not (stepper._overloading(act, c, r) & rest).any()
+        switched += len(flipped)
+        stepper.correct(Tolerances(1e-20, 1e-9, 1e-9))
+    assert switched > 0
+
+
+def test_consistent_statuses_let_the_corrector_converge_after_large_moves(static_packing,
+                                                                          monkeypatch):
+    """Moves of 3x the next event's load cross many contacts' statuses: the corrector with
+    status-consistent Newton steps lands on equilibrium more often than without (measured
+    on this packing: 7 of 16 against 1 of 16)."""
+    from granslip.protocol.steppers.event import stepper as event_stepper
+
+    cfg, base, walls_array = static_packing
+    landed = {}
+    for consistency in (0, event_stepper.CONSISTENCY):
+        monkeypatch.setattr(event_stepper, "CONSISTENCY", consistency)
+        sim, walls = _sim(cfg, base, walls_array)
+        stepper = EventStepper(sim, walls, cfg)
+        landed[consistency] = 0
+        for _ in range(16):
+            u, theta, lam, _ = stepper.prediction(measure.contacts(sim))
+            lam = 3.0 * min(lam, 1e-3)
+            sim.displace(u * lam, theta * lam)
+            walls.y_top += lam
+            landed[consistency] += stepper.correct(Tolerances(1e-20, 1e-9, 1e-9)).converged
+    assert landed[event_stepper.CONSISTENCY] > landed[0] + 2, landed

@@ -38,6 +38,7 @@ NEWTON = 4  # corrector iterations before a fresh linearization (then a damped
 # relaxation) takes over
 NEWTON_MOVE = 0.02  # of the skin: a larger correction is not a correction
 BACKTRACKS = 3  # halvings of a Newton step that raises the force residual
+CONSISTENCY = 5  # re-solves of a Newton step whose statuses it contradicts
 FLOPPY = 50.0  # a disk moving this much faster than the wall: a near-mechanism
 MAX_MOVES = 400  # linear moves in one step; beyond, damped dynamics take the rest of it (a
 # contact that opens and closes at zero force without end, a spin that keeps the moves tiny)
@@ -294,7 +295,11 @@ class EventStepper:
                 except RefactorizationDue:
                     self.solver = None
             if it < NEWTON and self.solver is not None:
-                du, dth = self.solver.correction(sim.state, contact_ft)
+                try:
+                    du, dth = self._consistent_correction(con, contact_ft, flipped)
+                except RefactorizationDue:
+                    self.solver = None
+            if du is not None:
                 if largest_move(sim.state, du, dth) > NEWTON_MOVE * sim.skin:
                     du = None  # a near-floppy mode amplifies the residual
                 else:
@@ -322,6 +327,28 @@ class EventStepper:
                 return Correction(False, con, contact_ft)
             it, retried, fresh = 0, True, True
             flipped.clear()
+
+    def _consistent_correction(self, con, contact_ft, flipped: set):
+        """The Newton step with statuses consistent with it: a sliding contact the step
+        unloads sticks, a sticking one at the cap it loads beyond the cap slides, and the
+        step is solved again (each contact switched at most once per corrector, its key in
+        ``flipped``: neutral contacts would cycle)."""
+        s, st = self.solver, self.sim.state
+        du, dth = s.correction(st, contact_ft)
+        act, c, _ = s.current(self.sim, con)
+        for _ in range(CONSISTENCY):
+            free = (~np.isin(s.keys[act], list(flipped)) if flipped
+                    else np.ones(len(act), bool))
+            r = s.rates(c, du, dth)
+            back = s.unloading(c, r, act) & free
+            fwd = self._overloading(act, c, r) & free
+            if not (back.any() or fwd.any()):
+                break
+            flipped.update(s.keys[act[back | fwd]].tolist())
+            s.set_status(act[back], False, s.sigma[act[back]])
+            s.set_status(act[fwd], True, np.sign(c.ft[fwd]))
+            du, dth = s.correction(st, contact_ft)
+        return du, dth
 
     def _apply(self, start, moved: np.ndarray) -> None:
         """The state ``start`` moved by ``moved`` (by tag: displacement, turn) in one move."""
