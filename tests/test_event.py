@@ -324,7 +324,7 @@ def test_the_newton_step_takes_statuses_consistent_with_it(static_packing):
         rest = ~np.isin(s.keys[act], list(flipped))
         r = s.rates(c, du, dth)
         assert not (s.unloading(c, r, act) & rest).any()
-        assert not (stepper._overloading(act, c, r) & rest).any()
+        assert not (s.overloading(c, r, act) & rest).any()
         switched += len(flipped)
         stepper.correct(Tolerances(1e-20, 1e-9, 1e-9))
     assert switched > 0

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granslip.engine import measure
-from granslip.engine.tangent import ContactRates, contact_rates
+from granslip.engine.tangent import ContactRates
 from granslip.protocol.packing import BOTTOM, TOP, Walls
 from granslip.protocol.relaxation import (
     Relaxer,
@@ -27,8 +27,6 @@ from granslip.protocol.steppers.event.system import (
     TangentSolver,
     at_cap,
     largest_move,
-    rattler_stiffness,
-    subset,
 )
 from granslip.protocol.steppers.relax import RelaxStepper
 
@@ -223,7 +221,7 @@ class EventStepper:
         switched = np.zeros(len(act), bool)
         for _ in range(20):
             back = s.unloading(c, rates, act) & ~switched
-            fwd = self._overloading(act, c, rates) & ~switched
+            fwd = s.overloading(c, rates, act) & ~switched
             if not back.any() and not fwd.any():
                 return rates
             s.set_status(act[back], False, s.sigma[act[back]])
@@ -231,13 +229,6 @@ class EventStepper:
             switched |= back | fwd
             rates = s.rates(c, *s.motion(self.sim.state))
         raise RefactorizationDue("statuses still inconsistent after 20 switches")
-
-    def _overloading(self, act, c, rates) -> np.ndarray:
-        """Of the contacts ``act``, the sticking ones at the cap the response loads beyond it."""
-        mu = self.sim.law.xmu
-        ft_rate = -c.kt * (rates["xi"] - rates["psi"]) + c.ct * rates["delta"]
-        return (~self.solver.sliding[act] & at_cap(c, mu, self.cfg.slips.mobilized_eps)
-                & (np.sign(c.ft) * ft_rate > mu * c.dfn * rates["delta"]))
 
     def _kernel_statuses(self, con, flipped: set, both_ways: bool) -> None:
         """Take the statuses the kernel's Coulomb cap gave the last move, so that Newton
@@ -264,7 +255,7 @@ class EventStepper:
     def correct(self, tol: Tolerances) -> Correction:
         """Newton iterations on the residual forces of the moving particles (each applied
         with `Simulation.displace`), rattlers pushed towards zero force alongside
-        (`_rattler_moves`), on the statuses of `_kernel_statuses`. First with the
+        (`TangentSolver.rattler_moves`), on the statuses of `_kernel_statuses`. First with the
         factorization in hand (its stiffness may be some events old: the iteration then
         converges linearly, not quadratically); where that does not converge, once more
         from a fresh linearization. A step that raises the residual (Newton on a
@@ -303,7 +294,7 @@ class EventStepper:
                 if largest_move(sim.state, du, dth) > NEWTON_MOVE * sim.skin:
                     du = None  # a near-floppy mode amplifies the residual
                 else:
-                    du += self._rattler_moves(con, contact_ft)
+                    du += self.solver.rattler_moves(sim, con, contact_ft)
             if du is not None:
                 step = np.zeros_like(moved)
                 tags = sim.state.tag
@@ -341,7 +332,7 @@ class EventStepper:
                     else np.ones(len(act), bool))
             r = s.rates(c, du, dth)
             back = s.unloading(c, r, act) & free
-            fwd = self._overloading(act, c, r) & free
+            fwd = s.overloading(c, r, act) & free
             if not (back.any() or fwd.any()):
                 break
             flipped.update(s.keys[act[back | fwd]].tolist())
@@ -371,23 +362,6 @@ class EventStepper:
                 return trial, (con, contact_ft, fres, tres)
             a *= 0.5
         return None
-
-    def _rattler_moves(self, con, contact_ft) -> np.ndarray:
-        """Displacements (N, 2) that take the rattlers' contacts towards zero force: the
-        linear model holds them (they carry no load and their stiffness is singular), but a
-        neighbor's motion loads them; a Newton step on each rattler alone, with its contacts'
-        normal and tangential stiffness (for Hertz the overlap falls by 2/3 per step, so a
-        contact that should open approaches zero force without overshooting)."""
-        st = self.sim.state
-        du = np.zeros((st.n, 2))
-        rattler = self.solver.rattler_now(st)
-        touch = rattler[con.i] | rattler[con.j]
-        if not touch.any():
-            return du
-        _, stiffness, sel = rattler_stiffness(contact_rates(self.sim, subset(con, touch)),
-                                               rattler)
-        du[sel] = np.linalg.solve(stiffness[sel], contact_ft[sel, :2, None])[:, :, 0]
-        return du
 
     def _static(self, tol, con, fres, tres) -> RelaxResult:
         """The result of a step that needed no relaxation: static within tolerance."""

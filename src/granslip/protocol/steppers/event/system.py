@@ -55,6 +55,7 @@ class TangentSolver:
         self.wall = wall_motion
         self.tag = st.tag.copy()
         self.mu = sim.law.xmu
+        self.eps = cfg.slips.mobilized_eps
         bearing = coord["load_bearing"]
         # the contacts of rattlers: not in J; the rattlers follow their partners along them
         self.rattler_contacts = contact_rates(sim, subset(con, ~bearing))
@@ -65,7 +66,7 @@ class TangentSolver:
         self.keys = pair_keys(st.tag[c.i], st.tag[c.j])
         self.open = np.zeros(len(c.i), bool)  # listed contacts that have opened since
         self.sigma = np.sign(c.ft)
-        self.sliding = at_cap(c, self.mu, cfg.slips.mobilized_eps)
+        self.sliding = at_cap(c, self.mu, self.eps)
         self.factorizations = 0
         self._seen = None  # the last `current`: (con, act, cur)
         for _ in range(20):  # statuses consistent with the response they give
@@ -172,6 +173,28 @@ class TangentSolver:
         whose slip the response reverses (back to sticking)."""
         elastic = -c.kt * (rates["xi"] - rates["psi"]) + c.ct * rates["delta"]
         return self.sliding[act] & (self.sigma[act] * elastic <= self.mu * c.dfn * rates["delta"])
+
+    def overloading(self, c: ContactRates, rates: dict, act) -> np.ndarray:
+        """Of the contacts ``act``, the sticking ones at the cap the response loads beyond it."""
+        ft_rate = -c.kt * (rates["xi"] - rates["psi"]) + c.ct * rates["delta"]
+        return (~self.sliding[act] & at_cap(c, self.mu, self.eps)
+                & (np.sign(c.ft) * ft_rate > self.mu * c.dfn * rates["delta"]))
+
+    def rattler_moves(self, sim, con, contact_ft) -> np.ndarray:
+        """Displacements (N, 2) that take the rattlers' contacts towards zero force: the
+        linear model holds them (they carry no load and their stiffness is singular), but a
+        neighbor's motion loads them; a Newton step on each rattler alone, with its contacts'
+        normal and tangential stiffness (for Hertz the overlap falls by 2/3 per step, so a
+        contact that should open approaches zero force without overshooting)."""
+        st = sim.state
+        du = np.zeros((st.n, 2))
+        rattler = self.rattler_now(st)
+        touch = rattler[con.i] | rattler[con.j]
+        if not touch.any():
+            return du
+        _, stiffness, sel = rattler_stiffness(contact_rates(sim, subset(con, touch)), rattler)
+        du[sel] = np.linalg.solve(stiffness[sel], contact_ft[sel, :2, None])[:, :, 0]
+        return du
 
     # --- motion, in the particle order of the state now ---------------------------------
     def _displacements(self, q, wall):
