@@ -24,8 +24,15 @@ import numpy as np
 
 from granslip.engine import measure
 from granslip.engine.simulation import Simulation
-from granslip.engine.state import DAMPING, DASHPOTS, TRUNCATIONS
+from granslip.engine.state import DAMPING, DASHPOTS, TRUNCATIONS, PairList
 from granslip.protocol.packing import TOP, Walls
+
+
+@nb.njit(cache=True, inline="always")
+def _clipped_overlap(x, radius, shift, i, j, p):
+    """Pair p's overlap, clipped at 0, as `measure.pair_overlaps` computes it."""
+    bx, by = measure.branch_vector(x, shift, i, j, p)
+    return max((radius[i] + radius[j]) - np.hypot(bx, by), 0.0)
 
 
 @nb.njit(cache=True)
@@ -40,8 +47,7 @@ def _overlaps_now(sorted_keys, order, tag, x, radius, pi, pj, shift):
         key = (np.int64(min(a, b)) << 32) | np.int64(max(a, b))
         k = np.searchsorted(sorted_keys, key)
         if k < sorted_keys.shape[0] and sorted_keys[k] == key:
-            bx, by = measure.branch_vector(x, shift, i, j, p)
-            now[order[k]] = max((radius[i] + radius[j]) - np.hypot(bx, by), 0.0)
+            now[order[k]] = _clipped_overlap(x, radius, shift, i, j, p)
     return now
 
 
@@ -52,10 +58,7 @@ def _overlaps_at(pairs, x, radius, pi, pj, shift):
     now = np.empty(pairs.shape[0])
     for k in range(pairs.shape[0]):
         p = pairs[k]
-        i = pi[p]
-        j = pj[p]
-        bx, by = measure.branch_vector(x, shift, i, j, p)
-        now[k] = max((radius[i] + radius[j]) - np.hypot(bx, by), 0.0)
+        now[k] = _clipped_overlap(x, radius, shift, pi[p], pj[p], p)
     return now
 
 
@@ -78,7 +81,7 @@ class StepStart:
     state_x: np.ndarray | None = None  # and their unwrapped positions
     gap: tuple[float, float] | None = None
     contact_keys: np.ndarray | None = None
-    pairs: object | None = None  # the state's `PairList` then
+    pairs: PairList | None = None  # the state's pair list then
     pair_index: np.ndarray | None = None  # the contacts' indices into it
 
     def __post_init__(self) -> None:

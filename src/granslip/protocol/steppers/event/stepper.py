@@ -220,13 +220,10 @@ class EventStepper:
         s = self.solver
         switched = np.zeros(len(act), bool)
         for _ in range(20):
-            back = s.unloading(c, rates, act) & ~switched
-            fwd = s.overloading(c, rates, act) & ~switched
-            if not back.any() and not fwd.any():
+            now = s.switch_contradicted(c, rates, act, ~switched)
+            if not now.any():
                 return rates
-            s.set_status(act[back], False, s.sigma[act[back]])
-            s.set_status(act[fwd], True, np.sign(c.ft[fwd]))
-            switched |= back | fwd
+            switched |= now
             rates = s.rates(c, *s.motion(self.sim.state))
         raise RefactorizationDue("statuses still inconsistent after 20 switches")
 
@@ -330,14 +327,10 @@ class EventStepper:
         for _ in range(CONSISTENCY):
             free = (~np.isin(s.keys[act], list(flipped)) if flipped
                     else np.ones(len(act), bool))
-            r = s.rates(c, du, dth)
-            back = s.unloading(c, r, act) & free
-            fwd = s.overloading(c, r, act) & free
-            if not (back.any() or fwd.any()):
+            now = s.switch_contradicted(c, s.rates(c, du, dth), act, free)
+            if not now.any():
                 break
-            flipped.update(s.keys[act[back | fwd]].tolist())
-            s.set_status(act[back], False, s.sigma[act[back]])
-            s.set_status(act[fwd], True, np.sign(c.ft[fwd]))
+            flipped.update(s.keys[act[now]].tolist())
             du, dth = s.correction(st, contact_ft)
         return du, dth
 

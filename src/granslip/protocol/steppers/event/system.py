@@ -180,6 +180,17 @@ class TangentSolver:
         return (~self.sliding[act] & at_cap(c, self.mu, self.eps)
                 & (np.sign(c.ft) * ft_rate > self.mu * c.dfn * rates["delta"]))
 
+    def switch_contradicted(self, c: ContactRates, rates: dict, act, allowed) -> np.ndarray:
+        """One round of making the statuses of the contacts ``act`` (those ``allowed`` to
+        switch) consistent with the response ``rates``: the sliding ones it unloads stick,
+        the sticking ones at the cap it overloads slide. Returns which switched
+        (`RefactorizationDue` where a new factorization is due)."""
+        back = self.unloading(c, rates, act) & allowed
+        fwd = self.overloading(c, rates, act) & allowed
+        self.set_status(act[back], False, self.sigma[act[back]])
+        self.set_status(act[fwd], True, np.sign(c.ft[fwd]))
+        return back | fwd
+
     def rattler_moves(self, sim, con, contact_ft) -> np.ndarray:
         """Displacements (N, 2) that take the rattlers' contacts towards zero force: the
         linear model holds them (they carry no load and their stiffness is singular), but a
