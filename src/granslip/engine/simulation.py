@@ -381,7 +381,8 @@ class Simulation:
                          s.wall, s.x_build)
 
     def _evaluate(self, mode: int, rec: np.ndarray, out: np.ndarray) -> None:
-        self.use_threads()
+        # serial: no thread count to set (setting one here, and the timestep loop's back,
+        # cost ≈ 10 µs at each of a step's ≈ 7 evaluations)
         self.single_evaluations += 1
         pair_forces(self.kernel_pairs(), self.kernel_particles(), self.law.kernel(), self.dt,
                     mode, rec, out, self.energy_tally())
