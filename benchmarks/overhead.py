@@ -57,12 +57,17 @@ def source_tree(rev: str | None, workdir: Path) -> Path:
     return dest / "src"
 
 
-def write_config(path: Path, n: int, eta: float, max_steps: int | None, src: Path) -> None:
-    """The point's config file, written by the code in ``src`` (the oldest: newer code
-    reads older configs)."""
+def study_changes(n: int, eta: float, max_steps: int | None) -> dict:
+    """The study's overrides for one point of N disks at the step fraction eta."""
     changes = dict(STUDY, **{"system.n": n, "protocol.step_fraction": eta})
     if max_steps:
         changes["protocol.max_steps_per_leg"] = max_steps
+    return changes
+
+
+def write_config(path: Path, changes: dict, src: Path) -> None:
+    """The quick preset with ``changes`` (dotted keys), written by the code in ``src`` (the
+    oldest: newer code reads older configs)."""
     code = ("import sys, json; from granslip import config; "
             "cfg = config.preset('quick').with_changes(json.loads(sys.argv[1])); "
             "open(sys.argv[2], 'w').write(cfg.dump())")
@@ -123,14 +128,14 @@ def main() -> None:
     codes = {f"before ({before})": source_tree(before, work), "after": source_tree(None, work)}
     warm = work / "warm.toml"
     oldest = codes[f"before ({before})"]
-    write_config(warm, 100, 0.05, 30, oldest)
+    write_config(warm, study_changes(100, 0.05, 30), oldest)
     for name, src in codes.items():  # load (or compile) each code's kernels once
         run(src, warm, work / f"warm-{len(name)}-{time.time_ns()}")
     rows = []
     for n in args.sizes:
         for eta in args.eta:
             cfg = work / f"n{n}_eta{eta}.toml"
-            write_config(cfg, n, eta, args.max_steps, oldest)
+            write_config(cfg, study_changes(n, eta, args.max_steps), oldest)
             tables = {}
             for name, src in codes.items():
                 best = None
