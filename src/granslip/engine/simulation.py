@@ -35,6 +35,18 @@ _NO_TOL = np.zeros(6)
 _NO_QUICK = np.zeros((0, 3))
 
 
+def _numba_threads() -> int:
+    """numba's thread count of the calling thread, as `numba.get_num_threads` gives it but
+    without the process-wide lock that function takes at every call (≈ 30 µs in a run, at
+    each timestep loop): the threading layer's own getter once the layer is started, the
+    public function where numba has no such getter."""
+    layer = numba.np.ufunc.parallel
+    get = getattr(layer, "_get_num_threads", None)
+    if callable(get) and getattr(layer, "_is_initialized", False):
+        return get()
+    return numba.get_num_threads()
+
+
 class ThreadChooser:
     """Which thread count the next run uses: the faster per timestep, lately, of one thread
     and ``threads`` (exponential averages of the measured time per timestep), with the
@@ -187,7 +199,7 @@ class Simulation:
         runs on one thread). The region needs as many threads running at once as it is
         given, so never more than numba has."""
         threads = min(threads or self.threads, numba.config.NUMBA_NUM_THREADS)
-        if threads != self._threads_set or numba.get_num_threads() != threads:
+        if threads != self._threads_set or _numba_threads() != threads:
             numba.set_num_threads(threads)
             self._threads_set = threads
         return threads
