@@ -36,10 +36,9 @@ _NO_QUICK = np.zeros((0, 3))
 
 
 def _numba_threads() -> int:
-    """numba's thread count of the calling thread, as `numba.get_num_threads` gives it but
-    without the process-wide lock that function takes at every call (≈ 30 µs in a run, at
-    each timestep loop): the threading layer's own getter once the layer is started, the
-    public function where numba has no such getter."""
+    """numba's thread count of the calling thread without the process lock that
+    `numba.get_num_threads` takes at every call (≈ 30 µs in a run): the threading layer's
+    own getter once the layer is started, else the public function."""
     layer = numba.np.ufunc.parallel
     get = getattr(layer, "_get_num_threads", None)
     if callable(get) and getattr(layer, "_is_initialized", False):
