@@ -141,3 +141,20 @@ def test_sweep_through_a_scheduler_and_workers_in_their_own_processes(sweep_file
         if (d / "steps.csv").exists():
             assert deterministic_rows(d / "steps.csv") == deterministic_rows(
                 tmp_path / "cluster" / "points" / d.name / "steps.csv"), d.name
+
+
+def test_a_sweep_of_two_schedules_reports_both_studies(tmp_path):
+    """Relative steps beside uniform strain steps make a quasistatic-limit study (its table)
+    and a schedule comparison: the report shows both, not one in place of the other."""
+    (tmp_path / "base.toml").write_text(config.dump(tiny(
+        seeds=[1], protocol={"cycles": 2, "discard_cycles": 1, "affine_shear": True})))
+    (tmp_path / "s.toml").write_text(
+        'base = "base.toml"\nname = "two"\n[grid]\nstep = [\n'
+        '  { label = "uniform", "protocol.decompress_step" = "strain" },\n'
+        '  { label = "eta=0.05", "protocol.decompress_step" = "overlap", '
+        '"protocol.step_fraction" = 0.05 },\n]\n')
+    results = run_sweep(tmp_path / "s.toml", tmp_path / "sw", workers=1)
+    assert all(r["status"] == "done" for r in results)
+    page = sweep_report(tmp_path / "sw", bootstrap=20).read_text()
+    assert "<h2>The quasistatic limit</h2>" in page
+    assert "<h2>The step schedule and the exponent of N_s/C</h2>" in page

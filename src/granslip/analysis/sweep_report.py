@@ -74,7 +74,10 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
                                        "strain_step", "avalanches")}
 
     schedules = schedule_study(points)
-    study = None if schedules else quasistatic_study(points)
+    # the quasistatic limit of the relative steps (with uniform strain steps beside them, as
+    # its references), also in a sweep that compares schedules
+    study = quasistatic_study([p for p in points
+                               if p[1].cfg.protocol.decompress_step in ("overlap", "strain")])
     avalanches = avalanche_study(sweep_dir, points)
     for key, part in (("quasistatic", study), ("schedules", schedules),
                       ("avalanches_of_the_path", avalanches)):
