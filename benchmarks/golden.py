@@ -23,7 +23,15 @@ import sys
 import tempfile
 from pathlib import Path
 
-from overhead import common_columns, run, source_tree, study_changes, table_rows, write_config
+from overhead import (
+    TIMINGS,
+    common_columns,
+    run,
+    source_tree,
+    study_changes,
+    table_rows,
+    write_config,
+)
 
 GOLDEN = {
     "quick": {},
@@ -49,7 +57,7 @@ def compare(a: Path, b: Path) -> list[tuple[str, int, int, str]]:
         ra, rb = table_rows(pa, common), table_rows(pb, common)
         verdict = "identical"
         if ra != rb:
-            kept = [c for c in common if c not in ("wall_time", "dynamics_time")]
+            kept = [c for c in common if c not in TIMINGS]
             cells = [(x.split(","), y.split(",")) for x, y in zip(ra[1:], rb[1:])]
             differ = [c for k, c in enumerate(kept) if any(x[k] != y[k] for x, y in cells)]
             verdict = "DIFFERENT: " + (", ".join(differ[:8]) or "row count")

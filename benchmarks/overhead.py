@@ -85,11 +85,14 @@ def run(src: Path, cfg: Path, out: Path) -> float:
     return time.perf_counter() - t0
 
 
+TIMINGS = ("wall_time", "dynamics_time")  # the columns that differ between identical runs
+
+
 def table_rows(path: Path, columns: list[str]) -> list[str]:
     """The table's ``columns`` (in that order), timings aside."""
     lines = path.read_text().splitlines()
     head = lines[0].split(",")
-    keep = [head.index(c) for c in columns if c not in ("wall_time", "dynamics_time")]
+    keep = [head.index(c) for c in columns if c not in TIMINGS]
     return [",".join(line.split(",")[k] for k in keep) for line in lines]
 
 
