@@ -10,7 +10,8 @@ relaxation's full checks and diagnosis, the strain's move, the record and its re
 A function is timed where it is looked up (``granslip.protocol.relaxation:measure.equilibrium``
 times the full checks the relaxation calls). Nested timers overlap: the step includes
 everything inside it. The table also gives the time before the first timestep loop (imports,
-set-up) and the process's total.
+set-up) and the process's total; a function's first call is shown apart (it may load
+compiled code from numba's cache).
 """
 
 from __future__ import annotations
@@ -58,8 +59,9 @@ def wrap(target: str, totals: dict, first: dict) -> None:
         try:
             return fn(*args, **kwargs)
         finally:
-            entry = totals.setdefault(qualname, [0.0, 0])
-            entry[0] += time.perf_counter() - t
+            spent = time.perf_counter() - t
+            entry = totals.setdefault(qualname, [0.0, 0, spent])  # the first call's apart:
+            entry[0] += spent  # it may load compiled code from numba's cache
             entry[1] += 1
 
     setattr(owner, name, timed)
@@ -83,9 +85,11 @@ def main() -> None:
         total = time.perf_counter() - T0
         loop = first.get("Simulation.run_checked", float("nan"))
         print(f"\nprocess {total:.2f} s; first timestep loop at {loop:.2f} s")
-        print(f"{'function':45s} {'seconds':>8s} {'share':>6s} {'calls':>7s} {'ms/call':>8s}")
-        for name, (t, n) in sorted(totals.items(), key=lambda kv: -kv[1][0]):
-            print(f"{name:45s} {t:8.3f} {100 * t / total:5.1f}% {n:7d} {1e3 * t / n:8.3f}")
+        print(f"{'function':45s} {'seconds':>8s} {'share':>6s} {'calls':>7s} {'first ms':>8s} "
+              f"{'ms/call after':>13s}")
+        for name, (t, n, t1) in sorted(totals.items(), key=lambda kv: -kv[1][0]):
+            after = f"{1e3 * (t - t1) / (n - 1):13.3f}" if n > 1 else f"{'':13s}"
+            print(f"{name:45s} {t:8.3f} {100 * t / total:5.1f}% {n:7d} {1e3 * t1:8.1f} {after}")
 
     atexit.register(table)
     sys.argv = ["granslip", "run", args.config, "--out", out]

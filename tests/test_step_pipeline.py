@@ -286,3 +286,110 @@ def test_reset_slip_marks_is_the_flag_arithmetic(slipping_packing):
     assert np.array_equal(c.flags, want)
     assert not c.slip.any() and not c.work.any() and not c.onsets.any()
     assert not st.energy[:, :3].any() and (st.energy[:, 3:] == 1.0).all()
+
+
+def test_slip_counts_are_the_flag_arithmetic(slipping_packing):
+    """The compiled tallies equal the numpy expressions they replace (granslip 0.3's), the
+    pairs that left the list included."""
+    from granslip.engine.state import MOBILIZED0, SLIPPED_BEFORE, TOUCHED, LostPairs
+
+    st = slipping_packing[0].state.copy()
+    c = st.pairs
+    rng = np.random.default_rng(7)
+    c.flags[:] = rng.integers(0, 64, len(c.flags)).astype(np.uint8)
+    c.slip[:] = rng.random(len(c.slip)) * (rng.random(len(c.slip)) < 0.3) * 1e-3
+    m = 9
+    st.lost = LostPairs(np.arange(m), rng.random(m) < 0.5, rng.random(m) * 1e-3,
+                        rng.random(m), rng.random(m) < 0.5, rng.random(m) < 0.5)
+    lost, moved = st.lost, 2e-4
+    slipped = (c.flags & SLIPPED) > 0
+    want = {
+        "touched": int(np.count_nonzero(c.flags & TOUCHED)) + m,
+        "contacts": int(np.count_nonzero(slipped)) + int(np.count_nonzero(lost.slipped)),
+        "repeated": int(np.count_nonzero(slipped & ((c.flags & SLIPPED_BEFORE) > 0)))
+        + int(np.count_nonzero(lost.slipped & lost.before)),
+        "onsets": int(c.onsets.sum()) + st.lost_onsets,
+        "new": int(np.count_nonzero(slipped & ((c.flags & MOBILIZED0) == 0)))
+        + int(np.count_nonzero(lost.slipped & ~lost.mobilized)),
+        "moved": int(np.count_nonzero(c.slip > moved)) + int(np.count_nonzero(lost.slip > moved)),
+        "slip_distance": float(c.slip.sum() + lost.slip.sum()),
+        "friction_work": float(c.work.sum() + lost.work.sum()),
+    }
+    assert st.slip_counts(moved) == want
+    assert want["new"] > 0 and want["repeated"] > 0 and want["moved"] > 0
+
+
+def test_kinetic_energy_and_worst_particle_are_numpys(slipping_packing):
+    sim = slipping_packing[0]
+    st = sim.state.copy()
+    rng = np.random.default_rng(3)
+    st.v[:] = rng.standard_normal(st.v.shape) * 1e-3
+    st.omega[:] = rng.standard_normal(st.n) * 1e-3
+    free = st.wall < 0
+    assert measure.kinetic_energy(st) == (
+        0.5 * float(np.sum(st.mass[free, None] * st.v[free] ** 2)),
+        0.5 * float(np.sum(st.moment[free] * st.omega[free] ** 2)))
+    _, contact_ft = sim.contact_forces()
+    ft = contact_ft.copy()
+    ft[np.flatnonzero(free)[:40]] = ft[np.flatnonzero(free)[40]]  # ties: the first one wins
+    unit, ftol, ttol = 0.7, 1e-3, 2e-3
+    rel = np.maximum(np.hypot(ft[:, 0], ft[:, 1]) / (unit * ftol),
+                     np.abs(ft[:, 2]) / (unit * float(np.mean(st.radius[free])) * ttol))
+    worst = np.flatnonzero(free)[np.argmax(rel[free])]
+    assert measure.worst_particle(sim, unit, ftol, ttol, contact_ft=ft)[2] == worst
+
+
+def test_largest_overlap_near_ties_is_numpys():
+    """The largest overlap skips hypot only where it cannot change the maximum: pairs a few
+    ulp apart, and exact ties, still give numpy's value."""
+    from granslip.engine.measure.contacts import max_pair_overlap
+
+    rng = np.random.default_rng(11)
+    n = 400
+    x = rng.random((n, 2)) * 20
+    radius = np.full(n, 0.5)
+    pi, pj = np.arange(0, n - 1), np.arange(1, n)
+    x[pj] = x[pi] + 0.99 * np.column_stack([np.cos(t := rng.random(n - 1) * 6.3), np.sin(t)])
+    shift = np.zeros((n - 1, 2))
+    d = x[pi] - x[pj]
+    want = float((1.0 - np.hypot(d[:, 0], d[:, 1])).max(initial=0.0))
+    assert max_pair_overlap(x, radius, pi, pj, shift) == want
+
+
+def test_strain_displacement_is_the_masked_assignments(slipping_packing):
+    from granslip.protocol.packing import BOTTOM, TOP
+    from granslip.protocol.steppers.base import strain_displacement
+
+    sim, walls, _ = slipping_packing
+    st = sim.state
+    for mode, moving in [("affine", "top"), ("affine", "both"), ("walls", "both")]:
+        h, y0, strain = walls.height, walls.y_bottom, 3e-4
+        dh = -strain * h
+        db, dt = (0.0, dh) if moving == "top" else (-0.5 * dh, 0.5 * dh)
+        want = np.zeros((st.n, 2))
+        if mode == "affine":
+            free = st.wall < 0
+            y = st.x[free, 1]
+            want[free, 1] = (y0 + db) + (y - y0) * ((h + dh) / h) - y
+        want[st.wall == TOP, 1] = dt
+        want[st.wall == BOTTOM, 1] = db
+        saved = walls.to_array()
+        got = strain_displacement(st, walls, strain, mode, moving)
+        walls.assign(saved)
+        assert np.array_equal(got, want)
+
+
+def test_a_relaxation_hands_on_the_evaluation_of_its_end(slipping_packing):
+    """The step's end is measured from its relaxation's last check: that evaluation is of
+    the very state the relaxation left (it saves the measurement one)."""
+    sim, walls, cfg = slipping_packing
+    saved, wall_saved = sim.state.copy(), walls.to_array()
+    start_step(sim, cfg)
+    out = RelaxStepper(sim, walls, cfg).advance(-2e-4, None)
+    assert out.end_evaluation is not None
+    fresh = measure.packing(sim, walls.area)
+    handed = measure.packing(sim, walls.area, evaluation=out.end_evaluation)
+    assert fresh.pressure == handed.pressure and np.array_equal(fresh.sigma, handed.sigma)
+    assert np.array_equal(out.end_evaluation[1], sim.contact_forces()[1])
+    sim.state.assign(saved)
+    walls.assign(wall_saved)

@@ -97,6 +97,21 @@ def initial_integrate(dt, x, v, omega, ft, mass, moment, wall, x_build, energy):
 
 
 @nb.njit(cache=True)
+def max_drift_sq(x, dx, x_build):
+    """The largest squared displacement of ``x + dx`` from ``x_build`` (``dx`` may be
+    None: of ``x`` itself)."""
+    maxd2 = 0.0
+    for i in range(x.shape[0]):
+        d0 = x[i, 0] - x_build[i, 0]
+        d1 = x[i, 1] - x_build[i, 1]
+        if dx is not None:
+            d0 = (x[i, 0] + dx[i, 0]) - x_build[i, 0]
+            d1 = (x[i, 1] + dx[i, 1]) - x_build[i, 1]
+        maxd2 = max(maxd2, d0 * d0 + d1 * d1)
+    return maxd2
+
+
+@nb.njit(cache=True)
 def final_integrate(dt, damping, v, omega, ft, mass, moment, wall, energy):
     """Steps 4 and 5."""
     post_force(damping, v, omega, ft, wall, energy)

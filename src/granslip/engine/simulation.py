@@ -15,7 +15,7 @@ import time
 import numba
 import numpy as np
 
-from granslip.engine import measure, neighbor
+from granslip.engine import integrate, measure, neighbor
 from granslip.engine.contact import (
     EMPTY_REC,
     MODE_MEASURE,
@@ -329,7 +329,7 @@ class Simulation:
         with self._imposed_work():
             load_springs(c.i, c.j, c.shift, c.shear, c.flags, s.x, du, dtheta, s.radius)
             s.x += du
-            if self._past_half_skin(s.x):
+            if self._past_half_skin():
                 self.rebuild()
         self._evaluate(MODE_SETUP, EMPTY_REC, s.force_torque)
         post_force(self.damping.array(), s.v, s.omega, s.force_torque, s.wall,
@@ -398,11 +398,10 @@ class Simulation:
         pair_forces(self.kernel_pairs(), self.kernel_particles(), self.law.kernel(), self.dt,
                     mode, rec, out, self.energy_tally())
 
-    def _past_half_skin(self, x: np.ndarray) -> bool:
-        """Whether some particle at ``x`` has drifted from where the neighbor list was built by
-        more than half the skin (the list may then miss a pair)."""
-        drift = x - self.state.x_build
-        return float(np.max(np.einsum("ij,ij->i", drift, drift), initial=0.0)) > (
+    def _past_half_skin(self, du: np.ndarray | None = None) -> bool:
+        """Whether some particle, moved by ``du`` if given, has drifted from where the
+        neighbor list was built by more than half the skin (the list may then miss a pair)."""
+        return integrate.max_drift_sq(self.state.x, du, self.state.x_build) > (
             0.5 * self.skin) ** 2
 
     @contextlib.contextmanager
@@ -417,7 +416,7 @@ class Simulation:
         s = self.state
         c = s.pairs
         du = np.ascontiguousarray(du, dtype=np.float64)
-        if self._past_half_skin(s.x + du):
+        if self._past_half_skin(du):
             raise ProbeTooFar("Simulation.probe_move: the move passes half the skin (it would "
                               "need a neighbor rebuild); probe a smaller one")
         x0, shear0 = s.x.copy(), c.shear.copy()

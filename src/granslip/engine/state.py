@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
+from granslip.engine.sums import pairwise_sum
+
 # Per-contact flag bits.
 TOUCHING = np.uint8(1)  # the disks overlap at the last force evaluation
 TRUNCATED = np.uint8(2)  # Coulomb-truncated (|F_t| capped at mu F_n) at the last evaluation
@@ -190,23 +192,13 @@ class State:
         (a contact that slides on from step to step is repeated in every one); and
         ``touched``, the distinct contacts that touched at some time (those that could slip).
         Pairs that left the neighbor list are included."""
-        c = self.pairs
-        lost = self.lost
-        slipped = (c.flags & SLIPPED) > 0
-        new = slipped & ((c.flags & MOBILIZED0) == 0)
-        return {
-            "touched": int(np.count_nonzero(c.flags & TOUCHED)) + len(lost),
-            "contacts": int(np.count_nonzero(slipped)) + int(np.count_nonzero(lost.slipped)),
-            "repeated": int(np.count_nonzero(slipped & ((c.flags & SLIPPED_BEFORE) > 0)))
-            + int(np.count_nonzero(lost.slipped & lost.before)),
-            "onsets": int(c.onsets.sum()) + self.lost_onsets,
-            "new": int(np.count_nonzero(new))
-            + int(np.count_nonzero(lost.slipped & ~lost.mobilized)),
-            "moved": int(np.count_nonzero(c.slip > moved_length))
-            + int(np.count_nonzero(lost.slip > moved_length)),
-            "slip_distance": float(c.slip.sum() + lost.slip.sum()),
-            "friction_work": float(c.work.sum() + lost.work.sum()),
-        }
+        c, lost = self.pairs, self.lost
+        touched, contacts, repeated, onsets, new, moved, slip, work = _slip_tallies(
+            c.flags, c.onsets, c.slip, c.work, lost.slipped, lost.slip, lost.work,
+            lost.mobilized, lost.before, float(moved_length))
+        return {"touched": int(touched), "contacts": int(contacts), "repeated": int(repeated),
+                "onsets": int(onsets) + self.lost_onsets, "new": int(new), "moved": int(moved),
+                "slip_distance": float(slip), "friction_work": float(work)}
 
     # -- (de)serialisation for exact checkpoints ----------------------------------------------
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -292,6 +284,44 @@ def _reset_marks(flags, onsets, slip, work, energy, mobilized):
     for i in range(energy.shape[0]):
         for k in range(DAMPING_FORCE):
             energy[i, k] = 0.0
+
+
+@nb.njit(cache=True)
+def _slip_tallies(flags, onsets, slip, work, lost_slipped, lost_slip, lost_work,
+                  lost_mobilized, lost_before, moved_length):
+    """`State.slip_counts`' tallies over the listed and the lost pairs in one pass; the sums
+    of slip and work in numpy's order (`pairwise_sum`), as ``c.slip.sum() +
+    lost.slip.sum()``."""
+    touched = lost_slipped.shape[0]
+    contacts = repeated = new = moved = 0
+    total_onsets = 0
+    for p in range(flags.shape[0]):
+        f = flags[p]
+        if f & TOUCHED:
+            touched += 1
+        if f & SLIPPED:
+            contacts += 1
+            if f & SLIPPED_BEFORE:
+                repeated += 1
+            if not f & MOBILIZED0:
+                new += 1
+        if slip[p] > moved_length:
+            moved += 1
+        total_onsets += onsets[p]
+    for k in range(lost_slipped.shape[0]):
+        if lost_slipped[k]:
+            contacts += 1
+            if lost_before[k]:
+                repeated += 1
+            if not lost_mobilized[k]:
+                new += 1
+        if lost_slip[k] > moved_length:
+            moved += 1
+    slip_total = (pairwise_sum(slip, 0, slip.shape[0])
+                  + pairwise_sum(lost_slip, 0, lost_slip.shape[0]))
+    work_total = (pairwise_sum(work, 0, work.shape[0])
+                  + pairwise_sum(lost_work, 0, lost_work.shape[0]))
+    return touched, contacts, repeated, total_onsets, new, moved, slip_total, work_total
 
 
 @dataclass

@@ -135,14 +135,15 @@ class StepEnd:
     kinetic: float
 
 
-def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None = None
-                    ) -> StepEnd:
-    """Static measurements of the current state (`measure.packing`), the slip measures of
-    the step so far (`State.slip_counts`), its energy balance (`energy_balance`) and, given
-    the step's start, its overlap change."""
+def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None = None,
+                    evaluation: tuple | None = None) -> StepEnd:
+    """Static measurements of the current state (`measure.packing`, from ``evaluation``
+    where the caller has one of this state), the slip measures of the step so far
+    (`State.slip_counts`), its energy balance (`energy_balance`) and, given the step's
+    start, its overlap change."""
     st = sim.state
     pk = measure.packing(sim, walls.area, cfg.slips.rattler_contacts,
-                         cfg.slips.mobilized_eps, TOP)
+                         cfg.slips.mobilized_eps, TOP, evaluation)
     sigma, p = pk.sigma, pk.pressure
     slips = st.slip_counts(cfg.slips.moved_length)
     normal, tangential = measure.elastic_energies(sim)

@@ -73,7 +73,7 @@ class QuasistaticStep:
             out = self.stepper.advance(strain, p_unjam, max_time)
             timesteps += out.timesteps
             check_overlaps(sim, self.cfg.integration.max_overlap)
-            end = measure_packing(sim, self.walls, self.cfg, start)
+            end = measure_packing(sim, self.walls, self.cfg, start, out.end_evaluation)
             meas = end.measurements
             accepted = accept is None or accept(meas)
             if accepted or attempt == refinements:

@@ -28,6 +28,8 @@ class RelaxResult:
     force_residual: float
     torque_residual: float
     diagnosis: Diagnosis | None = None
+    # the read-only evaluation (per pair, per particle forces) of the state it ended in
+    evaluation: tuple[np.ndarray, np.ndarray] | None = None
 
 
 # why a relaxation did not settle, in the order `diagnose` tests them
@@ -249,15 +251,13 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
         unit = _force_unit(sim, eq.mean_force)
         ke = eq.ke / nfree / unit
         fres, tres = eq.force_residual, eq.torque_residual
-        if ke < tol.ke and fres < tol.force and tres < tol.torque:
-            return RelaxResult(steps, True, False, ke, fres, tres,
-                               diagnose(sim, cfg, unit, tol, eq.contact_ft))
-        if p_unjam is not None and (eq.pressure < p_unjam or eq.z < cfg.protocol.z_floor):
-            return RelaxResult(steps, False, True, ke, fres, tres,
-                               diagnose(sim, cfg, unit, tol, eq.contact_ft))
-        if out_of_time or steps >= rc.max_steps:
-            return RelaxResult(steps, False, False, ke, fres, tres,
-                               diagnose(sim, cfg, unit, tol, eq.contact_ft))
+        converged = ke < tol.ke and fres < tol.force and tres < tol.torque
+        unjammed = not converged and p_unjam is not None and (
+            eq.pressure < p_unjam or eq.z < cfg.protocol.z_floor)
+        if converged or unjammed or out_of_time or steps >= rc.max_steps:
+            return RelaxResult(steps, converged, unjammed, ke, fres, tres,
+                               diagnose(sim, cfg, unit, tol, eq.contact_ft),
+                               (eq.pair_force, eq.contact_ft))
         relaxer.refresh()
     raise AssertionError("unreachable: the last check always returns")
 

@@ -53,7 +53,7 @@ from granslip.engine.measure.packing import (  # noqa: F401
     stress_tensor,
     wall_forces,
 )
-from granslip.engine.measure.sums import (  # noqa: F401
+from granslip.engine.sums import (  # noqa: F401
     pairwise_sum,
 )
 

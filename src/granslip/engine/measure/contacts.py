@@ -57,6 +57,12 @@ def pair_geometry(x, shift, radius, i, j, p):
     return bx, by, r, (radius[i] + radius[j]) - r
 
 
+# |sqrt(a^2 + b^2) - hypot(a, b)| is below 2 ulp of the result (+ TINY where a^2 + b^2
+# underflows): a margin to skip the slower hypot where it cannot change a maximum
+ULP_MARGIN = 8.0 * np.finfo(np.float64).eps
+TINY = 1e-290
+
+
 @nb.njit(cache=True)
 def max_pair_overlap(x, radius, pi, pj, shift):
     """The largest overlap R_i + R_j - r over the neighbor pairs (0 without a touching one)."""
@@ -65,9 +71,11 @@ def max_pair_overlap(x, radius, pi, pj, shift):
         i = pi[p]
         j = pj[p]
         bx, by = branch_vector(x, shift, i, j, p)
-        ov = (radius[i] + radius[j]) - np.hypot(bx, by)  # as `pair_overlaps`, bit for bit
-        if ov > worst:
-            worst = ov
+        rs = np.sqrt(bx * bx + by * by)  # within 2 ulp of hypot: hypot only where it can win
+        if not ((radius[i] + radius[j]) - rs <= worst - (ULP_MARGIN * rs + TINY)):
+            ov = (radius[i] + radius[j]) - np.hypot(bx, by)  # as `pair_overlaps`, to the bit
+            if ov > worst:
+                worst = ov
     return worst
 
 

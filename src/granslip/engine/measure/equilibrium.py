@@ -10,10 +10,10 @@ import numba as nb
 import numpy as np
 
 from granslip.engine.damping import undamped
-from granslip.engine.measure.contacts import Contacts, pair_geometry
+from granslip.engine.measure.contacts import TINY, ULP_MARGIN, Contacts, pair_geometry
 from granslip.engine.measure.packing import _rattler_removal
-from granslip.engine.measure.sums import pairwise_sum
 from granslip.engine.state import TRUNCATED
+from granslip.engine.sums import pairwise_sum
 
 
 @nb.njit(cache=True)
@@ -42,9 +42,12 @@ def _equilibrium(x, v, mass, radius, wall, pi, pj, shift, rec, contact_ft, area,
             ke2[k + 1] = mass[p] * (v[p, 1] * v[p, 1])
             rad[k // 2] = radius[p]
             k += 2
-            f = np.hypot(contact_ft[p, 0], contact_ft[p, 1])
-            if f > fmax:
-                fmax = f
+            a, b = contact_ft[p, 0], contact_ft[p, 1]
+            fs = np.sqrt(a * a + b * b)
+            if not (fs <= fmax - (ULP_MARGIN * fs + TINY)):  # hypot only where it can win
+                f = np.hypot(a, b)
+                if f > fmax:
+                    fmax = f
             t = abs(contact_ft[p, 2])
             if t > tmax:
                 tmax = t
@@ -88,6 +91,23 @@ def _equilibrium(x, v, mass, radius, wall, pi, pj, shift, rec, contact_ft, area,
 
 
 @nb.njit(cache=True)
+def _kinetic_energies(v, omega, mass, moment, wall):
+    """`kinetic_energy`: the sums of its numpy expressions in numpy's order (the
+    translational one over the (free, 2) array of m v_a^2 in row order)."""
+    n = v.shape[0]
+    ke2 = np.empty(2 * n)
+    kr = np.empty(n)
+    k = 0
+    for p in range(n):
+        if wall[p] < 0:
+            ke2[2 * k] = mass[p] * (v[p, 0] * v[p, 0])
+            ke2[2 * k + 1] = mass[p] * (v[p, 1] * v[p, 1])
+            kr[k] = moment[p] * (omega[p] * omega[p])
+            k += 1
+    return 0.5 * (0.0 + pairwise_sum(ke2, 0, 2 * k)), 0.5 * (0.0 + pairwise_sum(kr, 0, k))
+
+
+@nb.njit(cache=True)
 def _worst_particle(x, v, omega, mass, moment, radius, wall, pi, pj, shift, flags,
                     contact_ft, unit, force_tol, torque_tol, rattler_contacts):
     """For `worst_particle`: kinetic energies, the free particle whose net force over
@@ -96,23 +116,13 @@ def _worst_particle(x, v, omega, mass, moment, radius, wall, pi, pj, shift, flag
     the arithmetic of the numpy expressions of `kinetic_energy`, `coordination` and
     `Contacts`."""
     n = x.shape[0]
+    ke_t, ke_r = _kinetic_energies(v, omega, mass, moment, wall)
     nfree = 0
+    rad = np.empty(n)
     for p in range(n):
         if wall[p] < 0:
+            rad[nfree] = radius[p]
             nfree += 1
-    ke2 = np.empty(2 * nfree)
-    kr = np.empty(nfree)
-    rad = np.empty(nfree)
-    k = 0
-    for p in range(n):
-        if wall[p] < 0:
-            ke2[2 * k] = mass[p] * (v[p, 0] * v[p, 0])
-            ke2[2 * k + 1] = mass[p] * (v[p, 1] * v[p, 1])
-            kr[k] = moment[p] * (omega[p] * omega[p])
-            rad[k] = radius[p]
-            k += 1
-    ke_t = 0.5 * (0.0 + pairwise_sum(ke2, 0, 2 * nfree))
-    ke_r = 0.5 * (0.0 + pairwise_sum(kr, 0, nfree))
     rmean = (0.0 + pairwise_sum(rad, 0, nfree)) / nfree
     fu = unit * force_tol
     tu = unit * rmean * torque_tol
@@ -121,8 +131,12 @@ def _worst_particle(x, v, omega, mass, moment, radius, wall, pi, pj, shift, flag
     for p in range(n):
         if wall[p] >= 0:
             continue
-        rel = max(np.hypot(contact_ft[p, 0], contact_ft[p, 1]) / fu,
-                  abs(contact_ft[p, 2]) / tu)
+        a, b = contact_ft[p, 0], contact_ft[p, 1]
+        fs = np.sqrt(a * a + b * b)
+        bound = max((fs + (ULP_MARGIN * fs + TINY)) / fu, abs(contact_ft[p, 2]) / tu)
+        if worst >= 0 and bound <= best:  # cannot win (hypot is within the margin)
+            continue
+        rel = max(np.hypot(a, b) / fu, abs(contact_ft[p, 2]) / tu)
         if worst < 0 or rel > best or (np.isnan(rel) and not np.isnan(best)):
             worst, best = p, rel
     npair = pi.shape[0]
@@ -177,6 +191,7 @@ class Equilibrium:
     pressure: float
     z: float
     contact_ft: np.ndarray  # (N, 3) per-particle contact force and torque evaluated
+    pair_force: np.ndarray  # (P, 3) per pair: signed normal force, tangential force vector
 
 
 def equilibrium(sim, area: float | None = None, rattler_contacts: int = 2) -> Equilibrium:
@@ -193,15 +208,13 @@ def equilibrium(sim, area: float | None = None, rattler_contacts: int = 2) -> Eq
     if ncon and fmean != 0.0:
         fres, tres = fmax / fmean, tmax / (fmean * rmean)
     return Equilibrium(ke, fmean, fres, tres, ncon, p if area is not None else math.nan,
-                       z if area is not None else math.nan, contact_ft)
+                       z if area is not None else math.nan, contact_ft, rec)
 
 
 def kinetic_energy(state) -> tuple[float, float]:
     """(translational, rotational) kinetic energy of the free particles."""
-    free = state.wall < 0
-    kt = 0.5 * float(np.sum(state.mass[free, None] * state.v[free] ** 2))
-    kr = 0.5 * float(np.sum(state.moment[free] * state.omega[free] ** 2))
-    return kt, kr
+    kt, kr = _kinetic_energies(state.v, state.omega, state.mass, state.moment, state.wall)
+    return float(kt), float(kr)
 
 
 def mean_contact_force(con: Contacts) -> float:

@@ -9,8 +9,8 @@ import numba as nb
 import numpy as np
 
 from granslip.engine.measure.contacts import Contacts, pair_geometry
-from granslip.engine.measure.sums import pairwise_sum
 from granslip.engine.state import MOBILIZED0
+from granslip.engine.sums import pairwise_sum
 
 
 @nb.njit(cache=True)
@@ -136,12 +136,14 @@ class Packing:
 
 
 def packing(sim, area: float, rattler_contacts: int = 2, mobilized_eps: float = 1e-3,
-            wall_group: int = 1) -> Packing:
-    """`Packing` of ``sim`` now, from one read-only evaluation, compiled: the numbers of
-    `stress_tensor`, `pressure`, `coordination`, `packing_fraction`, `Contacts.mobilized`
-    and `wall_forces` (``wall_group``'s y component) to the bit."""
+            wall_group: int = 1, evaluation: tuple | None = None) -> Packing:
+    """`Packing` of ``sim`` now, from one read-only evaluation (``evaluation``, the
+    (per pair, per particle) forces of `Simulation.contact_forces` where the caller has them
+    for this very state), compiled: the numbers of `stress_tensor`, `pressure`,
+    `coordination`, `packing_fraction`, `Contacts.mobilized` and `wall_forces`
+    (``wall_group``'s y component) to the bit."""
     s = sim.state
-    rec, contact_ft = sim.contact_forces()
+    rec, contact_ft = evaluation or sim.contact_forces()
     c = s.pairs
     (sigma, z, z_all, rattlers, ncon, mean_overlap, mobilized, phi, top, pair, overlap, mob,
      bearing, keys, at_cap, started, stopped) = _packing(

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from granslip.engine import measure
@@ -26,6 +27,8 @@ class StepOutcome:
     events: int = 0  # contact events crossed (event stepper)
     linear_solves: int = 0
     fallback: str = ""  # why the event stepper left the linear path (`EventStepper.classify`)
+    # the read-only evaluation of the state the step ended in, where its settling made one
+    end_evaluation: tuple | None = None
 
 
 def strain_displacement(state, walls: Walls, strain: float, mode: str,
@@ -43,16 +46,27 @@ def strain_displacement(state, walls: Walls, strain: float, mode: str,
         d_bottom, d_top = 0.0, dh
     else:
         d_bottom, d_top = -0.5 * dh, 0.5 * dh
-    du = np.zeros((state.n, 2))
-    if mode == "affine":
-        free = state.wall < 0
-        y = state.x[free, 1]
-        y0 = walls.y_bottom
-        du[free, 1] = (y0 + d_bottom) + (y - y0) * ((h + dh) / h) - y
-    du[state.wall == TOP, 1] = d_top
-    du[state.wall == BOTTOM, 1] = d_bottom
+    du = _wall_gap_move(state.x, state.wall, walls.y_bottom, h, dh, d_bottom, d_top,
+                        mode == "affine")
     walls.y_bottom += d_bottom
     walls.y_top += d_top
+    return du
+
+
+@nb.njit(cache=True)
+def _wall_gap_move(x, wall, y0, h, dh, d_bottom, d_top, affine):
+    """`strain_displacement`'s move: the walls' by (d_bottom, d_top), the free disks' mapped
+    into the new gap (``affine``) or none."""
+    du = np.zeros((x.shape[0], 2))
+    for i in range(x.shape[0]):
+        if wall[i] < 0:
+            if affine:
+                y = x[i, 1]
+                du[i, 1] = (y0 + d_bottom) + (y - y0) * ((h + dh) / h) - y
+        elif wall[i] == TOP:
+            du[i, 1] = d_top
+        elif wall[i] == BOTTOM:
+            du[i, 1] = d_bottom
     return du
 
 

@@ -43,4 +43,5 @@ class RelaxStepper:
         tol, perturbation = self.tolerances()
         res = relax(self.sim, self.walls, self.cfg, p_unjam, self.relaxer, max_time=max_time,
                     tolerances=tol, start=self._strained)
-        return StepOutcome(res, strain, perturbation, tol.force, res.steps)
+        return StepOutcome(res, strain, perturbation, tol.force, res.steps,
+                           end_evaluation=res.evaluation)
