@@ -337,6 +337,9 @@ def test_kinetic_energy_and_worst_particle_are_numpys(slipping_packing):
                      np.abs(ft[:, 2]) / (unit * float(np.mean(st.radius[free])) * ttol))
     worst = np.flatnonzero(free)[np.argmax(rel[free])]
     assert measure.worst_particle(sim, unit, ftol, ttol, contact_ft=ft)[2] == worst
+    tiny = 1e-158  # squares underflow: the square root's margin must not skip hypot
+    assert measure.worst_particle(sim, unit * tiny, ftol, ttol, contact_ft=ft * tiny)[2] \
+        == worst
 
 
 def test_largest_overlap_near_ties_is_numpys():

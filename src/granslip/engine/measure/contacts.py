@@ -57,10 +57,11 @@ def pair_geometry(x, shift, radius, i, j, p):
     return bx, by, r, (radius[i] + radius[j]) - r
 
 
-# |sqrt(a^2 + b^2) - hypot(a, b)| is below 2 ulp of the result (+ TINY where a^2 + b^2
-# underflows): a margin to skip the slower hypot where it cannot change a maximum
+# |sqrt(a^2 + b^2) - hypot(a, b)| is below 3 ulp of the result, and below TINY where a^2
+# underflows (|a| < 1e-154): a margin to skip the slower hypot where it cannot change a
+# maximum (an overflow or a NaN fails the test and takes hypot)
 ULP_MARGIN = 8.0 * np.finfo(np.float64).eps
-TINY = 1e-290
+TINY = 1e-150
 
 
 @nb.njit(cache=True)
