@@ -102,11 +102,12 @@ def max_drift_sq(x, dx, x_build):
     None: of ``x`` itself)."""
     maxd2 = 0.0
     for i in range(x.shape[0]):
-        d0 = x[i, 0] - x_build[i, 0]
-        d1 = x[i, 1] - x_build[i, 1]
+        x0, x1 = x[i, 0], x[i, 1]
         if dx is not None:
-            d0 = (x[i, 0] + dx[i, 0]) - x_build[i, 0]
-            d1 = (x[i, 1] + dx[i, 1]) - x_build[i, 1]
+            x0 += dx[i, 0]
+            x1 += dx[i, 1]
+        d0 = x0 - x_build[i, 0]
+        d1 = x1 - x_build[i, 1]
         maxd2 = max(maxd2, d0 * d0 + d1 * d1)
     return maxd2
 

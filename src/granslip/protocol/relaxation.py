@@ -256,8 +256,7 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
             eq.pressure < p_unjam or eq.z < cfg.protocol.z_floor)
         if converged or unjammed or out_of_time or steps >= rc.max_steps:
             return RelaxResult(steps, converged, unjammed, ke, fres, tres,
-                               diagnose(sim, cfg, unit, tol, eq.contact_ft),
-                               (eq.pair_force, eq.contact_ft))
+                               diagnose(sim, cfg, unit, tol, eq.contact_ft), eq.evaluation)
         relaxer.refresh()
     raise AssertionError("unreachable: the last check always returns")
 

@@ -58,10 +58,19 @@ def pair_geometry(x, shift, radius, i, j, p):
 
 
 # |sqrt(a^2 + b^2) - hypot(a, b)| is below 3 ulp of the result, and below TINY where a^2
-# underflows (|a| < 1e-154): a margin to skip the slower hypot where it cannot change a
-# maximum (an overflow or a NaN fails the test and takes hypot)
+# underflows (|a| < 1e-154)
 ULP_MARGIN = 8.0 * np.finfo(np.float64).eps
 TINY = 1e-150
+
+
+@nb.njit(cache=True, inline="always")
+def hypot_bounds(a, b):
+    """(lower, upper) bounds of ``hypot(a, b)`` from a square root, which is several times
+    cheaper: a maximum of hypot takes hypot only where the bound says it can change it (an
+    overflow or a NaN gives bounds that compare false, as hypot's own NaN would)."""
+    s = np.sqrt(a * a + b * b)
+    m = ULP_MARGIN * s + TINY
+    return s - m, s + m
 
 
 @nb.njit(cache=True)
@@ -72,8 +81,7 @@ def max_pair_overlap(x, radius, pi, pj, shift):
         i = pi[p]
         j = pj[p]
         bx, by = branch_vector(x, shift, i, j, p)
-        rs = np.sqrt(bx * bx + by * by)  # within 2 ulp of hypot: hypot only where it can win
-        if not ((radius[i] + radius[j]) - rs <= worst - (ULP_MARGIN * rs + TINY)):
+        if (radius[i] + radius[j]) - hypot_bounds(bx, by)[0] > worst:
             ov = (radius[i] + radius[j]) - np.hypot(bx, by)  # as `pair_overlaps`, to the bit
             if ov > worst:
                 worst = ov

@@ -10,7 +10,7 @@ import numba as nb
 import numpy as np
 
 from granslip.engine.damping import undamped
-from granslip.engine.measure.contacts import TINY, ULP_MARGIN, Contacts, pair_geometry
+from granslip.engine.measure.contacts import Contacts, hypot_bounds, pair_geometry
 from granslip.engine.measure.packing import _rattler_removal
 from granslip.engine.state import TRUNCATED
 from granslip.engine.sums import pairwise_sum
@@ -43,8 +43,7 @@ def _equilibrium(x, v, mass, radius, wall, pi, pj, shift, rec, contact_ft, area,
             rad[k // 2] = radius[p]
             k += 2
             a, b = contact_ft[p, 0], contact_ft[p, 1]
-            fs = np.sqrt(a * a + b * b)
-            if not (fs <= fmax - (ULP_MARGIN * fs + TINY)):  # hypot only where it can win
+            if hypot_bounds(a, b)[1] > fmax:
                 f = np.hypot(a, b)
                 if f > fmax:
                     fmax = f
@@ -132,9 +131,8 @@ def _worst_particle(x, v, omega, mass, moment, radius, wall, pi, pj, shift, flag
         if wall[p] >= 0:
             continue
         a, b = contact_ft[p, 0], contact_ft[p, 1]
-        fs = np.sqrt(a * a + b * b)
-        bound = max((fs + (ULP_MARGIN * fs + TINY)) / fu, abs(contact_ft[p, 2]) / tu)
-        if worst >= 0 and bound <= best:  # cannot win (hypot is within the margin)
+        bound = max(hypot_bounds(a, b)[1] / fu, abs(contact_ft[p, 2]) / tu)
+        if worst >= 0 and bound <= best:  # cannot win
             continue
         rel = max(np.hypot(a, b) / fu, abs(contact_ft[p, 2]) / tu)
         if worst < 0 or rel > best or (np.isnan(rel) and not np.isnan(best)):
@@ -192,6 +190,11 @@ class Equilibrium:
     z: float
     contact_ft: np.ndarray  # (N, 3) per-particle contact force and torque evaluated
     pair_force: np.ndarray  # (P, 3) per pair: signed normal force, tangential force vector
+
+    @property
+    def evaluation(self) -> tuple[np.ndarray, np.ndarray]:
+        """The read-only evaluation it was read from, as `Simulation.contact_forces` gives it."""
+        return self.pair_force, self.contact_ft
 
 
 def equilibrium(sim, area: float | None = None, rattler_contacts: int = 2) -> Equilibrium:
