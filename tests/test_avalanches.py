@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import tiny
 
-from granslip.analysis.avalanches import size_exponent
+from granslip.analysis.fit import size_exponent
 from granslip.analysis.report import Analysis
 from granslip.io import lammps
 from granslip.io.rundir import read_table
@@ -123,3 +123,30 @@ def test_avalanche_records_of_a_run(tmp_path):
     measured = aval["cycle"] >= cfg.protocol.discard_cycles
     assert row["participation"] == aval["participation"][measured].max()
     assert ("largest_avalanche" in a.figures()) == (row["participation"] > 0)
+
+
+def test_intervals_over_packings_carry_their_correlation():
+    """Legs of one packing that all give its value: resampling legs sees 16 independent
+    values, resampling packings 4, so the interval of the mean is sqrt(4) = 2 times wider
+    (the standard error of 4 values against 16), and each resample keeps whole packings."""
+    from granslip.analysis.quasistatic import bootstrap, resample
+
+    value = {1: 0.0, 2: 1.0, 3: 3.0, 4: 6.0}
+    legs = [{"seed": s, "cycle": c, "v": value[s]} for s in value for c in range(4)]
+    groups = [leg["seed"] for leg in legs]
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        pick = resample(rng, len(legs), groups)
+        drawn = np.bincount(np.asarray(groups)[pick], minlength=5)
+        assert len(pick) == len(legs) and np.all(drawn % 4 == 0)
+
+    def mean(ls):
+        return float(np.mean([leg["v"] for leg in ls]))
+
+    m_legs, ci_legs = bootstrap(legs, mean, 4000)
+    m_pack, ci_pack = bootstrap(legs, mean, 4000, by="seed")
+    assert m_legs == m_pack == 2.5
+    ratio = (ci_pack[1] - ci_pack[0]) / (ci_legs[1] - ci_legs[0])
+    assert 1.6 < ratio < 2.4, ratio
+    # one packing: nothing to resample
+    assert bootstrap(legs[:4], mean, 100, by="seed")[1] is None

@@ -158,3 +158,28 @@ def test_a_sweep_of_two_schedules_reports_both_studies(tmp_path):
     page = sweep_report(tmp_path / "sw", bootstrap=20).read_text()
     assert "<h2>The quasistatic limit</h2>" in page
     assert "<h2>The step schedule and the exponent of N_s/C</h2>" in page
+
+
+def test_the_avalanche_study_over_packings_beside_the_one_over_legs(tmp_path, monkeypatch):
+    """Points with packings enough get a second avalanche table whose bootstrap draws
+    packings, each with all its legs; with fewer packings only the one over legs shows."""
+    from granslip.analysis import sweep_studies
+
+    (tmp_path / "base.toml").write_text(config.dump(tiny(
+        seeds=[1, 2], protocol={"cycles": 2, "discard_cycles": 1, "affine_shear": True,
+                                "decompress_step": "overlap", "step_fraction": 0.05})))
+    (tmp_path / "s.toml").write_text('base = "base.toml"\nname = "aval"\n')
+    assert all(r["status"] == "done" for r in run_sweep(tmp_path / "s.toml", tmp_path / "sw",
+                                                        workers=1))
+    page = sweep_report(tmp_path / "sw", bootstrap=20).read_text()
+    assert "<h2>Avalanches of the quasistatic path</h2>" in page
+    assert "Intervals over packings" not in page
+    monkeypatch.setattr(sweep_studies, "MIN_PACKINGS", 2)
+    page = sweep_report(tmp_path / "sw", bootstrap=20).read_text()
+    assert "<h3>Intervals over packings</h3>" in page
+    study = json.loads((tmp_path / "sw" / "report" / "results.json").read_text())[
+        "avalanches_of_the_path"]
+    assert [r["resample"] for r in study["rows"]] == ["legs"]
+    assert [(r["resample"], r["packings"]) for r in study["over_packings"]["rows"]] == [
+        ("packings", 2)]
+    assert "Intervals over packings" in (tmp_path / "sw" / "report" / "avalanches.md").read_text()

@@ -1,7 +1,8 @@
 r"""Avalanches of the quasistatic path against the theory (`granslip.protocol.avalanche`).
 
 Per sweep point (``avalanches.csv`` and the step table), over its measured decompression
-legs, with 95 % bootstrap intervals over legs:
+legs, with 95 % bootstrap intervals over legs (or, with ``resample = "packings"``, over
+packings, each drawn with all its legs):
 
 * avalanches per leg, and their rate per unit ln P in bands of P/Pmax (their onsets);
 * the size distribution :math:`p(s) \propto s^{-\tau}` of the avalanches (maximum
@@ -25,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from granslip.analysis import quasistatic as qs
+from granslip.analysis.fit import size_exponent
 from granslip.analysis.html import markdown_table
 from granslip.analysis.schedules import SignedPowerLawFit, interval_text
 from granslip.io import lammps
@@ -61,17 +63,6 @@ def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
     return row, lammps.read_dump(snap)[0]
 
 
-def size_exponent(sizes: np.ndarray, s_min: float = 2, discrete: bool = True) -> float:
-    """tau of p(s) ~ s^-tau for sizes >= s_min, by maximum likelihood (Clauset et al.
-    2009): for integer sizes (``discrete``) in its continuous approximation, else the
-    continuous estimator; NaN with fewer than 5."""
-    s = np.asarray(sizes, float)
-    s = s[s >= s_min]
-    if len(s) < 5:
-        return NAN
-    return float(1.0 + len(s) / np.sum(np.log(s / (s_min - 0.5 if discrete else s_min))))
-
-
 def _slope(x, y) -> float:
     ok = (np.asarray(x) > 0) & (np.asarray(y) > 0)
     if ok.sum() < 3 or np.ptp(np.log(np.asarray(x)[ok])) == 0:
@@ -88,10 +79,19 @@ class AvalancheStudy:
     # (size, extent) columns of avalanches.csv per measure of size
     SIZES = {"participation": ("participation", "extent"), "grains": ("grains", "rg")}
 
-    def __init__(self, samples: int = 500, s_min: int = 2, size: str = "participation"):
+    # what a bootstrap resample draws: legs, or packings (a leg's key: all legs of a seed)
+    RESAMPLE = {"legs": None, "packings": "seed"}
+
+    def __init__(self, samples: int = 500, s_min: int = 2, size: str = "participation",
+                 resample: str = "legs"):
         if size not in self.SIZES:
             raise ValueError(f"AvalancheStudy: size = {size!r}; one of {list(self.SIZES)}")
+        if resample not in self.RESAMPLE:
+            raise ValueError(f"AvalancheStudy: resample = {resample!r}; one of "
+                             f"{list(self.RESAMPLE)}")
         self.samples = samples
+        self.resample = resample
+        self.by = self.RESAMPLE[resample]
         self.s_min = s_min
         self.size = size
         self.size_column, self.extent_column = self.SIZES[size]
@@ -110,6 +110,7 @@ class AvalancheStudy:
         rows = []
         size, ext = self.size_column, self.extent_column
         discrete = self.size == "grains"
+        by = self.by
         for name, run_dir, a in points:
             if not (run_dir / "avalanches.csv").exists():
                 continue
@@ -118,18 +119,18 @@ class AvalancheStudy:
             psi = np.nanmean([qs.pressure_exponent(leg) for leg in legs])
             row = {"point": name, "law": cfg.contact.model, "N": cfg.system.n,
                    "eta": cfg.protocol.step_fraction, "stepper": cfg.protocol.stepper,
-                   "legs": len(legs), "psi": float(psi), "size": self.size}
+                   "legs": len(legs), "packings": len({leg["seed"] for leg in legs}),
+                   "psi": float(psi), "size": self.size, "resample": self.resample}
             # tables without the columns (participation and extent: granslip 0.3) give NaN
             sized = _has(legs, size) and _has(legs, ext)
 
             def boot(stat, legs=legs, sized=sized):
-                return qs.bootstrap(legs, stat, self.samples) if sized else (NAN, None)
+                return qs.bootstrap(legs, stat, self.samples, by=by) if sized else (NAN, None)
 
-            row["per_leg"] = qs.bootstrap(legs, lambda ls: np.mean([_n(leg) for leg in ls]),
-                                   self.samples)
+            row["per_leg"] = qs.bootstrap(legs, _per_leg, self.samples, by=by)
             row["rate_per_ln_p"] = [
-                {"band": list(b), **dict(zip(("rate", "ci95"),
-                                             qs.bootstrap(legs, _band_rate(b), self.samples)))}
+                {"band": list(b), **dict(zip(("rate", "ci95"), qs.bootstrap(
+                    legs, _band_rate(b), self.samples, by=by)))}
                 for b in BANDS]
             row["tau"] = boot(lambda ls: size_exponent(_cat(ls, size), self.s_min, discrete))
             row["largest_grains"] = float(max((_cat([leg], "grains").max(initial=0)
@@ -144,7 +145,7 @@ class AvalancheStudy:
             d_s = row["d_s"][0]
             row["nu"] = nu
             row["x_predicted"] = nu * (2.0 - d_s) / psi if np.isfinite(nu) else float("nan")
-            fit = _aval_fit(legs, size, self.samples) if sized else None
+            fit = _aval_fit(legs, size, self.samples, by) if sized else None
             row["x_measured"] = (fit.x, fit.x_ci95) if fit else (NAN, None)
             row["a_measured"] = (fit.a, fit.a_ci95) if fit else (NAN, None)
             row["total_per_leg"] = boot(lambda ls: _total(ls, size))
@@ -191,12 +192,13 @@ class AvalancheStudy:
             if len({r["N"] for r in rs}) >= 2:
                 self.scaling.append({
                     "group": list(key), "N": [r["N"] for r in rs],
-                    "per_leg_slope": _n_slope(rs, _per_leg, self.samples),
-                    "total_slope": _n_slope(rs, lambda ls: _total(ls, size), self.samples),
+                    "per_leg_slope": _n_slope(rs, _per_leg, self.samples, by),
+                    "total_slope": _n_slope(rs, lambda ls: _total(ls, size), self.samples,
+                                            by),
                     "largest_slope": _n_slope(rs, lambda ls: _largest(ls, size),
-                                              self.samples),
+                                              self.samples, by),
                     "largest_unjamming_slope": _n_slope(
-                        rs, lambda ls: _largest(ls, size, BANDS[-1]), self.samples)})
+                        rs, lambda ls: _largest(ls, size, BANDS[-1]), self.samples, by)})
         return self
 
     def results(self) -> dict:
@@ -339,9 +341,10 @@ def _largest(legs, size: str, band=None) -> float:
     return float(np.mean(out))
 
 
-def _n_slope(rows, stat, samples, seed=0):
+def _n_slope(rows, stat, samples, by=None, seed=0):
     """The slope of log(stat) against log N over points, and its 95 % interval resampling
-    each point's legs (NaN where a stat is 0)."""
+    each point's legs (with ``by``, its packings: `quasistatic.resample`; NaN where a stat
+    is 0)."""
     n = np.array([r["N"] for r in rows], float)
 
     def slope(values):
@@ -349,12 +352,12 @@ def _n_slope(rows, stat, samples, seed=0):
         return float(np.polyfit(np.log(n), np.log(v), 1)[0]) if np.all(v > 0) else np.nan
 
     value = slope([stat(r["_legs"]) for r in rows])
+    groups = [[leg[by] for leg in r["_legs"]] if by else None for r in rows]
     rng = np.random.default_rng(seed)
     boots = []
     for _ in range(samples):
-        boots.append(slope([stat([r["_legs"][k] for k in rng.integers(0, len(r["_legs"]),
-                                                                     len(r["_legs"]))])
-                            for r in rows]))
+        boots.append(slope([stat([r["_legs"][k] for k in qs.resample(rng, len(r["_legs"]), g)])
+                            for r, g in zip(rows, groups)]))
     boots = np.array([b for b in boots if np.isfinite(b)])
     ci = [float(v) for v in np.percentile(boots, [2.5, 97.5])] if len(boots) > samples // 2 \
         else None
@@ -411,7 +414,7 @@ def _xi_slope(legs, size: str, ext: str, s_min: float) -> float:
     return _slope(mids, xi) if len(mids) >= 3 else float("nan")
 
 
-def _aval_fit(legs, size: str, samples) -> SignedPowerLawFit | None:
+def _aval_fit(legs, size: str, samples, by=None) -> SignedPowerLawFit | None:
     """The fit N_aval(P)/legs = A [1 - (P/Pmax)^x] of the avalanches' sizes, cumulated from
     Pmax down (per leg on a grid of P/Pmax, averaged); None without avalanches."""
     u = np.linspace(1e-3, 0.999, 200)
@@ -426,8 +429,8 @@ def _aval_fit(legs, size: str, samples) -> SignedPowerLawFit | None:
     per_leg = np.array(curves)
     if not per_leg.any():
         return None
-    return SignedPowerLawFit(bootstrap=min(samples, 200)).compute(u, per_leg.mean(axis=0), 1.0,
-                                                                  per_leg)
+    return SignedPowerLawFit(bootstrap=min(samples, 200)).compute(
+        u, per_leg.mean(axis=0), 1.0, per_leg, [leg[by] for leg in legs] if by else None)
 
 
 def _num(v) -> str:

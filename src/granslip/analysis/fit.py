@@ -26,6 +26,17 @@ def theory_amplitude(n: int, p_max: float, p0: float, x: float) -> float:
     return n * (p_max / p0) ** x
 
 
+def size_exponent(sizes: np.ndarray, s_min: float = 2, discrete: bool = True) -> float:
+    """tau of p(s) ~ s^-tau for sizes >= s_min, by maximum likelihood (Clauset et al.
+    2009): for integer sizes (``discrete``) in its continuous approximation, else the
+    continuous estimator; NaN with fewer than 5."""
+    s = np.asarray(sizes, float)
+    s = s[s >= s_min]
+    if len(s) < 5:
+        return float("nan")
+    return float(1.0 + len(s) / np.sum(np.log(s / (s_min - 0.5 if discrete else s_min))))
+
+
 class PowerLawFit:
     """Least-squares fit over a window of P/Pmax, with two kinds of interval.
 

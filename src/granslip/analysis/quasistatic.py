@@ -114,14 +114,27 @@ def rate_exponent(rates, bins: int = 8) -> float:
     return float(np.polyfit(np.log(cx), np.log(cy), 1)[0])
 
 
-def bootstrap(legs: list[dict], stat, samples: int = 200, seed: int = 0):
-    """(value, 95 % interval or None) of ``stat(legs)``, resampling legs with replacement."""
+def resample(rng, n: int, groups=None) -> np.ndarray:
+    """Indices of one bootstrap resample of ``n`` legs: legs drawn with replacement, or with
+    ``groups`` (a label per leg, its packing) whole groups drawn with replacement, each with
+    all its legs (the legs of one packing share its structure: they are not independent)."""
+    if groups is None:
+        return rng.integers(0, n, n)
+    labels, inverse = np.unique(np.asarray(groups), return_inverse=True)
+    members = [np.flatnonzero(inverse == k) for k in range(len(labels))]
+    return np.concatenate([members[k] for k in rng.integers(0, len(labels), len(labels))])
+
+
+def bootstrap(legs: list[dict], stat, samples: int = 200, seed: int = 0, by: str | None = None):
+    """(value, 95 % interval or None) of ``stat(legs)``, resampling legs with replacement
+    (with ``by``, a key of the legs such as "seed": whole groups of the legs that share its
+    value, `resample`)."""
     value = stat(legs)
-    if len(legs) < 2:
+    groups = [leg[by] for leg in legs] if by else None
+    if len(legs) < 2 or (groups is not None and len(set(groups)) < 2):
         return value, None
     rng = np.random.default_rng(seed)
-    vals = [stat([legs[k] for k in rng.integers(0, len(legs), len(legs))])
-            for _ in range(samples)]
+    vals = [stat([legs[k] for k in resample(rng, len(legs), groups)]) for _ in range(samples)]
     vals = np.array([v for v in vals if np.isfinite(v)])
     if len(vals) < samples // 2:
         return value, None

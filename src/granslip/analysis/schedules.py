@@ -123,7 +123,10 @@ class SignedPowerLawFit:
         return float(res.x), cost(float(res.x))[1]
 
     def compute(self, p: np.ndarray, y: np.ndarray, p_max: float,
-                per_leg: np.ndarray | None = None) -> SignedPowerLawFit:
+                per_leg: np.ndarray | None = None, groups=None) -> SignedPowerLawFit:
+        """Fit ``y`` (the leg-mean curve at pressures ``p``); ``per_leg`` (a curve per leg)
+        gives the intervals, resampling legs, or with ``groups`` (a label per leg) whole
+        groups (`quasistatic.resample`)."""
         lo, hi = self.window or (0.0, 1.0)
         sel = (p > max(lo, 0.0) * p_max) & (p < hi * p_max) & (p < p_max)
         u = p[sel] / p_max
@@ -134,7 +137,7 @@ class SignedPowerLawFit:
             rng = np.random.default_rng(self.seed)
             boot = []
             for _ in range(self.bootstrap):
-                pick = rng.integers(0, len(per_leg), len(per_leg))
+                pick = qs.resample(rng, len(per_leg), groups)
                 x, b = self._profile(u, per_leg[pick].mean(axis=0)[sel])
                 boot.append((x, b / x if x != 0 else np.nan))
             boot = np.array(boot)

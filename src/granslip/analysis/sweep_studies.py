@@ -45,6 +45,9 @@ def schedule_study(points) -> dict | None:
             "markdown": st.table_markdown()}
 
 
+MIN_PACKINGS = 4  # for intervals over packings in the avalanche study
+
+
 def avalanche_study(sweep_dir: Path, points) -> dict | None:
     """The avalanches of the quasistatic path (`granslip.analysis.avalanches`), for the
     points that recorded them (relative steps, avalanches.csv)."""
@@ -82,8 +85,20 @@ def avalanche_study(sweep_dir: Path, points) -> dict | None:
                        f"{core_size(row):.3g}\n({int(row['grains'])} disks moved) at "
                        f"P = {row['p_start']:.3g} → {row['pressure']:.3g}")
         figs["avalanche_largest"] = fig
-    return {"results": st.results(), "figures": figs, "html": text,
-            "markdown": st.table_markdown()}
+    results, markdown = st.results(), st.table_markdown()
+    # legs of one packing are not independent: where there are packings enough to resample,
+    # the same study with intervals over packings beside the one over legs
+    several = [c for c in chosen if len(set(c[2].cfg.seeds)) >= MIN_PACKINGS]
+    if several:
+        sp = AvalancheStudy(resample="packings").compute(several)
+        results["over_packings"] = sp.results()
+        markdown += (f"\nIntervals over packings (points with at least {MIN_PACKINGS}; each "
+                     "resample draws packings with all their legs):\n\n" + sp.table_markdown())
+        text += (f"<h3>Intervals over packings</h3><p>The same, for the points with at least "
+                 f"{MIN_PACKINGS} packings, resampling packings (each with all its legs) "
+                 "instead of legs: the legs of one packing share its structure.</p>"
+                 + hx.table(*sp.table()))
+    return {"results": results, "figures": figs, "html": text, "markdown": markdown}
 
 
 def _window_html() -> str:
