@@ -337,17 +337,42 @@ def test_consistent_statuses_let_the_corrector_converge_after_large_moves(static
     on this packing: 7 of 16 against 1 of 16)."""
     from granslip.protocol.steppers.event import stepper as event_stepper
 
-    cfg, base, walls_array = static_packing
     landed = {}
     for consistency in (0, event_stepper.CONSISTENCY):
         monkeypatch.setattr(event_stepper, "CONSISTENCY", consistency)
-        sim, walls = _sim(cfg, base, walls_array)
-        stepper = EventStepper(sim, walls, cfg)
-        landed[consistency] = 0
-        for _ in range(16):
-            u, theta, lam, _ = stepper.prediction(measure.contacts(sim))
-            lam = 3.0 * min(lam, 1e-3)
-            sim.displace(u * lam, theta * lam)
-            walls.y_top += lam
-            landed[consistency] += stepper.correct(Tolerances(1e-20, 1e-9, 1e-9)).converged
+        landed[consistency] = _landings_after_large_moves(*static_packing)
     assert landed[event_stepper.CONSISTENCY] > landed[0] + 2, landed
+
+
+def _landings_after_large_moves(cfg, base, walls_array, moves: int = 16) -> int:
+    """Of ``moves`` linear moves of 3x the next event's load, those after which the
+    corrector lands on equilibrium."""
+    sim, walls = _sim(cfg, base, walls_array)
+    stepper = EventStepper(sim, walls, cfg)
+    landed = 0
+    for _ in range(moves):
+        u, theta, lam, _ = stepper.prediction(measure.contacts(sim))
+        lam = 3.0 * min(lam, 1e-3)
+        sim.displace(u * lam, theta * lam)
+        walls.y_top += lam
+        landed += stepper.correct(Tolerances(1e-20, 1e-9, 1e-9)).converged
+    return landed
+
+
+def test_switches_past_the_low_rank_budget_are_factorized_anew(static_packing, monkeypatch):
+    """Where a Newton step's consistency switches pass the factorization's low-rank budget,
+    the corrector factorizes J anew on them and goes on; dropping the linearization (as
+    before) took the kernel's statuses again, which the step contradicted again, and the
+    corrector gave up (a small budget makes the large moves pass it here; measured on this
+    packing: 5 of 16 land against 1 of 16)."""
+    from granslip.protocol.steppers.event import stepper as event_stepper
+    from granslip.protocol.steppers.event import system
+
+    def dropped(self, contact_ft):
+        self.solver = None
+        return None, None
+
+    monkeypatch.setattr(system, "MAX_RANK", 4)
+    anew = _landings_after_large_moves(*static_packing)
+    monkeypatch.setattr(event_stepper.EventStepper, "_refactorized_correction", dropped)
+    assert anew > _landings_after_large_moves(*static_packing) + 2

@@ -286,7 +286,7 @@ class EventStepper:
                 try:
                     du, dth = self._consistent_correction(con, contact_ft, flipped)
                 except RefactorizationDue:
-                    self.solver = None
+                    du, dth = self._refactorized_correction(contact_ft)
             if du is not None:
                 if largest_move(sim.state, du, dth) > NEWTON_MOVE * sim.skin:
                     du = None  # a near-floppy mode amplifies the residual
@@ -333,6 +333,20 @@ class EventStepper:
             flipped.update(s.keys[act[now]].tolist())
             du, dth = s.correction(st, contact_ft)
         return du, dth
+
+    def _refactorized_correction(self, contact_ft):
+        """The Newton step on statuses whose switches passed the factorization's low-rank
+        budget, from J factorized anew on them ((None, None) where that fails: no solver).
+        Dropping the linearization instead would take the kernel's statuses again, which
+        the step contradicts again, until the corrector gives up (most of its numerical
+        fallbacks before)."""
+        try:
+            self.solver.factorize()
+            self.factorizations += 1
+            return self.solver.correction(self.sim.state, contact_ft)
+        except RefactorizationDue:
+            self.solver = None
+            return None, None
 
     def _apply(self, start, moved: np.ndarray) -> None:
         """The state ``start`` moved by ``moved`` (by tag: displacement, turn) in one move."""
