@@ -352,7 +352,7 @@ def _n_slope(rows, stat, samples, by=None, seed=0):
         return float(np.polyfit(np.log(n), np.log(v), 1)[0]) if np.all(v > 0) else np.nan
 
     value = slope([stat(r["_legs"]) for r in rows])
-    groups = [[leg[by] for leg in r["_legs"]] if by else None for r in rows]
+    groups = [qs.leg_groups(r["_legs"], by) for r in rows]
     rng = np.random.default_rng(seed)
     boots = []
     for _ in range(samples):
@@ -430,7 +430,7 @@ def _aval_fit(legs, size: str, samples, by=None) -> SignedPowerLawFit | None:
     if not per_leg.any():
         return None
     return SignedPowerLawFit(bootstrap=min(samples, 200)).compute(
-        u, per_leg.mean(axis=0), 1.0, per_leg, [leg[by] for leg in legs] if by else None)
+        u, per_leg.mean(axis=0), 1.0, per_leg, qs.leg_groups(legs, by))
 
 
 def _num(v) -> str:

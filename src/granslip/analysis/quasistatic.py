@@ -125,12 +125,18 @@ def resample(rng, n: int, groups=None) -> np.ndarray:
     return np.concatenate([members[k] for k in rng.integers(0, len(labels), len(labels))])
 
 
+def leg_groups(legs: list[dict], by: str | None):
+    """The ``groups`` of `resample` for ``legs``: each leg's value of the key ``by`` (such as
+    "seed", its packing); None (legs resampled one by one) without a key."""
+    return [leg[by] for leg in legs] if by else None
+
+
 def bootstrap(legs: list[dict], stat, samples: int = 200, seed: int = 0, by: str | None = None):
     """(value, 95 % interval or None) of ``stat(legs)``, resampling legs with replacement
     (with ``by``, a key of the legs such as "seed": whole groups of the legs that share its
     value, `resample`)."""
     value = stat(legs)
-    groups = [leg[by] for leg in legs] if by else None
+    groups = leg_groups(legs, by)
     if len(legs) < 2 or (groups is not None and len(set(groups)) < 2):
         return value, None
     rng = np.random.default_rng(seed)
