@@ -9,7 +9,8 @@ study's settings), ``--steps`` decompression steps of the event stepper (after `
 steps of the relax stepper), once per ``--set`` variant (module constants of
 `granslip.protocol.steppers.event.stepper`, e.g. ``CONSISTENCY=0``; none: the code as it is).
 Prints per variant the steps by first departure (linear to the end, numerical:WHY,
-instability:WHY), the slips of the window, the pressure it reached and the wall time.
+instability:WHY), the failed correctors that damped dynamics only finished (``finished``: no
+departure), the slips of the window, the pressure it reached and the wall time.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ def window(cfg, start, steps: int) -> tuple[collections.Counter, int, float]:
         m = taken.measurements
         history.record(strain, m["overlap_change"], m["pressure"])
         kinds[taken.outcome.fallback or "linear"] += 1
+        kinds["finished"] += taken.outcome.dynamics_corrections
         slips += m["slips_contacts"]
         p = m["pressure"]
     return kinds, slips, p

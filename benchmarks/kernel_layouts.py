@@ -2,7 +2,7 @@
 of a three-pass layout (gather each pair's relative geometry into pair-ordered arrays, the
 force law as a dense branch-free loop, scatter the pair forces onto the particles).
 
-    python benchmarks/kernel_layouts.py [--n 4000] [--repeat 300]
+    python benchmarks/kernel_layouts.py [--n 4000] [--repeat 300] [--skins 0.3 0.15 ...]
 
 One dense Hertz packing (phi = 0.85, small random velocities, the engine benchmark's
 parameters). Printed: microseconds per evaluation of all pairs for the kernel
@@ -10,6 +10,9 @@ parameters). Printed: microseconds per evaluation of all pairs for the kernel
 and whether LLVM emitted packed (ymm) square roots and divisions for the pass. The dense law
 here is a prototype of the Hertz law in MODE_STEP (increment, rotate, Coulomb cap as selects),
 not the kernel's arithmetic to the bit: it measures what the layout could gain, nothing more.
+With ``--skins`` it measures instead what a contact list without the skin's non-touching
+pairs could gain: the kernel's time per evaluation with the neighbor list built at each skin
+(the pairs listed, those touching).
 """
 
 from __future__ import annotations
@@ -121,22 +124,19 @@ def packed(dispatcher) -> str:
     return "yes" if "vsqrtpd" in asm and "ymm" in asm else "no"
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--n", type=int, default=4000)
-    ap.add_argument("--repeat", type=int, default=300)
-    args = ap.parse_args()
-    st = periodic_packing(args.n, 0.85, seed=1)
+def packing(n: int, skin: float) -> tuple[Simulation, ContactLaw]:
+    st = periodic_packing(n, 0.85, seed=1)
     st.v[:] = np.random.default_rng(2).normal(0, 0.01, st.v.shape)
     law = ContactLaw.from_lammps(PAIR)
-    sim = Simulation(st, law, DT, skin=0.3, viscous=0.1, threads=1)
+    sim = Simulation(st, law, DT, skin=skin, viscous=0.1, threads=1)
     sim.run(50)
-    c, k = st.pairs, law.kernel()
-    pc = np.ascontiguousarray(sim.pair_constants())
-    npairs = len(c.i)
-    g, f = np.zeros((5, npairs)), np.zeros((3, npairs))
-    sh0, sh1 = c.shear[:, 0].copy(), c.shear[:, 1].copy()
-    out = np.zeros((st.n, 3))
+    return sim, law
+
+
+def kernel_call(sim: Simulation, law: ContactLaw):
+    """One timestep's evaluation of all pairs, from the same shear history every call."""
+    c, k = sim.state.pairs, law.kernel()
+    out = np.zeros((sim.state.n, 3))
     kp, kq = sim.kernel_pairs(), sim.kernel_particles()
     shear0 = c.shear.copy()
 
@@ -144,6 +144,38 @@ def main() -> None:
         c.shear[:] = shear0
         pair_forces(kp, kq, k, DT, MODE_STEP, EMPTY_REC, out, None)
 
+    return kernel
+
+
+def skins(n: int, values: list[float], repeat: int) -> None:
+    print(f"N = {n}; microseconds per evaluation (best of 3)")
+    print(f"{'skin':>6} {'pairs':>7} {'touching':>9} {'us':>7}")
+    for skin in values:
+        sim, law = packing(n, skin)
+        c = sim.state.pairs
+        us = min(microseconds(kernel_call(sim, law), repeat) for _ in range(3))
+        print(f"{skin:6g} {len(c.i):7d} {int(np.count_nonzero(c.flags & 1)):9d} {us:7.0f}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=4000)
+    ap.add_argument("--repeat", type=int, default=300)
+    ap.add_argument("--skins", type=float, nargs="*")
+    args = ap.parse_args()
+    if args.skins:
+        skins(args.n, args.skins, args.repeat)
+        return
+    sim, law = packing(args.n, 0.3)
+    st = sim.state
+    c, k = st.pairs, law.kernel()
+    pc = np.ascontiguousarray(sim.pair_constants())
+    npairs = len(c.i)
+    g, f = np.zeros((5, npairs)), np.zeros((3, npairs))
+    sh0, sh1 = c.shear[:, 0].copy(), c.shear[:, 1].copy()
+    out = np.zeros((st.n, 3))
+    shear0 = c.shear.copy()
+    kernel = kernel_call(sim, law)
     rows = [
         # (numba does not show the assembly of cached code; the kernel's loop is scalar)
         ("kernel (pair_forces)", microseconds(kernel, args.repeat), "-"),

@@ -150,3 +150,24 @@ def test_intervals_over_packings_carry_their_correlation():
     assert 1.6 < ratio < 2.4, ratio
     # one packing: nothing to resample
     assert bootstrap(legs[:4], mean, 100, by="seed")[1] is None
+
+
+def test_fallbacks_per_band_count_departures_and_finishes_apart():
+    """Per band of P/Pmax: the steps, their fallbacks by kind, and the steps where damped
+    dynamics only finished a failed corrector (tables before that column: none counted;
+    the marker -1 of a step measured before it is no finish)."""
+    from granslip.analysis.avalanches import BANDS, _fallbacks
+
+    u = np.array([0.9, 0.5, 0.2, 0.2, 0.05, 0.05, 0.01, 0.01])
+    kinds = np.array(["instability:unstable", "", "numerical:corrector", "", "",
+                      "instability:vanishing", "", ""])
+    leg = {"pressure": 2.0 * u, "p_max": 2.0, "fallback": kinds,
+           "dynamics_corrections": np.array([0, 2, 1, 0, 3, 1, -1, 1])}
+    got = _fallbacks([leg])
+    assert [f["band"] for f in got] == [list(b) for b in BANDS]
+    assert [f["steps"] for f in got] == [2, 2, 2, 2]
+    assert [f["instability"] for f in got] == [1, 0, 1, 0]
+    assert [f["numerical"] for f in got] == [0, 1, 0, 0]
+    assert [f["finished_by_dynamics"] for f in got] == [1, 1, 2, 1]
+    old = {k: v for k, v in leg.items() if k != "dynamics_corrections"}
+    assert [f["finished_by_dynamics"] for f in _fallbacks([old])] == [0, 0, 0, 0]

@@ -376,3 +376,40 @@ def test_switches_past_the_low_rank_budget_are_factorized_anew(static_packing, m
     anew = _landings_after_large_moves(*static_packing)
     monkeypatch.setattr(event_stepper.EventStepper, "_refactorized_correction", dropped)
     assert anew > _landings_after_large_moves(*static_packing) + 2
+
+
+def test_dynamics_that_only_finish_a_failed_corrector_are_no_fallback(static_packing,
+                                                                      monkeypatch):
+    """Where the corrector fails and damped dynamics settle the step without moving a free
+    disk beyond ``slips.avalanche_length``, the path was not left: no fallback, one dynamics
+    correction. The same failure with a length below the dynamics' motion is a fallback,
+    classified at the state the corrector left; the path (the state the step ends in) is
+    the same to the bit either way."""
+    cfg, base, walls_array = static_packing
+    cfg = cfg.with_changes({"relax.tolerance": "step", "relax.force_tol": 1e-3,
+                            "relax.torque_tol": 1e-3, "relax.ke_tol": 1e-12})
+    real = EventStepper.correct
+    failed = []
+
+    def fails_once(self, tol):
+        corrected = real(self, tol)
+        if failed:
+            return corrected
+        failed.append(True)
+        return type(corrected)(False, corrected.contacts, corrected.contact_ft)
+
+    monkeypatch.setattr(EventStepper, "correct", fails_once)
+    ends, outs = [], []
+    for length in (1e-3, 1e-15):
+        failed.clear()
+        run_cfg = cfg.with_changes({"slips.avalanche_length": length})
+        sim, walls = _sim(run_cfg, base, walls_array)
+        outs.append(EventStepper(sim, walls, run_cfg).advance(-1e-5, None))
+        assert failed
+        ends.append(sim.state.to_arrays())
+    finished, departed = outs
+    assert finished.fallback == "" and finished.dynamics_corrections == 1
+    assert finished.timesteps > 0  # the dynamics did run
+    assert departed.fallback.split(":")[0] in ("instability", "numerical")
+    assert departed.dynamics_corrections == 0
+    assert all(np.array_equal(ends[0][k], ends[1][k]) for k in ends[0])

@@ -294,7 +294,8 @@ class Slips(Strict):
         1e-3, gt=0, description="an avalanche (a decompression step that jumped) moves the "
         "free disks whose non-affine displacement in the step exceeds this (in diameters): "
         "on the quasistatic path a step of relative size eta moves them by about eta times "
-        "an overlap, far below it")
+        "an overlap, far below it; the event stepper's damped dynamics after a failed "
+        "corrector that move no disk beyond it are a correction, not a fallback")
 
 
 class Output(Strict):

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from granslip.analysis import quasistatic as qs
-from granslip.analysis.fit import size_exponent
+from granslip.analysis.fit import log_slope, size_exponent
 from granslip.analysis.html import markdown_table
 from granslip.analysis.schedules import SignedPowerLawFit, interval_text
 from granslip.io import lammps
@@ -61,13 +61,6 @@ def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
     if not snap.exists():
         return None
     return row, lammps.read_dump(snap)[0]
-
-
-def _slope(x, y) -> float:
-    ok = (np.asarray(x) > 0) & (np.asarray(y) > 0)
-    if ok.sum() < 3 or np.ptp(np.log(np.asarray(x)[ok])) == 0:
-        return float("nan")
-    return float(np.polyfit(np.log(np.asarray(x)[ok]), np.log(np.asarray(y)[ok]), 1)[0])
 
 
 class AvalancheStudy:
@@ -213,7 +206,8 @@ class AvalancheStudy:
             f"τ ({self.size})", f"largest ({self.size})", "largest (disks moved)", "d_s",
             "ν", "ψ", "x predicted", "x of N_aval", "A of N_aval", "N_aval per leg (end)",
             "largest near unjamming, per leg (P/Pmax < 0.03)",
-            "event stepper's fallbacks per band: instability / numerical of the steps",
+            "event stepper's fallbacks per band: instability / numerical of the steps "
+            "(+ steps where damped dynamics only finished a failed corrector)",
             "CPU time"]
         rows = []
         for r in self.rows:
@@ -295,10 +289,11 @@ def _has(legs, column: str) -> bool:
 
 def _fallbacks(legs) -> list[dict]:
     """Per band of P/Pmax (a step's pressure over its leg's turnaround), the event stepper's
-    steps and those it left to damped dynamics, by kind (`EventStepper.classify`)."""
+    steps, those it left to damped dynamics by kind (`EventStepper.classify`), and those
+    where damped dynamics finished a failed corrector without leaving the path."""
     out = []
     for lo, hi in BANDS:
-        steps = instab = numer = 0
+        steps = instab = numer = finished = 0
         for leg in legs:
             if "fallback" not in leg:
                 continue
@@ -308,15 +303,19 @@ def _fallbacks(legs) -> list[dict]:
             steps += int(sel.sum())
             instab += int(np.char.startswith(kinds, "instability").sum())
             numer += int(np.char.startswith(kinds, "numerical").sum())
+            if "dynamics_corrections" in leg:
+                finished += int(np.count_nonzero(leg["dynamics_corrections"][sel] > 0))
         out.append({"band": [lo, hi], "steps": steps, "instability": instab,
-                    "numerical": numer})
+                    "numerical": numer, "finished_by_dynamics": finished})
     return out
 
 
 def _fallback_text(fallbacks) -> str:
     if fallbacks is None:
         return "n/a (relax)"
-    return "; ".join(f"{f['instability']}/{f['numerical']} of {f['steps']}" for f in fallbacks)
+    return "; ".join(f"{f['instability']}/{f['numerical']} of {f['steps']}"
+                     + (f" (+{f['finished_by_dynamics']})" if f["finished_by_dynamics"] else "")
+                     for f in fallbacks)
 
 
 def _per_leg(legs) -> float:
@@ -390,7 +389,7 @@ def _mass_extent(legs, size: str, ext: str, s_min: float) -> float:
     """d_s of s ~ R^d_s over the avalanches of at least ``s_min``."""
     s, rg = _cat(legs, size), _cat(legs, ext)
     keep = s >= s_min
-    return _slope(rg[keep], s[keep])
+    return log_slope(rg[keep], s[keep])
 
 
 def _xi_slope(legs, size: str, ext: str, s_min: float) -> float:
@@ -411,7 +410,7 @@ def _xi_slope(legs, size: str, ext: str, s_min: float) -> float:
         if sel.sum() >= 2:
             mids.append(np.sqrt(lo * hi))
             xi.append(rg[sel].mean())
-    return _slope(mids, xi) if len(mids) >= 3 else float("nan")
+    return log_slope(mids, xi) if len(mids) >= 3 else float("nan")
 
 
 def _aval_fit(legs, size: str, samples, by=None) -> SignedPowerLawFit | None:

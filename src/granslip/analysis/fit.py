@@ -26,6 +26,16 @@ def theory_amplitude(n: int, p_max: float, p0: float, x: float) -> float:
     return n * (p_max / p0) ** x
 
 
+def log_slope(x, y) -> float:
+    """The least-squares slope of log y against log x over the pairs where both are
+    positive (NaN for fewer than 3, or without a spread in x)."""
+    x, y = np.asarray(x), np.asarray(y)
+    ok = (x > 0) & (y > 0)
+    if ok.sum() < 3 or np.ptp(np.log(x[ok])) == 0:
+        return float("nan")
+    return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])
+
+
 def size_exponent(sizes: np.ndarray, s_min: float = 2, discrete: bool = True) -> float:
     """tau of p(s) ~ s^-tau for sizes >= s_min, by maximum likelihood (Clauset et al.
     2009): for integer sizes (``discrete``) in its continuous approximation, else the

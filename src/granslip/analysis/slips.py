@@ -52,7 +52,8 @@ def decompression_legs(table: dict, count: str = "contacts", run: str = "") -> l
             for key in ("phi", "z", "mobilized", "contacts", "rattlers", "strain",
                         "strain_step", "mean_overlap", "overlap_change", "slipped_fraction",
                         "wall_time", "relax_steps", "events", "linear_solves",
-                        "sliding_end", "started_sliding", "stopped_sliding", "fallback"):
+                        "sliding_end", "started_sliding", "stopped_sliding", "fallback",
+                        "dynamics_corrections"):
                 if key in table:
                     leg[key] = table[key][dec][order]
             legs.append(leg)

@@ -53,6 +53,10 @@ class ConfigChangedError(ValueError):
     """The run folder's config was edited after the run started."""
 
 
+class TableColumnsError(ValueError):
+    """A table on disk has other columns than this version writes."""
+
+
 def _flat(data: dict, prefix: str = "") -> dict:
     out = {}
     for k, v in data.items():
@@ -174,10 +178,26 @@ class Table:
     def __init__(self, path, columns):
         self.path = Path(path)
         self.columns = list(columns)
+        self._check_header()
         self._pending = io.StringIO()
         self._writer = csv.writer(self._pending, lineterminator="\n")
         self._on_disk = self._count_on_disk()
         self._buffered = 0
+
+    def _check_header(self) -> None:
+        """Rows appended under another header would be misread: refuse to touch the file."""
+        if not self.path.exists():
+            return
+        with open(self.path, newline="") as fh:
+            head = next(csv.reader(fh), None)
+        if head is not None and head != self.columns:
+            new = [c for c in self.columns if c not in head]
+            gone = [c for c in head if c not in self.columns]
+            raise TableColumnsError(
+                f"{self.path}: written with other columns (this version adds {new or 'none'}, "
+                f"drops {gone or 'none'}; or orders them differently), by another granslip "
+                "version (meta.json names it): resume the run with that version, or start "
+                "a new one; the file is left as it is")
 
     def _count_on_disk(self) -> int:
         if not self.path.exists():

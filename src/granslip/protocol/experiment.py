@@ -292,6 +292,7 @@ class SeedRun:
             clusters=len(clusters), largest_cluster=int(clusters.size.max(initial=0)),
             relax_steps=out.timesteps, refinements=meas["refinements"], jump=meas["jump"],
             events=out.events, linear_solves=out.linear_solves, fallback=out.fallback,
+            dynamics_corrections=out.dynamics_corrections,
             perturbation=out.perturbation, force_tol=out.force_tol,
             converged=int(res.converged), unjammed=int(res.unjammed), ke=res.ke,
             ke_rot=d.ke_rot, force_residual=res.force_residual,

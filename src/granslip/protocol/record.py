@@ -76,6 +76,9 @@ class StepRecord:
         "non-symmetric tangent), 'instability:statuses' (no consistent contact statuses), "
         "or 'numerical:WHY' (none of these: moves, floppy, corrector, changes, singular); "
         "empty where it did not")
+    dynamics_corrections: int = _column(
+        "event stepper: failed Newton correctors that damped dynamics completed without "
+        "leaving the path (no free disk moved beyond slips.avalanche_length): not fallbacks")
     perturbation: float = _column("largest net force right after the strain, over <F_c>")
     force_tol: float = _column("the force tolerance the step was settled to, over <F_c>")
     converged: int = _column("1 if the relaxation reached static equilibrium within its budget")

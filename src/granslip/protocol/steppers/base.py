@@ -27,6 +27,8 @@ class StepOutcome:
     events: int = 0  # contact events crossed (event stepper)
     linear_solves: int = 0
     fallback: str = ""  # why the event stepper left the linear path (`EventStepper.classify`)
+    # failed correctors that damped dynamics completed without leaving the path (event stepper)
+    dynamics_corrections: int = 0
     # the read-only evaluation of the state the step ended in, where its settling made one
     end_evaluation: tuple | None = None
 

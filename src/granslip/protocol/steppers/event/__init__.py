@@ -13,7 +13,7 @@ Coulomb's law). For every decompression step (its size chosen by the step policy
    response unloads stick again, sticking ones at the cap it loads further slide, until the
    statuses are consistent. Rattlers are held by the system and follow their partners so
    that their contact forces stay as they are;
-2. the next event along the linear path is predicted (`stepper.EventStepper._next_event`): a
+2. the next event along the linear path is predicted (`events.next_event`): a
    sticking contact reaching :math:`|F_t| = \mu F_n` (the Hertz factor cancels from the
    condition, which is linear along the path), and for Hooke contacts an opening or a gap
    closing. The packing is moved there (just past it), or to the end of the step, or by at
@@ -29,7 +29,10 @@ Coulomb's law). For every decompression step (its size chosen by the step policy
    relax stepper's for the same step: `steppers.step_tolerances` of the perturbation its
    strain would cause, `steppers.strain_perturbation`), once more with a fresh
    factorization, and then the ordinary damped relaxation resolves it (an
-   avalanche, a mechanism), its slips counted as in the `relax` stepper.
+   avalanche, a mechanism), its slips counted as in the `relax` stepper. Where that
+   relaxation moves no free disk beyond ``slips.avalanche_length`` it only finished the
+   correction (near unjamming Newton often stalls on the kinks of many contacts at the
+   cap, a tolerance or two from equilibrium): the path was not left, no fallback.
 
 The factorization is reused across events and steps until the rank of its updates reaches
 MAX_RANK, a rattler gains a contact, or a corrector fails. Compression legs use the relax
@@ -38,9 +41,9 @@ stepper. Assumptions: small steps (linear within one), no dynamics between event
 
 Its parts: `lowrank` (the LU carried through low-rank changes: the algebra alone),
 `system` (the contacts of the tangent system, their statuses and the rattlers, tracked by
-tag) and `stepper` (the stepping: prediction, moves, Newton, the fallback). "Factorize again"
-is the exception `lowrank.RefactorizationDue`; "no linear path" (a mechanism)
-`system.NoLinearPath`.
+tag), `events` (the next contact event along the linear path) and `stepper` (the stepping:
+prediction, moves, Newton, the fallback). "Factorize again" is the exception
+`lowrank.RefactorizationDue`; "no linear path" (a mechanism) `system.NoLinearPath`.
 """
 
 from granslip.protocol.steppers.event.lowrank import LowRankLU, RefactorizationDue

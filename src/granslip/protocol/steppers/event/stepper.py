@@ -20,6 +20,7 @@ from granslip.protocol.relaxation import (
     relax,
 )
 from granslip.protocol.steppers.base import StepOutcome, step_tolerances, strain_perturbation
+from granslip.protocol.steppers.event.events import next_event
 from granslip.protocol.steppers.event.lowrank import RefactorizationDue
 from granslip.protocol.steppers.event.stability import instability, tangent_modes
 from granslip.protocol.steppers.event.system import (
@@ -45,7 +46,7 @@ MAX_MOVES = 400  # linear moves in one step; beyond, damped dynamics take the re
 @dataclass
 class Prediction:
     """The motion per unit load (displacements (N, 2), turns (N,)) and the load to the next
-    contact event along it, and the event (`EventStepper._next_event`)."""
+    contact event along it, and the event (`events.next_event`)."""
 
     u: np.ndarray
     theta: np.ndarray
@@ -122,7 +123,9 @@ class EventStepper:
                 self.solver = None
                 continue
             u, theta = self.solver.motion(self.sim.state)
-            return Prediction(u, theta, *self._next_event(now[0], now[1], rates, u))
+            return Prediction(u, theta, *next_event(self.sim, self.solver,
+                                                    self.cfg.slips.mobilized_eps, *now[:2],
+                                                    rates, u))
         raise NoLinearPath("no statuses consistent with the response", "statuses")
 
     def advance(self, strain: float, p_unjam, max_time=None) -> StepOutcome:
@@ -139,7 +142,7 @@ class EventStepper:
         tol = step_tolerances(cfg.relax, perturbation)
         target = -strain * walls.height  # the gap's increase over the step
         done = 0.0
-        events = timesteps = moves = 0
+        events = timesteps = moves = corrections = 0
         fallback = ""  # the first departure from the linear path, classified
         solves0 = self.factorizations
         con, contact_ft = measure.contacts_and_forces(sim)
@@ -163,7 +166,7 @@ class EventStepper:
                 out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam)
                 return StepOutcome(out.relax, strain, out.perturbation, tol.force,
                                    timesteps + out.timesteps, events + 1,
-                                   self.factorizations - solves0, fallback)
+                                   self.factorizations - solves0, fallback, corrections)
             lam = min(target - done, max(lam_event * (1.0 + PAST), PAST * target),
                       0.25 * sim.skin / speed if speed > 0 else math.inf)
             sim.displace(u * lam, theta * lam)
@@ -180,9 +183,13 @@ class EventStepper:
             corrected = self.correct(tol)
             con, contact_ft = corrected.contacts, corrected.contact_ft
             if not corrected.converged:
-                fallback = fallback or self.classify("corrector", con)
+                failed = st.copy()
                 res = relax(sim, walls, cfg, p_unjam, self.relaxer, tolerances=tol)
                 timesteps += res.steps
+                if self._rearranged(failed, res):
+                    fallback = fallback or self._classified_at(failed, con)
+                else:
+                    corrections += 1
                 st.v[:] = 0.0
                 st.omega[:] = 0.0
                 self.solver = None
@@ -195,7 +202,7 @@ class EventStepper:
             fres, tres = measure.residuals(st, contact_ft, con)
             res = self._static(tol, con, fres, tres)
         return StepOutcome(res, strain, perturbation, tol.force, timesteps, events,
-                           self.factorizations - solves0, fallback)
+                           self.factorizations - solves0, fallback, corrections)
 
     def classify(self, why: str, con) -> str:
         """Why the linear path was left (``why``: a `NoLinearPath` kind, "floppy" or
@@ -209,6 +216,29 @@ class EventStepper:
             return "instability:vanishing"  # not even a fresh J has an inverse
         kind = instability(*tangent_modes(solver))
         return f"instability:{kind}" if kind else f"numerical:{why}"
+
+    def _rearranged(self, failed, res: RelaxResult) -> bool:
+        """Whether the damped dynamics that took over from a failed corrector at the state
+        ``failed`` left the linear path: they unjammed, missed their budget, or moved a
+        free disk beyond ``slips.avalanche_length`` (the walls stand still meanwhile).
+        Dynamics that settle within it only did the corrector's work."""
+        if res.unjammed or not res.converged:
+            return True
+        st = self.sim.state
+        a, b = np.argsort(failed.tag), np.argsort(st.tag)
+        moved = np.hypot(*(st.unwrapped()[b] - failed.unwrapped()[a]).T)[st.wall[b] < 0]
+        return bool(moved.max(initial=0.0) > self.cfg.slips.avalanche_length)
+
+    def _classified_at(self, failed, con) -> str:
+        """`classify` of a corrector's failure at the state ``failed`` it left (contacts
+        ``con``), the state now kept."""
+        st = self.sim.state
+        now = st.copy()
+        st.assign(failed)
+        try:
+            return self.classify("corrector", con)
+        finally:
+            st.assign(now)
 
     def _consistent(self, act, c: ContactRates, rates: dict) -> dict | None:
         """Make the statuses consistent with the response they give (sliding contacts it
@@ -380,55 +410,3 @@ class EventStepper:
         top, bottom = self._wall_shares()
         self.walls.y_top += top * lam
         self.walls.y_bottom += bottom * lam
-
-    def _next_event(self, act, c: ContactRates, rates: dict, u) -> tuple[float, tuple | None]:
-        """The load (wall displacement) from the state now to the next contact event along
-        the linear path, and the event: ``("coulomb", k, sign)`` (sticking contact k, a
-        system index, reaching F_t = sign mu F_n) or ``("contact",)`` (a Hooke contact
-        opening or a gap closing); (inf, None) where none comes.
-
-        Both laws scale the normal and the tangential force of a contact by the same factor
-        p (Hertz: sqrt(R delta), Hooke: 1): F_n = k_n p delta, F_t = -k_t p s, with s the
-        shear spring. So p cancels from the Coulomb condition |k_t s| = mu k_n delta, which is
-        linear in the spring and the overlap, and these are linear along the path: the
-        predicted event is exact to second order in the motion, however far it is (the
-        forces themselves are not linear in the load for Hertz). A Hertz contact's force and
-        stiffness vanish continuously at zero overlap, so its openings and closings are not
-        events: the system drops or adds its block at the next prediction. A Hooke contact's
-        stiffness jumps there, so the linear path stops at them."""
-        mu = self.sim.law.xmu
-        ft_rate = -c.kt * (rates["xi"] - rates["psi"])  # at fixed p
-        with np.errstate(divide="ignore", invalid="ignore"):
-            limit_rate = mu * c.fn * rates["delta"] / c.overlap  # mu k_n p d(delta)
-        # a contact already at the cap cannot reach it: one set sticking there is neutral
-        # (sliding would unload it, sticking would load it), and the kernel's cap decides
-        stick = ~self.solver.sliding[act] & ~at_cap(c, mu, self.cfg.slips.mobilized_eps)
-        best: tuple[float, tuple | None] = (math.inf, None)
-        for sign in (1.0, -1.0):  # F_t + F_t' l = sign mu F_n (1 + delta' l / delta)
-            den = ft_rate - sign * limit_rate
-            num = sign * mu * c.fn - c.ft
-            with np.errstate(divide="ignore", invalid="ignore"):
-                load = num / den
-            hit = np.flatnonzero(stick & (sign * den > 0) & (load >= 0))
-            if len(hit):
-                k = int(hit[np.argmin(load[hit])])
-                if load[k] < best[0]:
-                    best = (float(load[k]), ("coulomb", int(act[k]), sign))
-        if self.sim.law.contact_model.loaded_when_opening:
-            opening = rates["delta"] < 0
-            first = min(float((-c.overlap[opening] / rates["delta"][opening]).min(
-                initial=math.inf)), self._gap_closing(u))
-            if first < best[0]:
-                best = (first, ("contact",))
-        return best
-
-    def _gap_closing(self, u) -> float:
-        """Load at which the first open neighbor pair closes (moving as ``u`` per unit)."""
-        st = self.sim.state
-        cts = st.pairs
-        gap = -measure.pair_overlaps(st)
-        d = st.x[cts.i] - (st.x[cts.j] + cts.shift)
-        n = d / np.linalg.norm(d, axis=1)[:, None]
-        rate = np.einsum("ij,ij->i", n, u[cts.i] - u[cts.j])
-        closing = (gap > 0) & (rate < 0)
-        return float((gap[closing] / -rate[closing]).min(initial=math.inf))
