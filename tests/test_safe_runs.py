@@ -120,14 +120,17 @@ def test_a_lock_is_held_while_the_run_writes(tmp_path):
 
 def test_a_table_written_with_other_columns_is_not_appended_to(finished_run):
     """A resume by a version whose step table has other columns would append rows under the
-    old header: refused, naming the columns, and the file left as it was."""
+    old header: refused, naming the columns, and the file left as it was. A finished seed
+    is not written again, so its table does not stop a resume."""
     steps = next(finished_run.glob("seeds/*/steps.csv"))
     lines = steps.read_text().splitlines(keepends=True)
     head = lines[0].rstrip("\n").split(",")
     old = ",".join(c for c in head if c != "fallback") + "\n"
     steps.write_text(old + "".join(lines[1:]))
     before = steps.read_bytes()
-    (finished_run / "seeds" / steps.parent.name / "checkpoint.npz").unlink(missing_ok=True)
+    assert granslip("run", "--resume", str(finished_run)).returncode == 0
+    assert steps.read_bytes() == before
+    (steps.parent / "done").unlink()  # the seed is resumed from its last checkpoint
     res = granslip("run", "--resume", str(finished_run))
     assert res.returncode == 2, res.stderr
     assert str(steps) in res.stderr and "'fallback'" in res.stderr

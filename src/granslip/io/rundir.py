@@ -178,15 +178,16 @@ class Table:
     def __init__(self, path, columns):
         self.path = Path(path)
         self.columns = list(columns)
-        self._check_header()
         self._pending = io.StringIO()
         self._writer = csv.writer(self._pending, lineterminator="\n")
         self._on_disk = self._count_on_disk()
         self._buffered = 0
+        self._header_checked = False
 
     def _check_header(self) -> None:
-        """Rows appended under another header would be misread: refuse to touch the file."""
-        if not self.path.exists():
+        """Rows appended under another header would be misread: refuse to touch the file
+        (checked before the first change to it, so that a finished seed is never refused)."""
+        if self._header_checked or not self.path.exists():
             return
         with open(self.path, newline="") as fh:
             head = next(csv.reader(fh), None)
@@ -198,6 +199,7 @@ class Table:
                 f"drops {gone or 'none'}; or orders them differently), by another granslip "
                 "version (meta.json names it): resume the run with that version, or start "
                 "a new one; the file is left as it is")
+        self._header_checked = True
 
     def _count_on_disk(self) -> int:
         if not self.path.exists():
@@ -212,6 +214,7 @@ class Table:
     def truncate(self, nrows: int) -> None:
         """Keep the header and the first ``nrows`` rows (rows after a checkpoint are redone);
         rows not yet flushed are dropped."""
+        self._check_header()
         self._pending.seek(0)
         self._pending.truncate()
         self._buffered = 0
@@ -248,6 +251,7 @@ class Table:
     def flush(self) -> None:
         """Append the buffered rows to the file (the header first if it is new), fsync'ed."""
         text = self._pending.getvalue()
+        self._check_header()
         new = not self.path.exists()
         if not text and not new:
             return
