@@ -10,6 +10,7 @@ import numpy as np
 
 from granslip.engine import measure
 from granslip.engine.tangent import ContactRates
+from granslip.protocol.avalanche import nonaffine_displacement
 from granslip.protocol.packing import BOTTOM, TOP, Walls
 from granslip.protocol.relaxation import (
     Relaxer,
@@ -226,7 +227,9 @@ class EventStepper:
             return True
         st = self.sim.state
         a, b = np.argsort(failed.tag), np.argsort(st.tag)
-        moved = np.hypot(*(st.unwrapped()[b] - failed.unwrapped()[a]).T)[st.wall[b] < 0]
+        gap = (self.walls.y_bottom, self.walls.height)
+        moved = nonaffine_displacement(failed.unwrapped()[a], st.unwrapped()[b],
+                                       st.wall[b] < 0, gap, gap)
         return bool(moved.max(initial=0.0) > self.cfg.slips.avalanche_length)
 
     def _classified_at(self, failed, con) -> str:
