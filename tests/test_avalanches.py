@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from conftest import tiny
 
+from granslip.analysis.avalanche_stats import above, drops, per_leg, resolution
 from granslip.analysis.fit import size_exponent
 from granslip.analysis.report import Analysis
 from granslip.io import lammps
@@ -91,6 +92,9 @@ def test_avalanche_records_of_a_run(tmp_path):
     assert jumps.sum() > 0 and len(aval["step"]) == jumps.sum()
     assert list(aval) == list(AVALANCHE_COLUMNS)
     assert np.all(aval["jump_size"] > 1.02)  # beyond the band, by definition
+    # so every jump's own drop passes the resolution the band and refinements give
+    assert np.all(drops(aval, cfg.protocol, cfg.system.n) > resolution(cfg))
+    assert resolution(cfg) == pytest.approx(cfg.system.n * 0.02 * 0.01)
     # the released energy is a small difference of the strain's work and the elastic
     # energy's change: known to the balance's residual, a few per cent of the smallest
     row = {(s, c, k): n for n, (s, c, k) in enumerate(zip(steps["seed"], steps["cycle"],
@@ -156,18 +160,53 @@ def test_fallbacks_per_band_count_departures_and_finishes_apart():
     """Per band of P/Pmax: the steps, their fallbacks by kind, and the steps where damped
     dynamics only finished a failed corrector (tables before that column: none counted;
     the marker -1 of a step measured before it is no finish)."""
-    from granslip.analysis.avalanches import BANDS, _fallbacks
+    from granslip.analysis.avalanche_stats import BANDS, fallbacks
 
     u = np.array([0.9, 0.5, 0.2, 0.2, 0.05, 0.05, 0.01, 0.01])
     kinds = np.array(["instability:unstable", "", "numerical:corrector", "", "",
                       "instability:vanishing", "", ""])
     leg = {"pressure": 2.0 * u, "p_max": 2.0, "fallback": kinds,
            "dynamics_corrections": np.array([0, 2, 1, 0, 3, 1, -1, 1])}
-    got = _fallbacks([leg])
+    got = fallbacks([leg])
     assert [f["band"] for f in got] == [list(b) for b in BANDS]
     assert [f["steps"] for f in got] == [2, 2, 2, 2]
     assert [f["instability"] for f in got] == [1, 0, 1, 0]
     assert [f["numerical"] for f in got] == [0, 1, 0, 0]
     assert [f["finished_by_dynamics"] for f in got] == [1, 1, 2, 1]
     old = {k: v for k, v in leg.items() if k != "dynamics_corrections"}
-    assert [f["finished_by_dynamics"] for f in _fallbacks([old])] == [0, 0, 0, 0]
+    assert [f["finished_by_dynamics"] for f in fallbacks([old])] == [0, 0, 0, 0]
+
+
+def test_points_of_two_resolutions_agree_above_the_coarser():
+    """The same avalanches (drops from one power law, a Poisson number per leg) seen by two
+    steps: the finer resolution counts more per leg, many half-widths apart; above the
+    coarser one the two count the same within their intervals."""
+    from granslip.analysis.quasistatic import bootstrap, separation
+    from granslip.config import from_dict
+
+    rng = np.random.default_rng(3)
+
+    def point(eta):
+        cfg = from_dict({"protocol": {"decompress_step": "overlap", "step_fraction": eta,
+                                      "jump_refinements": 2}})
+        res = resolution(cfg)
+        legs = []
+        for k in range(64):
+            d = 0.5 * (1.0 - rng.random(rng.poisson(6.0))) ** (-1.0 / 0.8)  # p(D) ~ D^-1.8
+            d = d[d >= res]
+            legs.append({"seed": k, "cycle": 1, "aval": {"drop": d, "step": np.arange(len(d))}})
+        return legs, res
+
+    fine, r_fine = point(0.0015)
+    coarse, r_coarse = point(0.006)
+    assert r_coarse == pytest.approx(4 * r_fine)
+    apart = separation(bootstrap(fine, per_leg, 1000), bootstrap(coarse, per_leg, 1000))
+    assert apart > 3
+    common = max(r_fine, r_coarse)
+    assert all(np.all(leg["aval"]["drop"] >= common) for leg in above(fine, common))
+    assert separation(bootstrap(above(fine, common), per_leg, 1000),
+                      bootstrap(coarse, per_leg, 1000)) < 1
+    # the event stepper and strain steps have no resolution of this kind
+    assert np.isnan(resolution(from_dict({"protocol": {
+        "stepper": "event", "affine_shear": True, "decompress_step": "overlap"}})))
+    assert np.isnan(resolution(from_dict({})))

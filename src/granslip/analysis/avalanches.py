@@ -26,14 +26,30 @@ from __future__ import annotations
 import numpy as np
 
 from granslip.analysis import quasistatic as qs
-from granslip.analysis.fit import log_slope, size_exponent
+from granslip.analysis.avalanche_stats import (
+    BANDS,
+    above,
+    aval_fit,
+    band_rate,
+    cat,
+    drops,
+    fallbacks,
+    has_column,
+    largest,
+    mass_extent,
+    n_slope,
+    per_leg,
+    resolution,
+    total,
+    xi_slope,
+)
+from granslip.analysis.fit import size_exponent
 from granslip.analysis.html import markdown_table
-from granslip.analysis.schedules import SignedPowerLawFit, interval_text
+from granslip.analysis.schedules import interval_text
 from granslip.io import lammps
 from granslip.io.rundir import read_table
 
 NAN = float("nan")
-BANDS = ((0.3, 1.0), (0.1, 0.3), (0.03, 0.1), (0.001, 0.03))  # of P/Pmax at the onset
 
 
 def core_size(row: dict):
@@ -96,6 +112,8 @@ class AvalancheStudy:
             sel = (table["seed"] == leg["seed"]) & (table["cycle"] == leg["cycle"]) \
                 if table else np.zeros(0, bool)
             aval = {k: v[sel] for k, v in table.items()} if table else {}
+            if "jump_size" in aval:
+                aval["drop"] = drops(aval, a.cfg.protocol, a.cfg.system.n)
             legs.append({**leg, "aval": aval})
         return legs
 
@@ -113,40 +131,41 @@ class AvalancheStudy:
             row = {"point": name, "law": cfg.contact.model, "N": cfg.system.n,
                    "eta": cfg.protocol.step_fraction, "stepper": cfg.protocol.stepper,
                    "legs": len(legs), "packings": len({leg["seed"] for leg in legs}),
-                   "psi": float(psi), "size": self.size, "resample": self.resample}
+                   "psi": float(psi), "size": self.size, "resample": self.resample,
+                   "resolution": resolution(cfg)}
             # tables without the columns (participation and extent: granslip 0.3) give NaN
-            sized = _has(legs, size) and _has(legs, ext)
+            sized = has_column(legs, size) and has_column(legs, ext)
 
             def boot(stat, legs=legs, sized=sized):
                 return qs.bootstrap(legs, stat, self.samples, by=by) if sized else (NAN, None)
 
-            row["per_leg"] = qs.bootstrap(legs, _per_leg, self.samples, by=by)
+            row["per_leg"] = qs.bootstrap(legs, per_leg, self.samples, by=by)
             row["rate_per_ln_p"] = [
                 {"band": list(b), **dict(zip(("rate", "ci95"), qs.bootstrap(
-                    legs, _band_rate(b), self.samples, by=by)))}
+                    legs, band_rate(b), self.samples, by=by)))}
                 for b in BANDS]
-            row["tau"] = boot(lambda ls: size_exponent(_cat(ls, size), self.s_min, discrete))
-            row["largest_grains"] = float(max((_cat([leg], "grains").max(initial=0)
+            row["tau"] = boot(lambda ls: size_exponent(cat(ls, size), self.s_min, discrete))
+            row["largest_grains"] = float(max((cat([leg], "grains").max(initial=0)
                                                for leg in legs), default=0))
-            row["largest"] = float(max((_cat([leg], size).max(initial=0) for leg in legs),
+            row["largest"] = float(max((cat([leg], size).max(initial=0) for leg in legs),
                                        default=0)) if sized else NAN
-            row["largest_per_leg"] = boot(lambda ls: _largest(ls, size))
-            row["d_s"] = boot(lambda ls: _mass_extent(ls, size, ext, self.s_min))
-            row["xi_slope"] = boot(lambda ls: _xi_slope(ls, size, ext, self.s_min))
+            row["largest_per_leg"] = boot(lambda ls: largest(ls, size))
+            row["d_s"] = boot(lambda ls: mass_extent(ls, size, ext, self.s_min))
+            row["xi_slope"] = boot(lambda ls: xi_slope(ls, size, ext, self.s_min))
             slope = row["xi_slope"][0]
             nu = -psi * slope if np.isfinite(slope) else float("nan")
             d_s = row["d_s"][0]
             row["nu"] = nu
             row["x_predicted"] = nu * (2.0 - d_s) / psi if np.isfinite(nu) else float("nan")
-            fit = _aval_fit(legs, size, self.samples, by) if sized else None
+            fit = aval_fit(legs, size, self.samples, by) if sized else None
             row["x_measured"] = (fit.x, fit.x_ci95) if fit else (NAN, None)
             row["a_measured"] = (fit.a, fit.a_ci95) if fit else (NAN, None)
-            row["total_per_leg"] = boot(lambda ls: _total(ls, size))
-            row["largest_near_unjamming"] = boot(lambda ls: _largest(ls, size, BANDS[-1]))
-            row["energy_released_total"] = float(np.sum(_cat(legs, "energy_released")))
+            row["total_per_leg"] = boot(lambda ls: total(ls, size))
+            row["largest_near_unjamming"] = boot(lambda ls: largest(ls, size, BANDS[-1]))
+            row["energy_released_total"] = float(np.sum(cat(legs, "energy_released")))
             row["cpu_seconds"] = float(sum(np.sum(t["wall_time"]) for t in a.tables))
-            row["fallbacks"] = _fallbacks(legs) if cfg.protocol.stepper == "event" else None
-            row["_sizes"] = _cat(legs, size)
+            row["fallbacks"] = fallbacks(legs) if cfg.protocol.stepper == "event" else None
+            row["_sizes"] = cat(legs, size)
             row["_legs"] = legs
             rows.append(row)
         rows.sort(key=lambda r: (r["law"], r["N"], r["stepper"], -r["eta"]))
@@ -158,6 +177,10 @@ class AvalancheStudy:
         for key, rs in groups.items():
             if len(rs) >= 2:
                 a, b = rs[-2], rs[-1]
+                common = _common([a, b])
+                at = [self._at(r, per_leg, common) for r in (a, b)]
+                bands = [[self._at(r, band_rate(band), common) for r in (a, b)]
+                         for band in BANDS]
                 self.convergence.append({
                     "group": list(key), "etas": [a["eta"], b["eta"]],
                     "per_leg_separation": qs.separation(a["per_leg"], b["per_leg"]),
@@ -165,7 +188,10 @@ class AvalancheStudy:
                                                        (y["rate"], y["ci95"]))
                                          for x, y in zip(a["rate_per_ln_p"],
                                                          b["rate_per_ln_p"])],
-                    "tau_separation": qs.separation(a["tau"], b["tau"])})
+                    "tau_separation": qs.separation(a["tau"], b["tau"]),
+                    "common_resolution": common, "per_leg_common": at,
+                    "per_leg_common_separation": qs.separation(*at),
+                    "band_separations_common": [qs.separation(*x) for x in bands]})
         self.steppers = []  # relax against event at the same law, N and step
         by_step: dict = {}
         for r in rows:
@@ -173,25 +199,62 @@ class AvalancheStudy:
         for key, pair in by_step.items():
             if {"relax", "event"} <= set(pair):
                 a, b = pair["relax"], pair["event"]
+                common = _common([a, b])
+                at = [self._at(r, per_leg, common) for r in (a, b)]
                 self.steppers.append({
                     "group": list(key), "per_leg": [a["per_leg"][0], b["per_leg"][0]],
                     "per_leg_separation": qs.separation(a["per_leg"], b["per_leg"]),
-                    "largest": [a["largest"], b["largest"]]})
+                    "largest": [a["largest"], b["largest"]],
+                    "common_resolution": common, "per_leg_common": at,
+                    "per_leg_common_separation": qs.separation(*at)})
         self.scaling = []
         by_n: dict = {}
         for r in rows:
             by_n.setdefault((r["law"], r["eta"], r["stepper"]), []).append(r)
+        finest: dict = {}  # per law, each N's point of the finest resolution (relax)
+        for r in rows:
+            if np.isfinite(r["resolution"]):
+                best = finest.setdefault((r["law"], "finest", r["stepper"]), {})
+                if r["N"] not in best or r["resolution"] < best[r["N"]]["resolution"]:
+                    best[r["N"]] = r
+        for key, best in finest.items():
+            rs = sorted(best.values(), key=lambda r: r["N"])
+            if len({r["eta"] for r in rs}) > 1:  # else it is one of the groups of one eta
+                by_n[key] = rs
         for key, rs in by_n.items():
             if len({r["N"] for r in rs}) >= 2:
-                self.scaling.append({
-                    "group": list(key), "N": [r["N"] for r in rs],
-                    "per_leg_slope": _n_slope(rs, _per_leg, self.samples, by),
-                    "total_slope": _n_slope(rs, lambda ls: _total(ls, size), self.samples,
-                                            by),
-                    "largest_slope": _n_slope(rs, lambda ls: _largest(ls, size),
-                                              self.samples, by),
-                    "largest_unjamming_slope": _n_slope(
-                        rs, lambda ls: _largest(ls, size, BANDS[-1]), self.samples, by)})
+                self.scaling.append(self._scaling(key, rs))
+        return self
+
+    def _at(self, row, stat, drop_min: float):
+        """``stat`` of the point's legs with only the avalanches of at least ``drop_min``
+        (all of them where it is NaN), and its interval."""
+        legs = row["_legs"] if not np.isfinite(drop_min) else above(row["_legs"], drop_min)
+        return qs.bootstrap(legs, stat, self.samples, by=self.by)
+
+    def _scaling(self, key, rs) -> dict:
+        """Slopes against N of a group of points, each point with all its avalanches and, at
+        the group's common resolution, with those every point resolves."""
+        size, by = self.size_column, self.by
+        common = _common(rs)
+
+        def cut(stat):
+            return stat if not np.isfinite(common) else (lambda ls: stat(above(ls, common)))
+
+        return {
+            "group": list(key), "N": [r["N"] for r in rs], "etas": [r["eta"] for r in rs],
+            "per_leg_slope": n_slope(rs, per_leg, self.samples, by),
+            "total_slope": n_slope(rs, lambda ls: total(ls, size), self.samples, by),
+            "largest_slope": n_slope(rs, lambda ls: largest(ls, size), self.samples, by),
+            "largest_unjamming_slope": n_slope(
+                rs, lambda ls: largest(ls, size, BANDS[-1]), self.samples, by),
+            "common_resolution": common,
+            "per_leg_common": [per_leg(above(r["_legs"], common)) if np.isfinite(common)
+                               else r["per_leg"][0] for r in rs],
+            "per_leg_slope_common": n_slope(rs, cut(per_leg), self.samples, by),
+            "total_slope_common": n_slope(rs, cut(lambda ls: total(ls, size)), self.samples,
+                                          by)}
+
         return self
 
     def results(self) -> dict:
@@ -201,7 +264,8 @@ class AvalancheStudy:
                 "scaling_with_N": self.scaling}
 
     def table(self) -> tuple[list[str], list[list[str]]]:
-        head = ["law, N", "η", "legs", "avalanches per leg"] + [
+        head = ["law, N", "η", "legs", "smallest drop detected (disks' worth)",
+                "avalanches per leg"] + [
             f"rate per ln P, P/Pmax in [{lo:g}, {hi:g}]" for lo, hi in BANDS] + [
             f"τ ({self.size})", f"largest ({self.size})", "largest (disks moved)", "d_s",
             "ν", "ψ", "x predicted", "x of N_aval", "A of N_aval", "N_aval per leg (end)",
@@ -212,7 +276,7 @@ class AvalancheStudy:
         rows = []
         for r in self.rows:
             rows.append([f"{r['law']}, {r['N']}", f"{r['eta']:g}", str(r["legs"]),
-                         interval_text(r["per_leg"], 3)]
+                         _num(r["resolution"]), interval_text(r["per_leg"], 3)]
                         + [interval_text((b["rate"], b["ci95"]), 2) for b in r["rate_per_ln_p"]]
                         + [interval_text(r["tau"], 3), _num(r["largest"]),
                            f"{r['largest_grains']:.0f}",
@@ -234,34 +298,51 @@ class AvalancheStudy:
         if self.convergence:
             out += [""] + markdown_table(
                 ["law, N, stepper", "two smallest η", "per leg apart", "rate apart, by band",
-                 "τ apart"],
+                 "τ apart", "common resolution (disks' worth)", "per leg above it",
+                 "apart", "rate apart above it, by band"],
                 [[group(c), f"{c['etas'][0]:g}, {c['etas'][1]:g}",
                   _num(c["per_leg_separation"]),
-                  ", ".join(_num(s) for s in c["band_separations"]), _num(c["tau_separation"])]
+                  ", ".join(_num(s) for s in c["band_separations"]), _num(c["tau_separation"]),
+                  _num(c["common_resolution"]),
+                  " / ".join(interval_text(x, 3) for x in c["per_leg_common"]),
+                  _num(c["per_leg_common_separation"]),
+                  ", ".join(_num(s) for s in c["band_separations_common"])]
                  for c in self.convergence])
         if self.steppers:
             out += [""] + markdown_table(
                 ["law, N, η", "avalanches per leg, relax / event", "apart",
-                 "largest, relax / event"],
+                 "largest, relax / event", "per leg above the relax resolution", "apart"],
                 [[group(c), f"{_num(c['per_leg'][0])} / {_num(c['per_leg'][1])}",
                   _num(c["per_leg_separation"]),
-                  f"{_num(c['largest'][0])} / {_num(c['largest'][1])}"]
+                  f"{_num(c['largest'][0])} / {_num(c['largest'][1])}",
+                  " / ".join(interval_text(x, 3) for x in c["per_leg_common"]),
+                  _num(c["per_leg_common_separation"])]
                  for c in self.steppers])
         if self.scaling:
             out += [""] + markdown_table(
                 ["law, η, stepper", "N", "avalanches per leg ~ N^a: a",
                  "N_aval per leg (end) ~ N^c: c", "largest per leg ~ N^b: b",
-                 "largest near unjamming ~ N^b: b"],
-                [[group(c), ", ".join(map(str, c["N"])),
+                 "largest near unjamming ~ N^b: b", "common resolution (disks' worth)",
+                 "per leg above it", "a above it", "c above it"],
+                [[group(c) if c["group"][1] != "finest" else
+                  f"{c['group'][0]}, finest η per N ({', '.join(f'{e:g}' for e in c['etas'])}), "
+                  f"{c['group'][2]}", ", ".join(map(str, c["N"])),
                   interval_text(c["per_leg_slope"], 2), interval_text(c["total_slope"], 2),
                   interval_text(c["largest_slope"], 2),
-                  interval_text(c["largest_unjamming_slope"], 2)]
+                  interval_text(c["largest_unjamming_slope"], 2),
+                  _num(c["common_resolution"]), ", ".join(_num(v) for v in c["per_leg_common"]),
+                  interval_text(c["per_leg_slope_common"], 2),
+                  interval_text(c["total_slope_common"], 2)]
                  for c in self.scaling])
         return "\n".join(out) + "\n"
 
-    def draw(self, ax_rate, ax_size) -> None:
-        """The rate per unit ln P against P/Pmax, and the sizes (avalanches per leg of at
-        least s disks against s)."""
+    def draw(self, ax_rate, ax_size, ax_drop=None) -> None:
+        """The rate per unit ln P against P/Pmax, the sizes (avalanches per leg of at least
+        s disks against s) and, on ``ax_drop``, avalanches per leg of at least a drop D
+        (`avalanche_stats.drops`) against D from each point's resolution: where two steps'
+        curves overlap they see the same avalanches."""
+        if ax_drop is not None:
+            self.draw_drops(ax_drop)
         for r in self.rows:
             label = f"{r['law']}, N = {r['N']}, η = {r['eta']:g}"
             mids = [np.sqrt(b["band"][0] * b["band"][1]) for b in r["rate_per_ln_p"]]
@@ -283,31 +364,26 @@ class AvalancheStudy:
                 ax.legend(fontsize=6, frameon=False)
 
 
-def _has(legs, column: str) -> bool:
-    return any(column in leg["aval"] for leg in legs)
+    def draw_drops(self, ax) -> None:
+        for r in self.rows:
+            d = np.sort(cat(r["_legs"], "drop"))[::-1]
+            d = d[d > 0]
+            if len(d):
+                ax.loglog(d, np.arange(1, len(d) + 1) / r["legs"], "-", drawstyle="steps-post",
+                          label=f"{r['law']}, N = {r['N']}, η = {r['eta']:g}")
+                if np.isfinite(r["resolution"]):
+                    ax.axvline(r["resolution"], lw=0.5, ls=":",
+                               color=ax.get_lines()[-1].get_color())
+        ax.set_xlabel("own drop D of the avalanche (disks' worth; dotted: each resolution)")
+        ax.set_ylabel("avalanches per leg of at least D")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6, frameon=False)
 
 
-def _fallbacks(legs) -> list[dict]:
-    """Per band of P/Pmax (a step's pressure over its leg's turnaround), the event stepper's
-    steps, those it left to damped dynamics by kind (`EventStepper.classify`), and those
-    where damped dynamics finished a failed corrector without leaving the path."""
-    out = []
-    for lo, hi in BANDS:
-        steps = instab = numer = finished = 0
-        for leg in legs:
-            if "fallback" not in leg:
-                continue
-            u = leg["pressure"] / leg["p_max"]
-            sel = (u >= lo) & (u < hi)
-            kinds = np.asarray(leg["fallback"][sel], str)
-            steps += int(sel.sum())
-            instab += int(np.char.startswith(kinds, "instability").sum())
-            numer += int(np.char.startswith(kinds, "numerical").sum())
-            if "dynamics_corrections" in leg:
-                finished += int(np.count_nonzero(leg["dynamics_corrections"][sel] > 0))
-        out.append({"band": [lo, hi], "steps": steps, "instability": instab,
-                    "numerical": numer, "finished_by_dynamics": finished})
-    return out
+def _common(rows) -> float:
+    """The coarsest resolution of ``rows`` (NaN where none has one: event steppers)."""
+    res = [r["resolution"] for r in rows if np.isfinite(r["resolution"])]
+    return max(res) if res else NAN
 
 
 def _fallback_text(fallbacks) -> str:
@@ -316,120 +392,6 @@ def _fallback_text(fallbacks) -> str:
     return "; ".join(f"{f['instability']}/{f['numerical']} of {f['steps']}"
                      + (f" (+{f['finished_by_dynamics']})" if f["finished_by_dynamics"] else "")
                      for f in fallbacks)
-
-
-def _per_leg(legs) -> float:
-    return float(np.mean([_n(leg) for leg in legs]))
-
-
-def _total(legs, size: str) -> float:
-    """The mean over ``legs`` of the sizes of a leg's avalanches summed (N_aval at its end)."""
-    return float(np.mean([_cat([leg], size).sum() for leg in legs]))
-
-
-def _largest(legs, size: str, band=None) -> float:
-    """The mean over ``legs`` of each leg's largest avalanche (0 for a leg without), of
-    those with onsets in ``band`` of P/Pmax if given."""
-    out = []
-    for leg in legs:
-        s = _cat([leg], size)
-        if band is not None and len(s):
-            u = leg["aval"]["p_start"] / leg["p_max"]
-            s = s[(u >= band[0]) & (u < band[1])]
-        out.append(s.max(initial=0))
-    return float(np.mean(out))
-
-
-def _n_slope(rows, stat, samples, by=None, seed=0):
-    """The slope of log(stat) against log N over points, and its 95 % interval resampling
-    each point's legs (with ``by``, its packings: `quasistatic.resample`; NaN where a stat
-    is 0)."""
-    n = np.array([r["N"] for r in rows], float)
-
-    def slope(values):
-        v = np.asarray(values, float)
-        return float(np.polyfit(np.log(n), np.log(v), 1)[0]) if np.all(v > 0) else np.nan
-
-    value = slope([stat(r["_legs"]) for r in rows])
-    groups = [qs.leg_groups(r["_legs"], by) for r in rows]
-    rng = np.random.default_rng(seed)
-    boots = []
-    for _ in range(samples):
-        boots.append(slope([stat([r["_legs"][k] for k in qs.resample(rng, len(r["_legs"]), g)])
-                            for r, g in zip(rows, groups)]))
-    boots = np.array([b for b in boots if np.isfinite(b)])
-    ci = [float(v) for v in np.percentile(boots, [2.5, 97.5])] if len(boots) > samples // 2 \
-        else None
-    return value, ci
-
-
-def _n(leg) -> int:
-    return len(leg["aval"].get("step", []))
-
-
-def _cat(legs, key) -> np.ndarray:
-    parts = [leg["aval"][key] for leg in legs if leg["aval"] and key in leg["aval"]]
-    return np.concatenate(parts) if parts else np.zeros(0)
-
-
-def _band_rate(band):
-    lo, hi = band
-
-    def stat(legs):
-        count = 0
-        for leg in legs:
-            if leg["aval"]:
-                u = leg["aval"]["p_start"] / leg["p_max"]
-                count += int(np.count_nonzero((u >= lo) & (u < hi)))
-        return count / (len(legs) * np.log(hi / lo))
-    return stat
-
-
-def _mass_extent(legs, size: str, ext: str, s_min: float) -> float:
-    """d_s of s ~ R^d_s over the avalanches of at least ``s_min``."""
-    s, rg = _cat(legs, size), _cat(legs, ext)
-    keep = s >= s_min
-    return log_slope(rg[keep], s[keep])
-
-
-def _xi_slope(legs, size: str, ext: str, s_min: float) -> float:
-    """d ln xi / d ln P: xi the mean extent of the avalanches of a band (of at least
-    ``s_min``)."""
-    p, rg, s = [], [], []
-    for leg in legs:
-        if leg["aval"]:
-            p.append(leg["aval"]["p_start"] / leg["p_max"])
-            rg.append(leg["aval"][ext])
-            s.append(leg["aval"][size])
-    if not p:
-        return float("nan")
-    p, rg, s = np.concatenate(p), np.concatenate(rg), np.concatenate(s)
-    mids, xi = [], []
-    for lo, hi in BANDS:
-        sel = (p >= lo) & (p < hi) & (s >= s_min)
-        if sel.sum() >= 2:
-            mids.append(np.sqrt(lo * hi))
-            xi.append(rg[sel].mean())
-    return log_slope(mids, xi) if len(mids) >= 3 else float("nan")
-
-
-def _aval_fit(legs, size: str, samples, by=None) -> SignedPowerLawFit | None:
-    """The fit N_aval(P)/legs = A [1 - (P/Pmax)^x] of the avalanches' sizes, cumulated from
-    Pmax down (per leg on a grid of P/Pmax, averaged); None without avalanches."""
-    u = np.linspace(1e-3, 0.999, 200)
-    curves = []
-    for leg in legs:
-        if leg["aval"]:
-            uo = leg["aval"]["p_start"] / leg["p_max"]
-            w = leg["aval"][size]
-            curves.append(np.array([w[uo >= x].sum() for x in u], float))
-        else:
-            curves.append(np.zeros_like(u))
-    per_leg = np.array(curves)
-    if not per_leg.any():
-        return None
-    return SignedPowerLawFit(bootstrap=min(samples, 200)).compute(
-        u, per_leg.mean(axis=0), 1.0, per_leg, qs.leg_groups(legs, by))
 
 
 def _num(v) -> str:

@@ -60,8 +60,8 @@ def avalanche_study(sweep_dir: Path, points) -> dict | None:
     if not chosen:
         return None
     st = AvalancheStudy().compute(chosen)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
-    st.draw(ax1, ax2)
+    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(15, 4))
+    st.draw(ax1, ax2, ax3)
     head, rows = st.table()
     text = ("<h2>Avalanches of the quasistatic path</h2><p>An avalanche is a decompression "
             "step whose overlap change stayed beyond its band after the refinements (the "
@@ -71,7 +71,11 @@ def avalanche_study(sweep_dir: Path, points) -> dict | None:
             "field), the largest (and the most disks one moved beyond slips.avalanche_length), "
             "d_s of s ~ R^d_s (R: the extent, the radius of gyration weighted as the "
             "participation number), ν from ξ(P) ~ P^(-ν/ψ), the theory's x = ν (2 - d_s)/ψ "
-            "and the measured x of N_aval(P), the sizes summed from Pmax down to P.</p>"
+            "and the measured x of N_aval(P), the sizes summed from Pmax down to P. A step "
+            "detects an avalanche whose own drop of the total overlap, in disks' worth "
+            "(N times the relative drop), passes N (1 + band - 2^-refinements) η: its "
+            "resolution, which grows with N at a fixed η; two points are compared above "
+            "the coarser resolution (the convergence and scaling tables).</p>"
             + hx.table(head, rows))
     figs = {"avalanches_of_the_path": fig}
     found = [(name, a, f) for name, d, a in chosen

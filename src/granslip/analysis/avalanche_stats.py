@@ -1,0 +1,194 @@
+r"""Statistics over the measured legs of a point's avalanches (`granslip.analysis.avalanches`).
+
+A leg is a dict of its step-table columns (`analysis.report.Analysis.legs`) with ``"aval"``,
+its rows of ``avalanches.csv`` as columns (and ``"drop"``, `drops`); every statistic takes a
+list of legs, so that `quasistatic.bootstrap` can resample them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from granslip.analysis import quasistatic as qs
+from granslip.analysis.fit import log_slope
+from granslip.analysis.schedules import SignedPowerLawFit
+
+BANDS = ((0.3, 1.0), (0.1, 0.3), (0.03, 0.1), (0.001, 0.03))  # of P/Pmax at the onset
+
+
+def drops(aval: dict, pc, n: int) -> np.ndarray:
+    """Each avalanche's own drop, in disks' worth: N times the relative fall of the total
+    overlap (``overlap`` steps; of P for ``pressure`` steps) in its step beyond the step's
+    smooth part. The last refinement's strain is the planned one halved
+    ``jump_refinements`` times, so its smooth part is about eta / 2^r. A rearrangement of a
+    fixed number of contacts lowers the packing's total overlap by a share ~ 1/N: N times
+    it is what does not depend on the packing's size."""
+    eta = pc.step_fraction
+    return n * (np.asarray(aval.get("jump_size", []), float) - 2.0 ** -pc.jump_refinements) * eta
+
+
+def resolution(cfg) -> float:
+    """The smallest drop (`drops`) the relax stepper's jumps can hold: a step is a jump where
+    its change stays beyond (1 + band) eta after r halvings, so its own drop passes
+    (1 + band - 2^-r) eta; N times that. It grows with N at a fixed eta: the same
+    avalanche is a smaller share of a larger packing. NaN for the event stepper (its
+    avalanches are losses of stability, of any size) and for strain steps."""
+    pc = cfg.protocol
+    if pc.stepper != "relax" or pc.decompress_step not in ("overlap", "pressure"):
+        return float("nan")
+    return cfg.system.n * (1.0 + pc.step_fraction_band - 2.0 ** -pc.jump_refinements) \
+        * pc.step_fraction
+
+
+def above(legs, drop_min: float):
+    """The legs with only their avalanches of at least ``drop_min`` (`drops`): what a
+    point whose resolution is ``drop_min`` would have seen of them."""
+    out = []
+    for leg in legs:
+        aval = leg["aval"]
+        if aval and "drop" in aval:
+            keep = aval["drop"] >= drop_min
+            aval = {k: v[keep] for k, v in aval.items()}
+        out.append({**leg, "aval": aval})
+    return out
+
+
+def has_column(legs, column: str) -> bool:
+    return any(column in leg["aval"] for leg in legs)
+
+
+def fallbacks(legs) -> list[dict]:
+    """Per band of P/Pmax (a step's pressure over its leg's turnaround), the event stepper's
+    steps, those it left to damped dynamics by kind (`EventStepper.classify`), and those
+    where damped dynamics finished a failed corrector without leaving the path."""
+    out = []
+    for lo, hi in BANDS:
+        steps = instab = numer = finished = 0
+        for leg in legs:
+            if "fallback" not in leg:
+                continue
+            u = leg["pressure"] / leg["p_max"]
+            sel = (u >= lo) & (u < hi)
+            kinds = np.asarray(leg["fallback"][sel], str)
+            steps += int(sel.sum())
+            instab += int(np.char.startswith(kinds, "instability").sum())
+            numer += int(np.char.startswith(kinds, "numerical").sum())
+            if "dynamics_corrections" in leg:
+                finished += int(np.count_nonzero(leg["dynamics_corrections"][sel] > 0))
+        out.append({"band": [lo, hi], "steps": steps, "instability": instab,
+                    "numerical": numer, "finished_by_dynamics": finished})
+    return out
+
+
+def per_leg(legs) -> float:
+    return float(np.mean([count(leg) for leg in legs]))
+
+
+def total(legs, size: str) -> float:
+    """The mean over ``legs`` of the sizes of a leg's avalanches summed (N_aval at its end)."""
+    return float(np.mean([cat([leg], size).sum() for leg in legs]))
+
+
+def largest(legs, size: str, band=None) -> float:
+    """The mean over ``legs`` of each leg's largest avalanche (0 for a leg without), of
+    those with onsets in ``band`` of P/Pmax if given."""
+    out = []
+    for leg in legs:
+        s = cat([leg], size)
+        if band is not None and len(s):
+            u = leg["aval"]["p_start"] / leg["p_max"]
+            s = s[(u >= band[0]) & (u < band[1])]
+        out.append(s.max(initial=0))
+    return float(np.mean(out))
+
+
+def n_slope(rows, stat, samples, by=None, seed=0):
+    """The slope of log(stat) against log N over points, and its 95 % interval resampling
+    each point's legs (with ``by``, its packings: `quasistatic.resample`; NaN where a stat
+    is 0)."""
+    n = np.array([r["N"] for r in rows], float)
+
+    def slope(values):
+        v = np.asarray(values, float)
+        return float(np.polyfit(np.log(n), np.log(v), 1)[0]) if np.all(v > 0) else np.nan
+
+    value = slope([stat(r["_legs"]) for r in rows])
+    groups = [qs.leg_groups(r["_legs"], by) for r in rows]
+    rng = np.random.default_rng(seed)
+    boots = []
+    for _ in range(samples):
+        boots.append(slope([stat([r["_legs"][k] for k in qs.resample(rng, len(r["_legs"]), g)])
+                            for r, g in zip(rows, groups)]))
+    boots = np.array([b for b in boots if np.isfinite(b)])
+    ci = [float(v) for v in np.percentile(boots, [2.5, 97.5])] if len(boots) > samples // 2 \
+        else None
+    return value, ci
+
+
+def count(leg) -> int:
+    return len(leg["aval"].get("step", []))
+
+
+def cat(legs, key) -> np.ndarray:
+    parts = [leg["aval"][key] for leg in legs if leg["aval"] and key in leg["aval"]]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def band_rate(band):
+    lo, hi = band
+
+    def stat(legs):
+        count = 0
+        for leg in legs:
+            if leg["aval"]:
+                u = leg["aval"]["p_start"] / leg["p_max"]
+                count += int(np.count_nonzero((u >= lo) & (u < hi)))
+        return count / (len(legs) * np.log(hi / lo))
+    return stat
+
+
+def mass_extent(legs, size: str, ext: str, s_min: float) -> float:
+    """d_s of s ~ R^d_s over the avalanches of at least ``s_min``."""
+    s, rg = cat(legs, size), cat(legs, ext)
+    keep = s >= s_min
+    return log_slope(rg[keep], s[keep])
+
+
+def xi_slope(legs, size: str, ext: str, s_min: float) -> float:
+    """d ln xi / d ln P: xi the mean extent of the avalanches of a band (of at least
+    ``s_min``)."""
+    p, rg, s = [], [], []
+    for leg in legs:
+        if leg["aval"]:
+            p.append(leg["aval"]["p_start"] / leg["p_max"])
+            rg.append(leg["aval"][ext])
+            s.append(leg["aval"][size])
+    if not p:
+        return float("nan")
+    p, rg, s = np.concatenate(p), np.concatenate(rg), np.concatenate(s)
+    mids, xi = [], []
+    for lo, hi in BANDS:
+        sel = (p >= lo) & (p < hi) & (s >= s_min)
+        if sel.sum() >= 2:
+            mids.append(np.sqrt(lo * hi))
+            xi.append(rg[sel].mean())
+    return log_slope(mids, xi) if len(mids) >= 3 else float("nan")
+
+
+def aval_fit(legs, size: str, samples, by=None) -> SignedPowerLawFit | None:
+    """The fit N_aval(P)/legs = A [1 - (P/Pmax)^x] of the avalanches' sizes, cumulated from
+    Pmax down (per leg on a grid of P/Pmax, averaged); None without avalanches."""
+    u = np.linspace(1e-3, 0.999, 200)
+    curves = []
+    for leg in legs:
+        if leg["aval"]:
+            uo = leg["aval"]["p_start"] / leg["p_max"]
+            w = leg["aval"][size]
+            curves.append(np.array([w[uo >= x].sum() for x in u], float))
+        else:
+            curves.append(np.zeros_like(u))
+    per_leg = np.array(curves)
+    if not per_leg.any():
+        return None
+    return SignedPowerLawFit(bootstrap=min(samples, 200)).compute(
+        u, per_leg.mean(axis=0), 1.0, per_leg, qs.leg_groups(legs, by))
