@@ -206,7 +206,5 @@ def test_points_of_two_resolutions_agree_above_the_coarser():
     assert all(np.all(leg["aval"]["drop"] >= common) for leg in above(fine, common))
     assert separation(bootstrap(above(fine, common), per_leg, 1000),
                       bootstrap(coarse, per_leg, 1000)) < 1
-    # the event stepper and strain steps have no resolution of this kind
-    assert np.isnan(resolution(from_dict({"protocol": {
-        "stepper": "event", "affine_shear": True, "decompress_step": "overlap"}})))
+    # strain steps have no band, hence no resolution of this kind
     assert np.isnan(resolution(from_dict({})))

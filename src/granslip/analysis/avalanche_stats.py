@@ -28,13 +28,12 @@ def drops(aval: dict, pc, n: int) -> np.ndarray:
 
 
 def resolution(cfg) -> float:
-    """The smallest drop (`drops`) the relax stepper's jumps can hold: a step is a jump where
-    its change stays beyond (1 + band) eta after r halvings, so its own drop passes
+    """The smallest drop (`drops`) a jump can hold: a step is a jump where its change stays
+    beyond (1 + band) eta after r halvings (with either stepper), so its own drop passes
     (1 + band - 2^-r) eta; N times that. It grows with N at a fixed eta: the same
-    avalanche is a smaller share of a larger packing. NaN for the event stepper (its
-    avalanches are losses of stability, of any size) and for strain steps."""
+    avalanche is a smaller share of a larger packing. NaN for strain steps (no band)."""
     pc = cfg.protocol
-    if pc.stepper != "relax" or pc.decompress_step not in ("overlap", "pressure"):
+    if pc.decompress_step not in ("overlap", "pressure"):
         return float("nan")
     return cfg.system.n * (1.0 + pc.step_fraction_band - 2.0 ** -pc.jump_refinements) \
         * pc.step_fraction

@@ -211,7 +211,7 @@ class AvalancheStudy:
         by_n: dict = {}
         for r in rows:
             by_n.setdefault((r["law"], r["eta"], r["stepper"]), []).append(r)
-        finest: dict = {}  # per law, each N's point of the finest resolution (relax)
+        finest: dict = {}  # per law and stepper, each N's point of the finest resolution
         for r in rows:
             if np.isfinite(r["resolution"]):
                 best = finest.setdefault((r["law"], "finest", r["stepper"]), {})
@@ -374,14 +374,14 @@ class AvalancheStudy:
                 if np.isfinite(r["resolution"]):
                     ax.axvline(r["resolution"], lw=0.5, ls=":",
                                color=ax.get_lines()[-1].get_color())
-        ax.set_xlabel("own drop D of the avalanche (disks' worth; dotted: each resolution)")
+        ax.set_xlabel("own overlap drop D (disks' worth); dotted: resolutions")
         ax.set_ylabel("avalanches per leg of at least D")
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6, frameon=False)
 
 
 def _common(rows) -> float:
-    """The coarsest resolution of ``rows`` (NaN where none has one: event steppers)."""
+    """The coarsest resolution of ``rows`` (NaN where none has one: strain steps)."""
     res = [r["resolution"] for r in rows if np.isfinite(r["resolution"])]
     return max(res) if res else NAN
 
