@@ -109,7 +109,9 @@ def n_slope(rows, stat, samples, by=None, seed=0):
 
     def slope(values):
         v = np.asarray(values, float)
-        return float(np.polyfit(np.log(n), np.log(v), 1)[0]) if np.all(v > 0) else np.nan
+        # rounded: equal values give 0, not a least-squares residue of 1e-16
+        return round(float(np.polyfit(np.log(n), np.log(v), 1)[0]), 12) \
+            if np.all(v > 0) else np.nan
 
     value = slope([stat(r["_legs"]) for r in rows])
     groups = [qs.leg_groups(r["_legs"], by) for r in rows]
