@@ -139,12 +139,12 @@ def band_rate(band):
     lo, hi = band
 
     def stat(legs):
-        count = 0
+        n = 0
         for leg in legs:
             if leg["aval"]:
                 u = leg["aval"]["p_start"] / leg["p_max"]
-                count += int(np.count_nonzero((u >= lo) & (u < hi)))
-        return count / (len(legs) * np.log(hi / lo))
+                n += int(np.count_nonzero((u >= lo) & (u < hi)))
+        return n / (len(legs) * np.log(hi / lo))
     return stat
 
 

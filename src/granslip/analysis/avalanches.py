@@ -255,8 +255,6 @@ class AvalancheStudy:
             "total_slope_common": n_slope(rs, cut(lambda ls: total(ls, size)), self.samples,
                                           by)}
 
-        return self
-
     def results(self) -> dict:
         return {"rows": [{k: v for k, v in r.items() if not k.startswith("_")}
                          for r in self.rows], "convergence": self.convergence,
@@ -311,7 +309,7 @@ class AvalancheStudy:
         if self.steppers:
             out += [""] + markdown_table(
                 ["law, N, η", "avalanches per leg, relax / event", "apart",
-                 "largest, relax / event", "per leg above the relax resolution", "apart"],
+                 "largest, relax / event", "per leg above the common resolution", "apart"],
                 [[group(c), f"{_num(c['per_leg'][0])} / {_num(c['per_leg'][1])}",
                   _num(c["per_leg_separation"]),
                   f"{_num(c['largest'][0])} / {_num(c['largest'][1])}",
