@@ -23,8 +23,14 @@ def drops(aval: dict, pc, n: int) -> np.ndarray:
     ``jump_refinements`` times, so its smooth part is about eta / 2^r. A rearrangement of a
     fixed number of contacts lowers the packing's total overlap by a share ~ 1/N: N times
     it is what does not depend on the packing's size."""
-    eta = pc.step_fraction
-    return n * (np.asarray(aval.get("jump_size", []), float) - 2.0 ** -pc.jump_refinements) * eta
+    jump = np.asarray(aval.get("jump_size", []), float)  # the step's change over eta
+    return n * (jump - _smooth(pc)) * pc.step_fraction
+
+
+def _smooth(pc) -> float:
+    """The smooth part of a jump's last refinement over eta: the planned step halved
+    ``jump_refinements`` times."""
+    return 2.0 ** -pc.jump_refinements
 
 
 def resolution(cfg) -> float:
@@ -35,13 +41,15 @@ def resolution(cfg) -> float:
     pc = cfg.protocol
     if pc.decompress_step not in ("overlap", "pressure"):
         return float("nan")
-    return cfg.system.n * (1.0 + pc.step_fraction_band - 2.0 ** -pc.jump_refinements) \
-        * pc.step_fraction
+    return cfg.system.n * (1.0 + pc.step_fraction_band - _smooth(pc)) * pc.step_fraction
 
 
 def above(legs, drop_min: float):
     """The legs with only their avalanches of at least ``drop_min`` (`drops`): what a
-    point whose resolution is ``drop_min`` would have seen of them."""
+    point whose resolution is ``drop_min`` would have seen of them; all of them where
+    ``drop_min`` is NaN (no resolution to compare at)."""
+    if not np.isfinite(drop_min):
+        return legs
     out = []
     for leg in legs:
         aval = leg["aval"]

@@ -228,9 +228,8 @@ class AvalancheStudy:
 
     def _at(self, row, stat, drop_min: float):
         """``stat`` of the point's legs with only the avalanches of at least ``drop_min``
-        (all of them where it is NaN), and its interval."""
-        legs = row["_legs"] if not np.isfinite(drop_min) else above(row["_legs"], drop_min)
-        return qs.bootstrap(legs, stat, self.samples, by=self.by)
+        (`above`), and its interval."""
+        return qs.bootstrap(above(row["_legs"], drop_min), stat, self.samples, by=self.by)
 
     def _scaling(self, key, rs) -> dict:
         """Slopes against N of a group of points, each point with all its avalanches and, at
@@ -239,7 +238,7 @@ class AvalancheStudy:
         common = _common(rs)
 
         def cut(stat):
-            return stat if not np.isfinite(common) else (lambda ls: stat(above(ls, common)))
+            return lambda ls: stat(above(ls, common))
 
         return {
             "group": list(key), "N": [r["N"] for r in rs], "etas": [r["eta"] for r in rs],
@@ -249,8 +248,7 @@ class AvalancheStudy:
             "largest_unjamming_slope": n_slope(
                 rs, lambda ls: largest(ls, size, BANDS[-1]), self.samples, by),
             "common_resolution": common,
-            "per_leg_common": [per_leg(above(r["_legs"], common)) if np.isfinite(common)
-                               else r["per_leg"][0] for r in rs],
+            "per_leg_common": [per_leg(above(r["_legs"], common)) for r in rs],
             "per_leg_slope_common": n_slope(rs, cut(per_leg), self.samples, by),
             "total_slope_common": n_slope(rs, cut(lambda ls: total(ls, size)), self.samples,
                                           by)}
