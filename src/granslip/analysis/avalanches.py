@@ -339,16 +339,15 @@ class AvalancheStudy:
         curves overlap they see the same avalanches."""
         if ax_drop is not None:
             self.draw_drops(ax_drop)
-        for r in self.rows:
-            label = f"{r['law']}, N = {r['N']}, η = {r['eta']:g}"
+        for r, style in zip(self.rows, self._styles()):
             mids = [np.sqrt(b["band"][0] * b["band"][1]) for b in r["rate_per_ln_p"]]
             rate = [b["rate"] for b in r["rate_per_ln_p"]]
-            ax_rate.plot(mids, rate, "o-", ms=3, label=label)
+            ax_rate.plot(mids, rate, marker="o", ms=3, **style)
             sizes = np.sort(r.get("_sizes", np.zeros(0)))[::-1]
             sizes = sizes[sizes > 0]
             if len(sizes):  # a handful of events: their rank plot, not a binned density
-                ax_size.loglog(sizes, np.arange(1, len(sizes) + 1) / r["legs"], "o-", ms=3,
-                               drawstyle="steps-post", label=label)
+                ax_size.loglog(sizes, np.arange(1, len(sizes) + 1) / r["legs"], marker="o",
+                               ms=3, drawstyle="steps-post", **style)
         ax_rate.set_xscale("log")
         ax_rate.set_xlabel("P / Pmax at the onset")
         ax_rate.set_ylabel("avalanches per leg per unit ln P")
@@ -359,21 +358,32 @@ class AvalancheStudy:
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=6, frameon=False)
 
-
     def draw_drops(self, ax) -> None:
-        for r in self.rows:
+        for r, style in zip(self.rows, self._styles()):
             d = np.sort(cat(r["_legs"], "drop"))[::-1]
             d = d[d > 0]
             if len(d):
-                ax.loglog(d, np.arange(1, len(d) + 1) / r["legs"], "-", drawstyle="steps-post",
-                          label=f"{r['law']}, N = {r['N']}, η = {r['eta']:g}")
+                ax.loglog(d, np.arange(1, len(d) + 1) / r["legs"], drawstyle="steps-post",
+                          **style)
                 if np.isfinite(r["resolution"]):
-                    ax.axvline(r["resolution"], lw=0.5, ls=":",
-                               color=ax.get_lines()[-1].get_color())
+                    ax.axvline(r["resolution"], lw=0.5, ls=":", color=style["color"])
         ax.set_xlabel("own overlap drop D (disks' worth); dotted: resolutions")
         ax.set_ylabel("avalanches per leg of at least D")
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6, frameon=False)
+
+    def _styles(self) -> list[dict]:
+        """A colour per law, N and stepper and a dash per step (solid the largest η), so
+        that the steps of one packing size read as one family."""
+        colors, dashes, out = {}, {}, []
+        for r in self.rows:  # sorted by law, N, stepper, then η falling
+            key = (r["law"], r["N"], r["stepper"])
+            color = colors.setdefault(key, f"C{len(colors) % 10}")
+            k = dashes[key] = dashes.get(key, -1) + 1
+            stepper = "" if r["stepper"] == "relax" else f", {r['stepper']}"
+            out.append({"color": color, "ls": ("-", "--", "-.", ":")[k % 4],
+                        "label": f"{r['law']}, N = {r['N']}, η = {r['eta']:g}{stepper}"})
+        return out
 
 
 def _common(rows) -> float:
