@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from conftest import tiny
 
@@ -135,3 +136,25 @@ def test_a_table_written_with_other_columns_is_not_appended_to(finished_run):
     assert res.returncode == 2, res.stderr
     assert str(steps) in res.stderr and "'fallback'" in res.stderr
     assert steps.read_bytes() == before
+
+
+def test_a_table_read_in_chunks_keeps_its_types_and_bits(tmp_path):
+    """A column with a text cell only in a late chunk is text throughout (its numbers as
+    written); a numeric column's floats are the shortest round-trip reprs it was written
+    with; a header alone is an empty table; ``columns`` reads only those."""
+    from granslip.io.rundir import read_table
+
+    a = np.random.default_rng(3).normal(size=23).tolist()
+    rows = [f"{x!r},{i},{'' if i == 20 else repr(x / 7)}" for i, x in enumerate(a)]
+    path = tmp_path / "t.csv"
+    path.write_text("a,step,b\n" + "\n".join(rows) + "\n")
+    for chunk in (1, 4, 100):
+        t = read_table(path, chunk_rows=chunk)
+        assert list(t) == ["a", "step", "b"]
+        assert t["a"].dtype == float and np.array_equal(t["a"], a)
+        assert np.array_equal(t["step"], np.arange(23.0))
+        assert t["b"].dtype.kind == "U" and t["b"][20] == "" and t["b"][0] == repr(a[0] / 7)
+    only = read_table(path, ["b", "a"], chunk_rows=4)
+    assert list(only) == ["a", "b"] and np.array_equal(only["a"], a)
+    (tmp_path / "h.csv").write_text("a,b\n")
+    assert read_table(tmp_path / "h.csv", chunk_rows=2) == {}

@@ -16,6 +16,7 @@ from granslip.io.rundir import read_table
 
 COLUMNS = ("point", "N", "model", "mu", "p_max", "legs", "C", "x", "x_ci95_bootstrap",
            "x_theory", "A_over_C")
+CLUSTER_COLUMNS = ("cycle", "pressure", "size", "rg")  # what `scaling.avalanche_stats` reads
 
 
 def _points(sweep_dir: Path, bootstrap: int):
@@ -31,7 +32,8 @@ def _points(sweep_dir: Path, bootstrap: int):
         except ValueError as exc:
             left_out.append((d.name, f"not analysed: {exc}"))
             continue
-        cl = read_table(d / "clusters.csv") if (d / "clusters.csv").exists() else {}
+        cl = (read_table(d / "clusters.csv", CLUSTER_COLUMNS)
+              if (d / "clusters.csv").exists() else {})
         if cl:
             keep = cl["cycle"] >= a.cfg.protocol.discard_cycles
             cl = {k: v[keep] for k, v in cl.items()}

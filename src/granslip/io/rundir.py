@@ -282,26 +282,41 @@ def _fmt(v):
     return v
 
 
-def read_table(path) -> dict[str, np.ndarray]:
+def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.ndarray]:
     """Read a per-step CSV into numpy columns: float where every value parses as a number,
-    strings otherwise (empty cells stay empty strings)."""
+    strings otherwise (empty cells stay empty strings); only ``columns`` if given. Parsed
+    ``chunk_rows`` rows at a time: held as text at once, a cluster table of 10^7 rows took
+    more than 20 GB."""
     import pandas as pd
 
+    def read(usecols, chunksize=None):
+        return pd.read_csv(path, dtype=str, keep_default_na=False, usecols=usecols,
+                           chunksize=chunksize)
+
+    order: list[str] = []
+    numbers: dict[str, list] = {}
+    text: list[str] = []  # columns with a cell that is not a number: read again whole
     try:
-        df = pd.read_csv(path, dtype=str, keep_default_na=False)
+        for df in read(columns, chunk_rows):
+            if df.empty:
+                continue
+            order = order or list(df.columns)
+            for k in df.columns:
+                if k in text:
+                    continue
+                v = pd.to_numeric(df[k], errors="coerce")
+                if v.notna().all():
+                    numbers.setdefault(k, []).append(v.to_numpy(dtype=float))
+                else:
+                    text.append(k)
+                    numbers.pop(k, None)
     except pd.errors.EmptyDataError:
         return {}
-    if df.empty:
+    if not order:
         return {}
-    out = {}
-    for k in df.columns:
-        vals = df[k].to_numpy()
-        numbers = pd.to_numeric(df[k], errors="coerce")
-        if numbers.notna().all():
-            out[k] = numbers.to_numpy(dtype=float)
-        else:
-            out[k] = vals.astype(str)
-    return out
+    strings = read(text) if text else {}
+    return {k: strings[k].to_numpy().astype(str) if k in text else np.concatenate(numbers[k])
+            for k in order}
 
 
 def save_checkpoint(path, arrays: dict, cursor: dict) -> None:
