@@ -285,8 +285,8 @@ def _fmt(v):
 def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.ndarray]:
     """Read a per-step CSV into numpy columns: float where every value parses as a number,
     strings otherwise (empty cells stay empty strings); only ``columns`` if given. Parsed
-    ``chunk_rows`` rows at a time: held as text at once, a cluster table of 10^7 rows took
-    more than 20 GB."""
+    ``chunk_rows`` rows at a time, so that a cluster table of 10^7 rows is never held whole
+    as text (a Python string per cell)."""
     import pandas as pd
 
     def read(usecols, chunksize=None):
