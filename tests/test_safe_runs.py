@@ -140,17 +140,21 @@ def test_a_table_written_with_other_columns_is_not_appended_to(finished_run):
 
 def test_a_table_read_in_chunks_keeps_its_types_and_bits(tmp_path):
     """A column with a text cell only in a late chunk is text throughout (its numbers as
-    written); a numeric column's floats are the shortest round-trip reprs it was written
-    with; a header alone is an empty table; ``columns`` reads only those."""
+    written); a text column's strings join across chunks of any width; a numeric column's
+    floats are the shortest round-trip reprs it was written with; a header alone is an empty
+    table; ``columns`` reads only those."""
     from granslip.io.rundir import read_table
 
     a = np.random.default_rng(3).normal(size=23).tolist()
-    rows = [f"{x!r},{i},{'' if i == 20 else repr(x / 7)}" for i, x in enumerate(a)]
+    rows = [f"{x!r},{i},{'' if i == 20 else repr(x / 7)},{'stick' if i < 9 else 'slip' * i}"
+            for i, x in enumerate(a)]
     path = tmp_path / "t.csv"
-    path.write_text("a,step,b\n" + "\n".join(rows) + "\n")
+    path.write_text("a,step,b,status\n" + "\n".join(rows) + "\n")
+    status = np.array(["stick"] * 9 + ["slip" * i for i in range(9, 23)])
     for chunk in (1, 4, 100):
         t = read_table(path, chunk_rows=chunk)
-        assert list(t) == ["a", "step", "b"]
+        assert list(t) == ["a", "step", "b", "status"]
+        assert t["status"].dtype == status.dtype and np.array_equal(t["status"], status)
         assert t["a"].dtype == float and np.array_equal(t["a"], a)
         assert np.array_equal(t["step"], np.arange(23.0))
         assert t["b"].dtype.kind == "U" and t["b"][20] == "" and t["b"][0] == repr(a[0] / 7)

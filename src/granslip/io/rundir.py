@@ -295,28 +295,34 @@ def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.
 
     order: list[str] = []
     numbers: dict[str, list] = {}
-    text: list[str] = []  # columns with a cell that is not a number: read again whole
+    strings: dict[str, list] = {}  # text from its first chunk on: kept as read
+    late: list[str] = []  # numbers first, text in a later chunk: read again whole
     try:
         for df in read(columns, chunk_rows):
             if df.empty:
                 continue
             order = order or list(df.columns)
             for k in df.columns:
-                if k in text:
+                if k in late:
+                    continue
+                if k in strings:
+                    strings[k].append(df[k].to_numpy().astype(str))
                     continue
                 v = pd.to_numeric(df[k], errors="coerce")
                 if v.notna().all():
                     numbers.setdefault(k, []).append(v.to_numpy(dtype=float))
+                elif k in numbers:
+                    late.append(k)
+                    del numbers[k]
                 else:
-                    text.append(k)
-                    numbers.pop(k, None)
+                    strings[k] = [df[k].to_numpy().astype(str)]
     except pd.errors.EmptyDataError:
         return {}
     if not order:
         return {}
-    strings = read(text) if text else {}
-    return {k: strings[k].to_numpy().astype(str) if k in text else np.concatenate(numbers[k])
-            for k in order}
+    again = read(late) if late else {}
+    return {k: again[k].to_numpy().astype(str) if k in late
+            else np.concatenate(strings[k] if k in strings else numbers[k]) for k in order}
 
 
 def save_checkpoint(path, arrays: dict, cursor: dict) -> None:
