@@ -113,6 +113,55 @@ def test_same_seed_same_table(reference, tmp_path):
     assert again == deterministic_rows(reference / "steps.csv")
 
 
+def test_seeds_added_to_a_run_give_the_run_started_with_all(reference, tiny_ensemble,
+                                                             tmp_path):
+    """Seed 3's run given seed 4 by a sweep point and seed 5 on the command line (3 again is
+    ignored) has the tables of the run started with [3, 4, 5], row for row; its config says
+    so and meta.json records the seeds added. The same point again is then skipped."""
+    import json
+    import shutil
+
+    from granslip.sweep import run_point
+
+    out = tmp_path / "run"
+    shutil.copytree(reference, out)
+    assert run_point(tiny(seeds=[3, 4]).model_dump(mode="json"), str(out))["status"] == "done"
+    res = subprocess.run([sys.executable, "-m", "granslip.cli", "run", "--resume", str(out),
+                          "--add-seeds", "5", "3"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    for name in ("steps.csv", "clusters.csv", "avalanches.csv"):
+        assert deterministic_rows(out / name) == deterministic_rows(tiny_ensemble / name), name
+    assert config.load(out / "config.toml") == tiny(seeds=[3, 4, 5])
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["seeds"] == [3, 4, 5]
+    assert [a["seeds"] for a in meta["seeds_added"]] == [[4], [5]]
+    assert "seeds 5 added" in (out / "log.txt").read_text()
+    data = tiny(seeds=[3, 4, 5]).model_dump(mode="json")
+    assert run_point(data, str(out))["status"] == "skipped"
+
+
+def test_a_run_gains_seeds_but_never_changes_otherwise(reference, tmp_path):
+    """Only appended seeds extend a run: fewer seeds, another order or another key is
+    another config, and a sweep point holding it fails without touching it."""
+    from granslip.sweep import run_point
+
+    started = tiny()
+    assert experiment.adds_seeds(started, tiny(seeds=[3, 4]))
+    for other in (tiny(seeds=[4, 3]), tiny(seeds=[3]), tiny(seeds=[3, 4], system={"n": 100})):
+        assert not experiment.adds_seeds(started, other)
+    before = (reference / "steps.csv").read_bytes()
+    res = run_point(tiny(seeds=[3, 4], system={"n": 100}).model_dump(mode="json"),
+                    str(reference))
+    assert res["status"] == "failed" and "may only gain seeds" in res["error"]
+    assert (reference / "steps.csv").read_bytes() == before
+    assert not (reference / "seeds" / "seed_4").exists()
+    cli = subprocess.run([sys.executable, "-m", "granslip.cli", "run", "--preset", "quick",
+                          "--out", str(tmp_path / "x"), "--add-seeds", "2"],
+                         capture_output=True, text=True)
+    assert cli.returncode != 0 and "--add-seeds goes with --resume" in cli.stderr
+    assert not (tmp_path / "x").exists()
+
+
 def test_existing_run_is_not_overwritten(reference):
     with pytest.raises(FileExistsError, match="--resume"):
         experiment.run(tiny(), reference)

@@ -81,8 +81,14 @@ def _cmd_run(args) -> int:
             raise SystemExit("granslip run: --out RUN_DIR is required")
         cfg = config.load(args.config) if args.config else config.preset(args.preset)
         out = args.out
+    if args.add_seeds and not args.resume:
+        raise SystemExit("granslip run: --add-seeds goes with --resume RUN_DIR, the run to "
+                         "add packings to")
     try:
-        table = experiment.run(cfg, out, resume=bool(args.resume), workers=args.workers)
+        if args.add_seeds:
+            table = experiment.add_seeds(out, args.add_seeds, workers=args.workers)
+        else:
+            table = experiment.run(cfg, out, resume=bool(args.resume), workers=args.workers)
     except KeyboardInterrupt:
         print(f"\ninterrupted: everything up to the last checkpoint is kept; continue with "
               f"'granslip run --resume {out}'", file=sys.stderr)
@@ -169,6 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
                      "paper-hooke)")
     run.add_argument("--out", help="run directory to create")
     run.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
+    run.add_argument("--add-seeds", type=int, nargs="+", metavar="SEED",
+                     help="with --resume: run these packings too (the run's own are kept)")
     run.add_argument("--no-report", action="store_true", help="skip the report at the end")
     run.add_argument("--workers", type=int, help="processes running seeds side by side "
                      "(default: one per core); the numbers do not depend on it")

@@ -113,9 +113,10 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[tuple[str, config_mod.Config
 def run_point(cfg_data: dict, point_dir: str) -> dict:
     """Run one point (a task for a process pool or a Dask worker). Never raises.
 
-    A point folder that holds a run of this config is resumed (or skipped when done); one
-    that holds a run of another config, or anything that is not a run, is left untouched and
-    the point fails with the reason."""
+    A point folder that holds a run of this config is resumed (or skipped when done), one of
+    this config with fewer seeds gets the others (`experiment.add_seeds`); one that holds a
+    run of another config, or anything that is not a run, is left untouched and the point
+    fails with the reason."""
     from granslip.protocol import experiment
 
     point = Path(point_dir)
@@ -123,9 +124,15 @@ def run_point(cfg_data: dict, point_dir: str) -> dict:
     try:
         cfg = config_mod.from_dict(cfg_data)
         resume = rd.is_run()
-        if resume and config_mod.load(rd.config_path) != cfg:
-            raise FileExistsError(f"{point} holds a run of another config; move it away or "
-                                  "give the sweep another --out")
+        started = config_mod.load(rd.config_path) if resume else None
+        if resume and started != cfg:
+            if not experiment.adds_seeds(started, cfg):
+                raise FileExistsError(
+                    f"{point} holds a run of another config (a point may only gain seeds, "
+                    "appended to its own); move it away or give the sweep another --out")
+            with open(os.devnull, "w") as devnull:
+                experiment.add_seeds(point, cfg.seeds, stream=devnull, workers=1)
+            return {"point": point.name, "status": "done"}
         if resume and (point / "steps.csv").exists() and all(
                 (point / "seeds" / f"seed_{s}" / "done").exists() for s in cfg.seeds):
             return {"point": point.name, "status": "skipped"}

@@ -4,7 +4,8 @@ Layout::
 
     RUN_DIR/
       config.toml          the resolved configuration (every default filled in)
-      meta.json            granslip version, seeds, timestep, P0, host, start time
+      meta.json            granslip version, seeds (and any added later), timestep, P0, host,
+                           start time
       log.txt              progress and events (non-converged relaxations, unjamming, resumes)
       steps.csv            all seeds' per-step tables, joined when every seed is done
       seeds/seed_<s>/
@@ -117,6 +118,22 @@ class RunDir:
                     granslip_version=__version__, python=platform.python_version(),
                     host=platform.node(), started=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
         atomic_write_text(self.path / "meta.json", json.dumps(meta, indent=2) + "\n")
+
+    def add_seeds(self, config_text: str, added: list[int]) -> None:
+        """Record seeds added to a run: its config with them, and in ``meta.json`` which
+        came later with which version (the config the run started with is replaced: a
+        resume checks against the one that now holds)."""
+        import tomllib
+
+        meta = self.meta()
+        meta.setdefault("seeds_added", []).append(
+            {"seeds": list(added), "granslip_version": __version__,
+             "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+        config = tomllib.loads(config_text)
+        meta.update(config=config, seeds=config["seeds"],
+                    config_sha256=hashlib.sha256(config_text.encode()).hexdigest())
+        atomic_write_text(self.path / "meta.json", json.dumps(meta, indent=2) + "\n")
+        atomic_write_text(self.config_path, config_text)
 
     def meta(self) -> dict:
         return json.loads((self.path / "meta.json").read_text())

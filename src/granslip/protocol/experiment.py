@@ -374,6 +374,37 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
         return _run(cfg, rd, False, stream, workers)
 
 
+def adds_seeds(started, cfg) -> bool:
+    """Whether ``cfg`` is the config a run ``started`` with plus seeds appended to its own."""
+    n = len(started.seeds)
+    return (len(cfg.seeds) > n and cfg.seeds[:n] == started.seeds
+            and started.model_copy(update={"seeds": cfg.seeds}) == cfg)
+
+
+def add_seeds(run_dir, seeds, stream=None, workers: int | None = None) -> Path:
+    """Run more packings of a run: the ``seeds`` it lacks are appended to its config and run,
+    its own are resumed or kept as they are. A seed is a computation of its own, so the
+    joined tables are those of a run started with all of them. ``meta.json`` records which
+    seeds came later, and with which version."""
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers: at least 1 process runs the seeds, got {workers}")
+    rd = RunDir(run_dir)
+    if not rd.is_run():
+        raise FileNotFoundError(f"{run_dir}: not a granslip run (no config.toml and "
+                                "meta.json), no seeds to add to")
+    with rd.lock():
+        rd.check_config()
+        cfg = config_mod.load(rd.config_path)
+        new = [s for s in dict.fromkeys(seeds) if s not in cfg.seeds]
+        if new:
+            cfg = config_mod.from_dict({**cfg.model_dump(mode="json"),
+                                        "seeds": cfg.seeds + new})
+            memory.check_memory(cfg, workers or min(len(new), os.cpu_count() or 1))
+            rd.add_seeds(config_mod.dump(cfg), new)
+            rd.log(f"seeds {', '.join(map(str, new))} added")
+        return _run(cfg, rd, True, stream, workers)
+
+
 def _run(cfg, rd: RunDir, resume: bool, stream, workers: int | None) -> Path:
     run_dir = rd.path
     if workers is None:
