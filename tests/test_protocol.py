@@ -136,6 +136,12 @@ def test_seeds_added_to_a_run_give_the_run_started_with_all(reference, tiny_ense
     assert meta["seeds"] == [3, 4, 5]
     assert [a["seeds"] for a in meta["seeds_added"]] == [[4], [5]]
     assert "seeds 5 added" in (out / "log.txt").read_text()
+    from granslip.analysis.report import Analysis
+    from granslip.analysis.report_page import _made_by
+
+    made_by = Analysis([out]).compute().results["made_by"]
+    assert [a["seeds"] for a in made_by[str(out)]["seeds_added"]] == [[4], [5]]
+    assert "(seeds 4 added by" in _made_by(made_by)
     data = tiny(seeds=[3, 4, 5]).model_dump(mode="json")
     assert run_point(data, str(out))["status"] == "skipped"
 

@@ -52,6 +52,14 @@ def _frozen(a) -> np.ndarray:
     return a
 
 
+def _made_by(run_dir: Path) -> dict:
+    """The version that started a run and the seeds added to it later (its meta.json)."""
+    path = run_dir / "meta.json"
+    meta = json.loads(path.read_text()) if path.exists() else {}
+    return {"granslip_version": meta.get("granslip_version"), "started": meta.get("started"),
+            "seeds_added": meta.get("seeds_added", [])}
+
+
 class Analysis:
     """Slip statistics, fit and figures of one or more runs of the same system.
 
@@ -96,6 +104,7 @@ class Analysis:
         self._results = {
             "granslip_version": __version__,
             "runs": [str(d) for d in self.run_dirs],
+            "made_by": {str(d): _made_by(d) for d in self.run_dirs},
             "N": n, "contact_model": cfg.contact.model, "mu": cfg.contact.xmu,
             "kn": cfg.contact.kn, "P0": law.p0, "seeds": [list(c_.seeds) for c_ in
                                                           self.configs],

@@ -45,6 +45,15 @@ CAPTIONS = {
 }
 
 
+def _made_by(made_by: dict) -> str:
+    """"runs by granslip 0.3.0 (seeds 3, 4 added by 0.3.1)", one clause per version."""
+    versions = sorted({m["granslip_version"] or "0.2 or older" for m in made_by.values()})
+    added = [f"seeds {', '.join(map(str, a['seeds']))} added by {a['granslip_version']}"
+             for m in made_by.values() for a in m["seeds_added"]]
+    return (f"runs by granslip {', '.join(versions)}"
+            + (f" ({'; '.join(added)})" if added else ""))
+
+
 def report_html(analysis, png: dict[str, str]) -> str:
     """The report page of an `Analysis` (its results and config) with its figures
     (``png``: name -> base64, `html.save_figures`)."""
@@ -129,7 +138,8 @@ mean P<sub>max</sub> = {r['P_max']:.4g} (P<sub>max</sub>/P0 = {r['P_max_over_P0'
 C = {r['C']:.1f} steps per leg; {r['relaxations_not_converged']} relaxations missed their
 budget; {cost};
 slips counted as <b>{html.escape(r['definitions']['slip_count'])}</b>
-({html.escape(r['definitions']['slip_count_meaning'])}). granslip {r['granslip_version']}.</p>
+({html.escape(r['definitions']['slip_count_meaning'])}). Report by granslip
+{r['granslip_version']}; {html.escape(_made_by(r['made_by']))}.</p>
 {warning}
 <h2>Fit against theory</h2>
 <p>N_s/C = A [1 − (P/P<sub>max</sub>)<sup>x</sup>], fitted for P/P<sub>max</sub> in
