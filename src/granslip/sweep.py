@@ -125,20 +125,19 @@ def run_point(cfg_data: dict, point_dir: str) -> dict:
         cfg = config_mod.from_dict(cfg_data)
         resume = rd.is_run()
         started = config_mod.load(rd.config_path) if resume else None
-        if resume and started != cfg:
-            if not experiment.adds_seeds(started, cfg):
-                raise FileExistsError(
-                    f"{point} holds a run of another config (a point may only gain seeds, "
-                    "appended to its own); move it away or give the sweep another --out")
-            with open(os.devnull, "w") as devnull:
-                experiment.add_seeds(point, cfg.seeds, stream=devnull, workers=1)
-            return {"point": point.name, "status": "done"}
-        if resume and (point / "steps.csv").exists() and all(
+        if resume and started != cfg and not experiment.adds_seeds(started, cfg):
+            raise FileExistsError(
+                f"{point} holds a run of another config (a point may only gain seeds, "
+                "appended to its own); move it away or give the sweep another --out")
+        if resume and started == cfg and (point / "steps.csv").exists() and all(
                 (point / "seeds" / f"seed_{s}" / "done").exists() for s in cfg.seeds):
             return {"point": point.name, "status": "skipped"}
         with open(os.devnull, "w") as devnull:
-            experiment.run(None if resume else cfg, point, resume=resume, stream=devnull,
-                           workers=1)
+            if resume and started != cfg:
+                experiment.add_seeds(point, cfg.seeds, stream=devnull, workers=1)
+            else:
+                experiment.run(None if resume else cfg, point, resume=resume, stream=devnull,
+                               workers=1)
         return {"point": point.name, "status": "done"}
     except Exception as exc:  # a failed point is reported, the sweep goes on
         return {"point": point.name, "status": "failed",

@@ -347,6 +347,11 @@ def _seed_worker(cfg_data: dict, seed: int, run_dir: str, show_progress: bool) -
     return str(run_seed(cfg, seed, run_dir, progress))
 
 
+def _check_workers(workers: int | None) -> None:
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers: at least 1 process runs the seeds, got {workers}")
+
+
 def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = None) -> Path:
     """Run every seed of ``cfg`` into ``run_dir``; returns the joined table's path.
 
@@ -354,8 +359,7 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
     seed). Each seed is a deterministic computation of its own, so the tables are the same
     whatever the number of workers.
     """
-    if workers is not None and workers < 1:
-        raise ValueError(f"workers: at least 1 process runs the seeds, got {workers}")
+    _check_workers(workers)
     rd = RunDir(run_dir)
     if resume:
         if not rd.is_run():
@@ -386,8 +390,7 @@ def add_seeds(run_dir, seeds, stream=None, workers: int | None = None) -> Path:
     its own are resumed or kept as they are. A seed is a computation of its own, so the
     joined tables are those of a run started with all of them. ``meta.json`` records which
     seeds came later, and with which version."""
-    if workers is not None and workers < 1:
-        raise ValueError(f"workers: at least 1 process runs the seeds, got {workers}")
+    _check_workers(workers)
     rd = RunDir(run_dir)
     if not rd.is_run():
         raise FileNotFoundError(f"{run_dir}: not a granslip run (no config.toml and "
