@@ -12,7 +12,7 @@ import pytest
 from conftest import tiny
 
 from granslip import config
-from granslip.io.rundir import RunDir, RunLockedError
+from granslip.io.rundir import RunDir, RunLockedError, join_tables
 from granslip.protocol.relaxation import Diagnosis
 
 
@@ -162,3 +162,19 @@ def test_a_table_read_in_chunks_keeps_its_types_and_bits(tmp_path):
     assert list(only) == ["a", "b"] and np.array_equal(only["a"], a)
     (tmp_path / "h.csv").write_text("a,b\n")
     assert read_table(tmp_path / "h.csv", chunk_rows=2) == {}
+
+
+def test_joined_tables_keep_one_header_and_a_failed_join_keeps_the_old_file(tmp_path):
+    parts = []
+    for k, rows in enumerate((["1,a", "2,b"], [], ["3,c"])):
+        p = tmp_path / f"part{k}.csv"
+        p.write_text("".join(f"{r}\n" for r in ["seed,name", *rows]))
+        parts.append(p)
+    out = tmp_path / "joined.csv"
+    join_tables(parts, out)
+    assert out.read_text() == "seed,name\n1,a\n2,b\n3,c\n"
+    with pytest.raises(FileNotFoundError):
+        join_tables([*parts, tmp_path / "missing.csv"], out)
+    assert out.read_text() == "seed,name\n1,a\n2,b\n3,c\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "joined.csv", "part0.csv", "part1.csv", "part2.csv"]

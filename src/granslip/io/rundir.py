@@ -32,6 +32,7 @@ import itertools
 import json
 import os
 import platform
+import shutil
 import time
 import zipfile
 from pathlib import Path
@@ -370,11 +371,22 @@ def load_checkpoint(path) -> tuple[dict, dict]:
 
 
 def join_tables(paths, out: Path) -> Path:
-    """The tables ``paths`` (one header) as one file ``out``, written atomically."""
-    parts = []
-    for p in paths:
-        text = Path(p).read_text()
-        parts.append(text if not parts else text.split("\n", 1)[1])
-    atomic_write_text(out, "".join(parts))
+    """The tables ``paths`` (one header) as one file ``out``, written atomically. Streamed:
+    a large packing's clusters.csv is larger than memory."""
+    out = Path(out)
+    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
+    try:
+        with open(tmp, "w") as dst:
+            for k, p in enumerate(paths):
+                with open(p) as src:
+                    header = src.readline()
+                    if k == 0:
+                        dst.write(header)
+                    shutil.copyfileobj(src, dst, 1 << 24)
+            dst.flush()
+            os.fsync(dst.fileno())
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
     return out
 
