@@ -8,6 +8,7 @@ particle) takes the density as the mass.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from pathlib import Path
@@ -200,12 +201,22 @@ def read_dump(path) -> list[dict]:
     return frames
 
 
-def atomic_write_text(path, text: str) -> None:
-    """Write through a temporary file and rename, so a reader never sees a partial file."""
+@contextlib.contextmanager
+def atomic_open(path):
+    """A file to write that appears at ``path`` whole (fsync'ed, renamed) or not at all, so
+    a reader never sees a partial file."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "w") as fh:
+    try:
+        with open(tmp, "w") as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def atomic_write_text(path, text: str) -> None:
+    with atomic_open(path) as fh:
         fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)

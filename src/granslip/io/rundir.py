@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from granslip import __version__
-from granslip.io.lammps import atomic_write_text
+from granslip.io.lammps import atomic_open, atomic_write_text
 
 
 class CheckpointError(RuntimeError):
@@ -373,20 +373,12 @@ def load_checkpoint(path) -> tuple[dict, dict]:
 def join_tables(paths, out: Path) -> Path:
     """The tables ``paths`` (one header) as one file ``out``, written atomically. Streamed:
     a large packing's clusters.csv is larger than memory."""
-    out = Path(out)
-    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "w") as dst:
-            for k, p in enumerate(paths):
-                with open(p) as src:
-                    header = src.readline()
-                    if k == 0:
-                        dst.write(header)
-                    shutil.copyfileobj(src, dst, 1 << 24)
-            dst.flush()
-            os.fsync(dst.fileno())
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return out
+    with atomic_open(out) as dst:
+        for k, p in enumerate(paths):
+            with open(p) as src:
+                header = src.readline()
+                if k == 0:
+                    dst.write(header)
+                shutil.copyfileobj(src, dst, 1 << 24)
+    return Path(out)
 
