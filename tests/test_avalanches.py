@@ -7,14 +7,22 @@ import numpy as np
 import pytest
 from conftest import tiny
 
+from granslip.analysis.avalanche_snapshots import write_cores_from_snapshots
 from granslip.analysis.avalanche_stats import above, drops, per_leg, resolution
 from granslip.analysis.fit import size_exponent
 from granslip.analysis.report import Analysis
 from granslip.io import lammps
 from granslip.io.rundir import read_table
 from granslip.protocol import experiment
-from granslip.protocol.avalanche import extent, nonaffine_displacement, participation
-from granslip.protocol.record import AVALANCHE_COLUMNS
+from granslip.protocol.avalanche import (
+    d2min,
+    extent,
+    neighbour_pairs,
+    nonaffine_cores,
+    nonaffine_displacement,
+    participation,
+)
+from granslip.protocol.record import AVALANCHE_COLUMNS, CORE_COLUMNS
 
 
 def test_affine_motion_has_no_nonaffine_part():
@@ -66,6 +74,116 @@ def test_extent_measures_the_core_not_the_far_field():
         return extent(pos, np.sqrt(d))  # d^4 of sqrt(d) is d^2
 
     assert d2_weighted(*large) / d2_weighted(*small) > 5.0
+
+
+def _square_lattice(nx: int, ny: int):
+    """Touching disks of diameter 1 on a square lattice: each has the 4 nearest as its first
+    shell (the diagonal ones are sqrt(2) - 1 apart, beyond the shell's gap)."""
+    g = np.stack(np.meshgrid(np.arange(nx, dtype=float), np.arange(ny, dtype=float)),
+                 axis=-1).reshape(-1, 2)
+    return g, np.full(len(g), 0.5)
+
+
+def test_d2min_vanishes_for_an_affine_field_and_has_its_value_around_a_moved_disk():
+    pos, rad = _square_lattice(12, 10)
+    pairs, sep = neighbour_pairs(pos, rad)
+    assert len(pairs) == 11 * 10 + 12 * 9  # the 4 nearest, no diagonal
+    jac = np.array([[0.013, -0.021], [0.007, 0.018]])
+    affine = pos @ jac.T + [0.3, -0.1]
+    assert np.max(d2min(affine, pairs, sep)) < 1e-24
+    # one disk moved by u, its 4 neighbours at rest: no affine map absorbs it, D2min = 4 u^2;
+    # a neighbour's best map takes half of it on each of two bonds: u^2 / 2
+    u = np.array([0.03, -0.04])
+    k = 5 * 12 + 6
+    disp = affine.copy()
+    disp[k] += u
+    dsq = d2min(disp, pairs, sep)
+    assert dsq[k] == pytest.approx(4 * u @ u, rel=1e-12)
+    for nb in (k - 1, k + 1, k - 12, k + 12):
+        assert dsq[nb] == pytest.approx(u @ u / 2, rel=1e-12)
+    assert np.max(np.delete(dsq, [k, k - 1, k + 1, k - 12, k + 12])) < 1e-24
+
+
+def _turning_pairs(shape, pairs):
+    """Disks of a square lattice at rest but for pairs of neighbours turning: ``pairs`` of
+    (first disk, amplitude), the first moving up and its right neighbour down."""
+    pos, rad = _square_lattice(*shape)
+    disp = np.zeros_like(pos)
+    for k, u in pairs:
+        disp[k], disp[k + 1] = [0, u], [0, -u]
+    return pos, rad, disp
+
+
+def test_two_distant_rearrangements_are_two_cores():
+    a, b, lone = 10 * 60 + 10, 10 * 60 + 45, 3 * 60 + 40  # a and b 35 diameters apart
+    pos, rad, disp = _turning_pairs((60, 20), [(a, 0.1), (b, 0.06)])
+    disp[lone] = [0, 0.05]
+    # D2min: 0.065 on the strong pair's disks, at most 0.077 of it on their neighbours; the
+    # same shape 0.36 times as high on the weak pair; the lone disk's 4 u^2 = 0.15 of it
+    q = d2min(disp, *neighbour_pairs(pos, rad))
+    cores = nonaffine_cores(pos, rad, disp, threshold=0.1, min_disks=2)
+    assert len(cores) == 2 and list(cores.disks) == [2, 2]
+    assert cores.rg == pytest.approx([0.5, 0.5], rel=1e-12)
+    assert cores.d2min == pytest.approx([q[a], 0.36 * q[a]], rel=1e-12)
+    assert cores.peak == pytest.approx([0.1, 0.06], rel=1e-12)
+    assert cores.centre == pytest.approx(np.array([[10.5, 10.0], [45.5, 10.0]]))
+    assert list(np.flatnonzero(cores.core >= 0)) == [a, a + 1, b, b + 1]
+    assert cores.core[a] == 0 and cores.core[b] == 1
+    # a lone disk is found where a core may be one disk, and then holds its neighbours
+    # (D2min u^2 / 2, an eighth of its own, above the threshold share of it)
+    three = nonaffine_cores(pos, rad, disp, threshold=0.1, min_disks=1)
+    assert len(three) == 3 and three.disks[2] == 5
+    assert three.rg[2] == pytest.approx(np.sqrt(4 / 5), rel=1e-12)
+    # the weaker core under a higher threshold share, and nothing without motion
+    assert len(nonaffine_cores(pos, rad, disp, threshold=0.5, min_disks=2)) == 1
+    assert len(nonaffine_cores(pos, rad, disp, threshold=0.5, min_disks=3)) == 0
+    assert len(nonaffine_cores(pos, rad, np.zeros_like(disp), 0.1, 1)) == 0
+
+
+def test_wall_particles_are_neighbours_but_never_in_a_core():
+    pos, rad = _square_lattice(20, 10)
+    free = pos[:, 1] > 0  # the bottom row is a wall
+    disp = np.zeros_like(pos)
+    k = 1 * 20 + 8  # a disk on the wall, sliding along it
+    u = np.array([0.05, 0.0])
+    disp[k] = u
+    cores = nonaffine_cores(pos, rad, disp, 0.1, 3, free=free)
+    # the wall below holds still with its neighbours: no affine map absorbs the slide
+    assert len(cores) == 1 and cores.d2min[0] == pytest.approx(4 * u @ u, rel=1e-12)
+    assert np.all(cores.core[~free] == -1) and cores.core[k] == 0
+    assert cores.disks[0] == 4  # the disk and its free neighbours (u^2 / 2 each)
+
+
+def test_a_weak_core_that_reaches_a_strong_one_is_one_rearrangement_with_it():
+    a = 15 * 40 + 10
+    # a weaker pair one row up and two disks along: apart at the step's threshold, joined
+    # through the strong pair's neighbours at its own
+    pos, rad, disp = _turning_pairs((40, 30), [(a, 0.1), (a + 40 + 2, 0.05)])
+    q = d2min(disp, *neighbour_pairs(pos, rad))
+    assert q[a + 40 + 2] > 0.1 * q.max()  # found as a core at the step's threshold
+    cores = nonaffine_cores(pos, rad, disp, threshold=0.1, min_disks=2)
+    assert len(cores) == 1 and cores.core[a] == 0 and cores.core[a + 42] == -1
+    far = nonaffine_cores(*_turning_pairs((40, 30), [(a, 0.1), (a + 40 + 20, 0.05)]), 0.1, 2)
+    assert len(far) == 2
+
+
+def test_a_core_across_a_periodic_seam_is_as_compact_as_inside():
+    width = 30.0
+    pos, rad = _square_lattice(30, 8)
+    disp = np.zeros_like(pos)
+    row = 4 * 30
+    inside, seam = [row + 14, row + 15], [row + 29, row]  # x = 29 and x = 0 touch in x
+    pairs, _ = neighbour_pairs(pos, rad, width)
+    assert {tuple(p) for p in pairs.tolist()} >= {(row, row + 29)}
+    for pair in (inside, seam):
+        disp[:] = 0.0
+        disp[pair[0]], disp[pair[1]] = [0, 0.1], [0, -0.1]
+        d = np.hypot(disp[:, 0], disp[:, 1])
+        assert extent(pos, d, width) == pytest.approx(0.5, rel=1e-12)
+        cores = nonaffine_cores(pos, rad, disp, 0.1, 2, width)
+        assert len(cores) == 1 and cores.rg[0] == pytest.approx(0.5, rel=1e-12)
+    assert extent(pos, d) > 14  # without the seam's image: across the box
+    assert cores.centre[0, 0] % width == pytest.approx(29.5)
 
 
 def test_size_exponent_recovers_a_power_law():
@@ -121,6 +239,28 @@ def test_avalanche_records_of_a_run(tmp_path):
         assert np.count_nonzero(mag > length) == aval["grains"][k]
         assert participation(mag[part["type"] < 3]) == pytest.approx(
             aval["participation"][k], rel=1e-9)
+    # each avalanche's cores, in cores.csv, measured from the field its snapshot shows
+    cores = read_table(tmp_path / "run" / "cores.csv")
+    assert list(cores) == list(CORE_COLUMNS) and np.all(aval["cores"] >= 1)
+    assert len(cores["core"]) == aval["cores"].sum()
+    assert np.all(cores["disks"] >= cfg.slips.core_disks)
+    for k in range(len(aval["step"])):
+        mine = (cores["seed"] == aval["seed"][k]) & (cores["cycle"] == aval["cycle"][k]) \
+            & (cores["step"] == aval["step"][k])
+        assert np.all(cores["p_start"][mine] == aval["p_start"][k])
+        assert np.all(cores["max_nonaffine"][mine] <= aval["max_nonaffine"][k])
+        assert list(cores["core"][mine]) == list(range(int(aval["cores"][k])))
+    # a run before the table gets it from its snapshots, the steps' end positions: the same
+    # cores here
+    made = tmp_path / "run" / "cores.csv"
+    with pytest.raises(FileExistsError, match="exists"):
+        write_cores_from_snapshots(tmp_path / "run")
+    made.rename(tmp_path / "run_cores.csv")
+    assert write_cores_from_snapshots(tmp_path / "run") == len(cores["core"])
+    again = read_table(made)
+    for c in ("seed", "cycle", "step", "core", "disks", "p_start", "jump_size"):
+        assert np.array_equal(again[c], cores[c]), c
+    assert again["rg"] == pytest.approx(cores["rg"], rel=1e-3)
     # and the report shows the largest of the measured legs
     a = Analysis([tmp_path / "run"]).compute()
     row, _ = a.largest_avalanche()

@@ -35,3 +35,8 @@ def test_a_newer_or_foreign_cursor_is_refused():
     with pytest.raises(ValueError, match="unknown keys.*'velocity'"):
         Cursor.from_json({**V02, "schema": SCHEMA, "avalanche_rows": 0, "velocity": 1}, 0.01,
                          2.0)
+
+
+def test_a_0_3_cursor_counts_no_cores_yet():
+    cur = Cursor.from_json({**V02, "schema": 3, "avalanche_rows": 5}, 0.01, 2.0)
+    assert cur.core_rows == 0 and cur.avalanche_rows == 5

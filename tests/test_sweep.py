@@ -3,12 +3,14 @@ are reported; the combined scaling report."""
 
 import json
 
+import numpy as np
 import pytest
 from conftest import tiny
 
 from granslip import config
 from granslip.analysis.sweep_report import sweep_report
-from granslip.protocol.record import deterministic_rows
+from granslip.io.rundir import read_table
+from granslip.protocol.record import CORE_COLUMNS, deterministic_rows
 from granslip.sweep import expand, load_spec, run_sweep
 
 SWEEP = """
@@ -183,3 +185,10 @@ def test_the_avalanche_study_over_packings_beside_the_one_over_legs(tmp_path, mo
     assert [(r["resample"], r["packings"]) for r in study["over_packings"]["rows"]] == [
         ("packings", 2)]
     assert "Intervals over packings" in (tmp_path / "sw" / "report" / "avalanches.md").read_text()
+    # and beside them the study with one avalanche per rearranging core
+    assert "<h3>One avalanche per core</h3>" in page
+    per_core = study["per_core"]["rows"][0]
+    cores = read_table(next((tmp_path / "sw" / "points").iterdir()) / "cores.csv")
+    measured = int(np.count_nonzero(cores["cycle"] >= 1))
+    assert per_core["size"] == "cores" and list(cores) == list(CORE_COLUMNS)
+    assert per_core["per_leg"][0] * per_core["legs"] == pytest.approx(measured)

@@ -40,9 +40,8 @@ class System(Strict):
         "particles", description="the sides perpendicular to the compression: walls of "
         "particles (the paper) or periodic")
     wall_diameter: float = Field(1.0, gt=0, description="diameter of wall particles")
-    wall_spacing: float = Field(0.5, gt=0, description="centre spacing of wall particles, "
-                                "in wall diameters (< 1: overlapping, a bumpy, frictional "
-                                "surface)")
+    wall_spacing: float = Field(0.5, gt=0, description="centre spacing of wall particles, in "
+                                "wall diameters (< 1: overlapping, a bumpy, frictional surface)")
     density: float | None = Field(None, gt=0, description="unset: unit mass per disk (the "
                                   "paper); set: mass = density * pi r^2 (area density)")
     inertia: Literal["disk", "sphere"] = Field("disk", description="I = m r^2/2 (disk) or "
@@ -282,20 +281,25 @@ class Slips(Strict):
         "the step started from; 'moved' = contacts whose plastic slip in the step exceeds "
         "moved_length. Every measure is in the step table, with slip_distance (the plastic "
         "slip, summed over contacts) and friction_work (the energy friction dissipated)")
-    moved_length: float = Field(1e-7, gt=0, description="'moved': plastic slip (in "
-                                "diameters) above which a contact counts as having slid in the "
-                                "step, so that a contact flickering at the limit (sliding "
-                                "only by round-off-sized increments) does not")
+    moved_length: float = Field(1e-7, gt=0, description="'moved': plastic slip (in diameters) "
+                                "above which a contact slid in the step (one flickering at "
+                                "the limit by round-off-sized increments did not)")
     mobilized_eps: float = Field(1e-3, ge=0, lt=1, description="mobilized contact: |F_t| >= "
                                  "mu F_n (1 - eps)")
     rattler_contacts: int = Field(2, ge=1, description="free particles with fewer contacts "
                                   "are rattlers (removed recursively)")
     avalanche_length: float = Field(
-        1e-3, gt=0, description="an avalanche (a decompression step that jumped) moves the "
-        "free disks whose non-affine displacement in the step exceeds this (in diameters): "
-        "on the quasistatic path a step of relative size eta moves them by about eta times "
-        "an overlap, far below it; the event stepper's damped dynamics after a failed "
-        "corrector that move no disk beyond it are a correction, not a fallback")
+        1e-3, gt=0, description="an avalanche (a decompression step that jumped) moves the free "
+        "disks whose non-affine displacement in the step exceeds this (in diameters): a smooth "
+        "step of relative size eta moves them by about eta times an overlap; the event "
+        "stepper's damped dynamics that move no disk beyond it are a correction, not a fallback")
+    core_threshold: float = Field(
+        0.1, gt=0, le=1, description="an avalanche's cores (cores.csv): connected disks "
+        "whose D2min (the misfit of the best local affine map of the step's displacements "
+        "over their first shell) passes this share of the step's largest, each then "
+        "holding the disks above this share of its own largest")
+    core_disks: int = Field(3, ge=1, description="a core is found where this many disks pass "
+                            "the threshold (a lone disk above it is noise)")
 
 
 class Output(Strict):

@@ -18,7 +18,9 @@ An avalanche's size s and extent R are, by default (``size = "participation"``),
 participation number and its |d|^4-weighted radius of gyration (`protocol.avalanche`), which
 measure the rearranging core; ``size = "grains"`` uses the disks moved beyond
 ``slips.avalanche_length`` and their radius of gyration, which count the 1/r elastic far
-field of the core too.
+field of the core too; ``size = "cores"`` counts each rearranging core of a step
+(``cores.csv``, `protocol.avalanche.nonaffine_cores`) as one avalanche, of its disks (of
+large D2min) and their radius of gyration, above at least ``slips.core_disks``.
 """
 
 from __future__ import annotations
@@ -46,37 +48,9 @@ from granslip.analysis.avalanche_stats import (
 from granslip.analysis.fit import size_exponent
 from granslip.analysis.html import markdown_table
 from granslip.analysis.schedules import interval_text
-from granslip.io import lammps
 from granslip.io.rundir import read_table
 
 NAN = float("nan")
-
-
-def core_size(row: dict):
-    """An avalanche's size: its participation number (tables before it: the disks moved);
-    of a table, the column."""
-    return row["participation"] if "participation" in row else row["grains"]
-
-
-def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
-    """The largest avalanche (`core_size`) of the measured legs of ``run_dir``: its row
-    of ``avalanches.csv`` and its snapshot's particles (`lammps.read_dump`, with the
-    non-affine displacement); None where there is none (or its snapshot is missing: runs
-    before granslip 0.3 wrote none)."""
-    path = run_dir / "avalanches.csv"
-    table = read_table(path) if path.exists() else {}
-    if not table or "snapshot" not in table:
-        return None
-    measured = np.flatnonzero(table["cycle"] >= discard_cycles)
-    if not len(measured):
-        return None
-    k = int(measured[np.argmax(core_size(table)[measured])])
-    row = {c: v[k] for c, v in table.items()}
-    snap = (run_dir / "seeds" / f"seed_{int(row['seed'])}" / "snapshots"
-            / f"{row['snapshot']}.particles.dump")
-    if not snap.exists():
-        return None
-    return row, lammps.read_dump(snap)[0]
 
 
 class AvalancheStudy:
@@ -85,8 +59,11 @@ class AvalancheStudy:
     ``points`` are ``(name, run directory, analysis)`` triples (`report.Analysis`,
     computed); a point without ``avalanches.csv`` is left out."""
 
-    # (size, extent) columns of avalanches.csv per measure of size
-    SIZES = {"participation": ("participation", "extent"), "grains": ("grains", "rg")}
+    # (size, extent) columns per measure of size, and the table they are read from
+    SIZES = {"participation": ("participation", "extent"), "grains": ("grains", "rg"),
+             "cores": ("disks", "rg")}
+    TABLES = {"participation": "avalanches.csv", "grains": "avalanches.csv",
+              "cores": "cores.csv"}
 
     # what a bootstrap resample draws: legs, or packings (a leg's key: all legs of a seed)
     RESAMPLE = {"legs": None, "packings": "seed"}
@@ -104,9 +81,11 @@ class AvalancheStudy:
         self.s_min = s_min
         self.size = size
         self.size_column, self.extent_column = self.SIZES[size]
+        self.table_name = self.TABLES[size]
+        self.moved_column = "disks" if size == "cores" else "grains"
 
     def _legs(self, run_dir, a) -> list[dict]:
-        table = read_table(run_dir / "avalanches.csv")
+        table = read_table(run_dir / self.table_name)
         legs = []
         for leg in a.legs:
             sel = (table["seed"] == leg["seed"]) & (table["cycle"] == leg["cycle"]) \
@@ -120,10 +99,10 @@ class AvalancheStudy:
     def compute(self, points) -> AvalancheStudy:
         rows = []
         size, ext = self.size_column, self.extent_column
-        discrete = self.size == "grains"
+        discrete = self.size != "participation"
         by = self.by
         for name, run_dir, a in points:
-            if not (run_dir / "avalanches.csv").exists():
+            if not (run_dir / self.table_name).exists():
                 continue
             legs = self._legs(run_dir, a)
             cfg = a.cfg
@@ -144,14 +123,19 @@ class AvalancheStudy:
                 {"band": list(b), **dict(zip(("rate", "ci95"), qs.bootstrap(
                     legs, band_rate(b), self.samples, by=by)))}
                 for b in BANDS]
-            row["tau"] = boot(lambda ls: size_exponent(cat(ls, size), self.s_min, discrete))
-            row["largest_grains"] = float(max((cat([leg], "grains").max(initial=0)
+            # a core holds at least slips.core_disks disks: the sizes start there
+            s_min = max(self.s_min, cfg.slips.core_disks) if self.size == "cores" \
+                else self.s_min
+            row["s_min"] = s_min
+            row["tau"] = boot(lambda ls, s_min=s_min: size_exponent(cat(ls, size), s_min,
+                                                                    discrete))
+            row["largest_grains"] = float(max((cat([leg], self.moved_column).max(initial=0)
                                                for leg in legs), default=0))
             row["largest"] = float(max((cat([leg], size).max(initial=0) for leg in legs),
                                        default=0)) if sized else NAN
             row["largest_per_leg"] = boot(lambda ls: largest(ls, size))
-            row["d_s"] = boot(lambda ls: mass_extent(ls, size, ext, self.s_min))
-            row["xi_slope"] = boot(lambda ls: xi_slope(ls, size, ext, self.s_min))
+            row["d_s"] = boot(lambda ls, s_min=s_min: mass_extent(ls, size, ext, s_min))
+            row["xi_slope"] = boot(lambda ls, s_min=s_min: xi_slope(ls, size, ext, s_min))
             slope = row["xi_slope"][0]
             nu = -psi * slope if np.isfinite(slope) else float("nan")
             d_s = row["d_s"][0]
@@ -263,7 +247,9 @@ class AvalancheStudy:
         head = ["law, N", "η", "legs", "smallest drop detected (disks' worth)",
                 "avalanches per leg"] + [
             f"rate per ln P, P/Pmax in [{lo:g}, {hi:g}]" for lo, hi in BANDS] + [
-            f"τ ({self.size})", f"largest ({self.size})", "largest (disks moved)", "d_s",
+            f"τ ({self.size})", f"largest ({self.size})",
+            "largest (disks of a core)" if self.size == "cores" else "largest (disks moved)",
+            "d_s",
             "ν", "ψ", "x predicted", "x of N_aval", "A of N_aval", "N_aval per leg (end)",
             "largest near unjamming, per leg (P/Pmax < 0.03)",
             "event stepper's fallbacks per band: instability / numerical of the steps "
@@ -351,7 +337,7 @@ class AvalancheStudy:
         ax_rate.set_xscale("log")
         ax_rate.set_xlabel("P / Pmax at the onset")
         ax_rate.set_ylabel("avalanches per leg per unit ln P")
-        ax_size.set_xlabel("participation number, s" if self.size == "participation"
+        ax_size.set_xlabel("participation number, s" if self.size != "grains"
                            else "disks moved non-affinely, s")
         ax_size.set_ylabel("avalanches per leg moving at least s")
         for ax in (ax_rate, ax_size):

@@ -23,7 +23,7 @@ from granslip import config as config_mod
 from granslip.analysis import figures
 from granslip.analysis import html as hx
 from granslip.analysis import quasistatic as qs
-from granslip.analysis.avalanches import core_size, largest_avalanche
+from granslip.analysis.avalanche_snapshots import core_size, largest_avalanche
 from granslip.analysis.fit import PowerLawFit, theory_amplitude, theory_exponent
 from granslip.analysis.report_page import report_html
 from granslip.analysis.slips import SlipCurve, decompression_legs

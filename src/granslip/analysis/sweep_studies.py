@@ -51,7 +51,8 @@ MIN_PACKINGS = 4  # for intervals over packings in the avalanche study
 def avalanche_study(sweep_dir: Path, points) -> dict | None:
     """The avalanches of the quasistatic path (`granslip.analysis.avalanches`), for the
     points that recorded them (relative steps, avalanches.csv)."""
-    from granslip.analysis.avalanches import AvalancheStudy, core_size, largest_avalanche
+    from granslip.analysis.avalanche_snapshots import core_size, largest_avalanche
+    from granslip.analysis.avalanches import AvalancheStudy
     from granslip.analysis.figures import draw_avalanche
 
     chosen = [(name, sweep_dir / "points" / name, a) for name, a, _ in points
@@ -102,6 +103,21 @@ def avalanche_study(sweep_dir: Path, points) -> dict | None:
                  f"{MIN_PACKINGS} packings, resampling packings (each with all its legs) "
                  "instead of legs: the legs of one packing share its structure.</p>"
                  + hx.table(*sp.table()))
+    # a step may hold several rearranging cores: the same study with one avalanche per core
+    cored = [c for c in chosen if (c[1] / "cores.csv").exists()]
+    if cored:
+        sc = AvalancheStudy(size="cores").compute(cored)
+        results["per_core"] = sc.results()
+        markdown += ("\nOne avalanche per rearranging core (cores.csv: a step's connected "
+                     "sets of disks of large D2min; size s: its disks, extent R: their "
+                     "radius of gyration):\n\n" + sc.table_markdown())
+        text += ("<h3>One avalanche per core</h3><p>The same, counting each rearranging core "
+                 "of a step as one avalanche (cores.csv: the connected sets of disks whose "
+                 "D2min, the residual of the best local affine map of the step's "
+                 "displacements, is at least slips.core_threshold of the step's largest, "
+                 "each holding the disks above that share of its own largest). Its size s is "
+                 "its disks, its extent R their radius of gyration; sizes start at "
+                 "slips.core_disks.</p>" + hx.table(*sc.table()))
     return {"results": results, "figures": figs, "html": text, "markdown": markdown}
 
 

@@ -17,7 +17,13 @@ from pathlib import Path
 from granslip.engine import measure
 from granslip.io import lammps
 from granslip.io.rundir import RunDir, Table
-from granslip.protocol.record import AVALANCHE_COLUMNS, CLUSTER_COLUMNS, COLUMNS, StepRecord
+from granslip.protocol.record import (
+    AVALANCHE_COLUMNS,
+    CLUSTER_COLUMNS,
+    COLUMNS,
+    CORE_COLUMNS,
+    StepRecord,
+)
 
 
 @dataclass(frozen=True)
@@ -98,6 +104,20 @@ class AvalancheTable(TableReporter):
                                "pressure": r.pressure, "strain": r.strain,
                                "strain_step": r.strain_step, **step.avalanche.row,
                                "snapshot": avalanche_snapshot(r)})
+
+
+class CoreTable(TableReporter):
+    """``cores.csv``: one row per rearranging core of an avalanche
+    (`granslip.protocol.avalanche.nonaffine_cores`)."""
+
+    COLUMNS = CORE_COLUMNS
+
+    def report(self, step: StepReport) -> None:
+        a = step.avalanche
+        if a is not None and len(a.cores["core"]):
+            r = step.record
+            self.table.append_columns(a.cores, shared={"seed": r.seed, "cycle": r.cycle,
+                                                       "step": r.step, "pressure": r.pressure})
 
 
 class Snapshots(Reporter):

@@ -6,8 +6,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 
 # 1: granslip 0.1 (no jammed flag, leg history or snapshot pressure); 2: 0.2 (no avalanche
-# table); 3: 0.3. Cursors before 3 carry no version; they are told apart by their keys.
-SCHEMA = 3
+# table); 3: 0.3 (no core table); 4. Cursors before 3 carry no version; they are told apart
+# by their keys.
+SCHEMA = 4
 
 
 @dataclass
@@ -23,6 +24,7 @@ class Cursor:
     rows: int = 0
     cluster_rows: int = 0
     avalanche_rows: int = 0
+    core_rows: int = 0
     h0: float = 0.0
     p_turn: float | None = None
     p_last: float = 0.0
@@ -49,6 +51,8 @@ class Cursor:
             data["p_snapshot"] = None
         if version < 3:  # 0.2
             data["avalanche_rows"] = 0
+        if version < 4:  # the avalanches before it have no cores
+            data["core_rows"] = 0
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown:

@@ -24,6 +24,7 @@ from granslip.io import lammps
 from granslip.io.reporters import (
     AvalancheTable,
     ClusterTable,
+    CoreTable,
     MissLog,
     Progress,
     Reporter,
@@ -95,8 +96,9 @@ class SeedRun:
         self.steps = StepTable(self.sdir / "steps.csv")
         self.clusters = ClusterTable(self.sdir / "clusters.csv")
         self.avalanches = AvalancheTable(self.sdir / "avalanches.csv")
+        self.cores = CoreTable(self.sdir / "cores.csv")
         self.table, self.ctable = self.steps.table, self.clusters.table
-        self.reporters: list[Reporter] = [self.steps, self.clusters, self.avalanches,
+        self.reporters: list[Reporter] = [self.steps, self.clusters, self.avalanches, self.cores,
                                           Snapshots(self.sdir / "snapshots"), MissLog(self.rd)]
         if progress is not None:
             self.reporters.append(progress)
@@ -121,12 +123,14 @@ class SeedRun:
             self.table.truncate(cur.rows)
             self.ctable.truncate(cur.cluster_rows)
             self.avalanches.table.truncate(cur.avalanche_rows)
+            self.cores.table.truncate(cur.core_rows)
             self.rd.log(f"seed {self.seed}: resumed at cycle {cur.cycle} "
                         f"{cur.direction} step {cur.step} ({cur.rows} rows)")
         else:
             self.table.truncate(0)
             self.ctable.truncate(0)
             self.avalanches.table.truncate(0)
+            self.cores.table.truncate(0)
             self.state, self.walls = _prepare(cfg, self.seed)
             self.sim = make_simulation(cfg, self.state)
             self.sim.setup()
@@ -159,6 +163,7 @@ class SeedRun:
         cur.rows = self.table.rows()
         cur.cluster_rows = self.ctable.rows()
         cur.avalanche_rows = self.avalanches.table.rows()
+        cur.core_rows = self.cores.table.rows()
         cur.force_evaluations = self.sim.force_evaluations
         arrays = self.state.to_arrays()
         arrays["walls"] = self.walls.to_array()
@@ -426,7 +431,7 @@ def _run(cfg, rd: RunDir, resume: bool, stream, workers: int | None) -> Path:
         paths = run_tasks("granslip.protocol.experiment:_seed_worker",
                           [(data, seed, str(run_dir), show) for seed in cfg.seeds], workers)
     joined = join_tables(paths, rd.path / "steps.csv")
-    for name in ("clusters.csv", "avalanches.csv"):
+    for name in ("clusters.csv", "avalanches.csv", "cores.csv"):
         join_tables([Path(p).with_name(name) for p in paths], rd.path / name)
     progress.message(f"done in {fmt_time(time.perf_counter() - t_start)} "
                      f"({workers} worker(s)): {joined}")

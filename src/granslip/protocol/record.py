@@ -156,7 +156,7 @@ AVALANCHE_COLUMNS = ("seed", "cycle", "step", "p_start", "pressure", "strain", "
                      "jump_size", "energy_released", "energy_truncated", "energy_damped",
                      "started_sliding", "stopped_sliding", "opened", "closed", "grains",
                      "rg", "largest_cluster", "max_nonaffine", "participation", "extent",
-                     "x", "y", "snapshot")
+                     "cores", "x", "y", "snapshot")
 AVALANCHE_DOCS = {
     "seed": "the packing's seed", "cycle": "cycle", "step": "the decompression step",
     "p_start": "P at the start of the step (the onset)",
@@ -181,14 +181,31 @@ AVALANCHE_DOCS = {
                      "moves (grains also counts its elastic far field above the threshold)",
     "extent": "radius of gyration of the free disks weighted by d^4 (the participation "
               "number's weight), at the step's start: the size of the rearranging core",
+    "cores": "its rearranging cores (rows of cores.csv; slips.core_threshold, core_disks)",
     "x": "centre of the moved disks, x", "y": "centre, y",
     "snapshot": "its snapshot in the seed's snapshots/ folder (LAMMPS dump files; the "
                 "particles' file has the non-affine displacement as columns dxna, dyna)",
 }
 
+# cores.csv: one row per rearranging core of an avalanche (`protocol.avalanche.nonaffine_cores`)
+CORE_COLUMNS = ("seed", "cycle", "step", "pressure", "p_start", "jump_size", "core", "disks",
+                "rg", "d2min", "max_nonaffine", "x", "y")
+CORE_DOCS = {
+    "seed": "the packing's seed", "cycle": "cycle", "step": "the avalanche's step",
+    "pressure": "P at the end of the step", "p_start": "P at its start",
+    "jump_size": "the step's (as in avalanches.csv)",
+    "core": "the core's rank in its step (0: the largest D2min)",
+    "disks": "disks of the core: connected through their first shells, with D2min at least "
+             "slips.core_threshold times the core's largest",
+    "rg": "their radius of gyration (start positions; length)",
+    "d2min": "the core's largest D2min (Falk-Langer; length^2)",
+    "max_nonaffine": "the largest non-affine displacement of its disks (length)",
+    "x": "centre of its disks, x", "y": "centre, y",
+}
+
 
 def columns_markdown() -> str:
-    """The step-table and cluster-table reference of the documentation
+    """The tables' reference of the documentation
     (``docs/reference/columns.md``)."""
     out = ["# Table columns", "",
            "Generated from `granslip.protocol.record` (`python docs/generate.py` regenerates "
@@ -202,6 +219,9 @@ def columns_markdown() -> str:
     out += ["", "## avalanches.csv: one row per avalanche (a decompression step that jumped)",
             "", "| column | meaning |", "| --- | --- |"]
     out += [f"| `{c}` | {AVALANCHE_DOCS[c]} |" for c in AVALANCHE_COLUMNS]
+    out += ["", "## cores.csv: one row per rearranging core of an avalanche", "",
+            "| column | meaning |", "| --- | --- |"]
+    out += [f"| `{c}` | {CORE_DOCS[c]} |" for c in CORE_COLUMNS]
     return "\n".join(out) + "\n"
 
 
