@@ -250,8 +250,7 @@ def test_avalanche_records_of_a_run(tmp_path):
         assert np.all(cores["p_start"][mine] == aval["p_start"][k])
         assert np.all(cores["max_nonaffine"][mine] <= aval["max_nonaffine"][k])
         assert list(cores["core"][mine]) == list(range(int(aval["cores"][k])))
-    # a run before the table gets it from its snapshots, the steps' end positions: the same
-    # cores here
+    # a run before the table gets it from its snapshots: the same cores
     made = tmp_path / "run" / "cores.csv"
     with pytest.raises(FileExistsError, match="exists"):
         write_cores_from_snapshots(tmp_path / "run")
@@ -260,7 +259,8 @@ def test_avalanche_records_of_a_run(tmp_path):
     again = read_table(made)
     for c in ("seed", "cycle", "step", "core", "disks", "p_start", "jump_size"):
         assert np.array_equal(again[c], cores[c]), c
-    assert again["rg"] == pytest.approx(cores["rg"], rel=1e-3)
+    for c in ("rg", "d2min", "max_nonaffine", "x", "y"):
+        assert again[c] == pytest.approx(cores[c], rel=1e-12, abs=1e-15), c
     # and the report shows the largest of the measured legs
     a = Analysis([tmp_path / "run"]).compute()
     row, _ = a.largest_avalanche()

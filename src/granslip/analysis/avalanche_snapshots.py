@@ -42,10 +42,9 @@ def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
 def write_cores_from_snapshots(run_dir) -> int:
     """Write ``cores.csv`` for a run (or a sweep point) whose avalanches were recorded before
     the table existed (granslip 0.3 before the cores), from each avalanche's snapshot with
-    the run's ``slips.core_threshold`` and ``core_disks``; returns the cores written. A
-    snapshot holds the step's end positions where a run measures at the step's start: they
-    differ by the step's displacement, and the cores' disks rarely by one. An existing
-    ``cores.csv`` is left as it is (FileExistsError)."""
+    the run's ``slips.core_threshold`` and ``core_disks`` (what the run would have written:
+    it measures the cores at the step's end, as the snapshot shows it); returns the cores
+    written. An existing ``cores.csv`` is left as it is (FileExistsError)."""
     from granslip import config as config_mod
     from granslip.protocol.avalanche import nonaffine_cores
     from granslip.protocol.record import CORE_COLUMNS

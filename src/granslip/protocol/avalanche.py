@@ -299,7 +299,8 @@ def avalanche_record(sim, walls, start, end, cfg, p_start: float) -> Avalanche:
         rg = float(np.sqrt(np.mean(np.sum(rel ** 2, axis=1))))
         largest = _largest_cluster(sim, order, moved)
     sc = cfg.slips
-    cores = nonaffine_cores(start.x, st.radius[order], vec, sc.core_threshold, sc.core_disks,
+    # at the step's end, what its snapshot shows: the snapshot alone gives the same cores
+    cores = nonaffine_cores(x1, st.radius[order], vec, sc.core_threshold, sc.core_disks,
                             width, free)
     field = np.empty_like(vec)
     field[order] = vec

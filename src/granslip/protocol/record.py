@@ -197,7 +197,7 @@ CORE_DOCS = {
     "core": "the core's rank in its step (0: the largest D2min)",
     "disks": "disks of the core: connected through their first shells, with D2min at least "
              "slips.core_threshold times the core's largest",
-    "rg": "their radius of gyration (start positions; length)",
+    "rg": "their radius of gyration (at the step's end, as its snapshot shows; length)",
     "d2min": "the core's largest D2min (Falk-Langer; length^2)",
     "max_nonaffine": "the largest non-affine displacement of its disks (length)",
     "x": "centre of its disks, x", "y": "centre, y",
