@@ -187,6 +187,7 @@ def test_the_avalanche_study_over_packings_beside_the_one_over_legs(tmp_path, mo
     assert "Intervals over packings" in (tmp_path / "sw" / "report" / "avalanches.md").read_text()
     # and beside them the study with one avalanche per rearranging core
     assert "<h3>One avalanche per core</h3>" in page
+    assert (tmp_path / "sw" / "report" / "avalanches_per_core.png").exists()
     per_core = study["per_core"]["rows"][0]
     cores = read_table(next((tmp_path / "sw" / "points").iterdir()) / "cores.csv")
     measured = int(np.count_nonzero(cores["cycle"] >= 1))

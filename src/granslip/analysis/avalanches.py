@@ -337,8 +337,9 @@ class AvalancheStudy:
         ax_rate.set_xscale("log")
         ax_rate.set_xlabel("P / Pmax at the onset")
         ax_rate.set_ylabel("avalanches per leg per unit ln P")
-        ax_size.set_xlabel("participation number, s" if self.size != "grains"
-                           else "disks moved non-affinely, s")
+        ax_size.set_xlabel({"participation": "participation number, s",
+                            "cores": "disks of a core, s"}.get(self.size,
+                                                              "disks moved non-affinely, s"))
         ax_size.set_ylabel("avalanches per leg moving at least s")
         for ax in (ax_rate, ax_size):
             if ax.get_legend_handles_labels()[0]:

@@ -108,6 +108,9 @@ def avalanche_study(sweep_dir: Path, points) -> dict | None:
     if cored:
         sc = AvalancheStudy(size="cores").compute(cored)
         results["per_core"] = sc.results()
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+        sc.draw(*axes)
+        figs["avalanches_per_core"] = fig
         markdown += ("\nOne avalanche per rearranging core (cores.csv: a step's connected "
                      "sets of disks of large D2min; size s: its disks, extent R: their "
                      "radius of gyration):\n\n" + sc.table_markdown())
