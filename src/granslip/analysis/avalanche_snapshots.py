@@ -12,6 +12,11 @@ from granslip.io import lammps
 from granslip.io.rundir import RunDir, Table, read_table
 
 
+def _particles(run_dir: Path, seed, snapshot: str) -> Path:
+    """The particles' file of an avalanche's snapshot."""
+    return RunDir(run_dir).seed_dir(int(seed)) / "snapshots" / f"{snapshot}.particles.dump"
+
+
 def core_size(row: dict):
     """An avalanche's size: its participation number (tables before it: the disks moved);
     of a table, the column."""
@@ -32,8 +37,7 @@ def largest_avalanche(run_dir, discard_cycles: int) -> tuple[dict, dict] | None:
         return None
     k = int(measured[np.argmax(core_size(table)[measured])])
     row = {c: v[k] for c, v in table.items()}
-    snap = (run_dir / "seeds" / f"seed_{int(row['seed'])}" / "snapshots"
-            / f"{row['snapshot']}.particles.dump")
+    snap = _particles(run_dir, row["seed"], row["snapshot"])
     if not snap.exists():
         return None
     return row, lammps.read_dump(snap)[0]
@@ -61,23 +65,17 @@ def write_cores_from_snapshots(run_dir) -> int:
     table = Table(out, CORE_COLUMNS)
     written = 0
     for k in range(len(aval.get("step", []))):
-        snap = (run_dir / "seeds" / f"seed_{int(aval['seed'][k])}" / "snapshots"
-                / f"{aval['snapshot'][k]}.particles.dump")
-        part = lammps.read_dump(snap)[0]
+        part = lammps.read_dump(_particles(run_dir, aval["seed"][k], aval["snapshot"][k]))[0]
         free = part["type"] < 3  # wall particles are types 3 and up
         (x0, x1) = part["bounds"][0]
         width = x1 - x0 if cfg.system.side_walls == "periodic" else None
         cores = nonaffine_cores(np.column_stack([part["x"], part["y"]]), part["radius"],
                                 np.column_stack([part["dxna"], part["dyna"]]),
                                 cfg.slips.core_threshold, cfg.slips.core_disks, width, free)
-        n = len(cores)
         table.append_columns(
-            {"core": np.arange(n), "disks": cores.disks, "rg": cores.rg, "d2min": cores.d2min,
-             "max_nonaffine": cores.peak, "x": cores.centre[:, 0], "y": cores.centre[:, 1],
-             "p_start": np.full(n, aval["p_start"][k]),
-             "jump_size": np.full(n, aval["jump_size"][k])},
+            cores.columns(aval["p_start"][k], aval["jump_size"][k]),
             shared={"seed": int(aval["seed"][k]), "cycle": int(aval["cycle"][k]),
                     "step": int(aval["step"][k]), "pressure": float(aval["pressure"][k])})
-        written += n
+        written += len(cores)
     table.flush()
     return written

@@ -59,11 +59,11 @@ class AvalancheStudy:
     ``points`` are ``(name, run directory, analysis)`` triples (`report.Analysis`,
     computed); a point without ``avalanches.csv`` is left out."""
 
-    # (size, extent) columns per measure of size, and the table they are read from
-    SIZES = {"participation": ("participation", "extent"), "grains": ("grains", "rg"),
-             "cores": ("disks", "rg")}
-    TABLES = {"participation": "avalanches.csv", "grains": "avalanches.csv",
-              "cores": "cores.csv"}
+    # per measure of size: the table it is read from, its size and extent columns, and the
+    # column of disks its largest moved
+    SIZES = {"participation": ("avalanches.csv", "participation", "extent", "grains"),
+             "grains": ("avalanches.csv", "grains", "rg", "grains"),
+             "cores": ("cores.csv", "disks", "rg", "disks")}
 
     # what a bootstrap resample draws: legs, or packings (a leg's key: all legs of a seed)
     RESAMPLE = {"legs": None, "packings": "seed"}
@@ -80,9 +80,8 @@ class AvalancheStudy:
         self.by = self.RESAMPLE[resample]
         self.s_min = s_min
         self.size = size
-        self.size_column, self.extent_column = self.SIZES[size]
-        self.table_name = self.TABLES[size]
-        self.moved_column = "disks" if size == "cores" else "grains"
+        self.table_name, self.size_column, self.extent_column, self.moved_column = \
+            self.SIZES[size]
 
     def _legs(self, run_dir, a) -> list[dict]:
         table = read_table(run_dir / self.table_name)

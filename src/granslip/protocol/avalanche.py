@@ -188,6 +188,17 @@ def d2min(disp: np.ndarray, pairs: np.ndarray, sep: np.ndarray) -> np.ndarray:
                   np.ascontiguousarray(sep, float), np.ascontiguousarray(disp, float))
 
 
+def _hot_components(n: int, i: np.ndarray, j: np.ndarray, hot: np.ndarray) -> np.ndarray:
+    """Each of ``n`` disks' label of its connected set among the ``hot`` ones, linked by the
+    pairs (i, j) with both ends hot (a disk not hot is a set of its own)."""
+    from scipy.sparse import coo_matrix  # not at import: a run's start-up
+    from scipy.sparse.csgraph import connected_components
+
+    both = hot[i] & hot[j]
+    graph = coo_matrix((np.ones(int(both.sum())), (i[both], j[both])), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
+
+
 @dataclass
 class Cores:
     """The rearranging cores of a step (`nonaffine_cores`), the one of the largest D2min
@@ -205,6 +216,14 @@ class Cores:
     def __len__(self) -> int:
         return len(self.disks)
 
+    def columns(self, p_start: float, jump_size: float) -> dict:
+        """The cores' columns of ``cores.csv`` but the step's keys (seed, cycle, step,
+        pressure), for a step that started at ``p_start`` and jumped by ``jump_size``."""
+        n = len(self)
+        return {"core": np.arange(n), "disks": self.disks, "rg": self.rg, "d2min": self.d2min,
+                "max_nonaffine": self.peak, "x": self.centre[:, 0], "y": self.centre[:, 1],
+                "p_start": np.full(n, p_start), "jump_size": np.full(n, jump_size)}
+
 
 def nonaffine_cores(pos: np.ndarray, radius: np.ndarray, disp: np.ndarray, threshold: float,
                     min_disks: int, width: float | None = None,
@@ -218,9 +237,6 @@ def nonaffine_cores(pos: np.ndarray, radius: np.ndarray, disp: np.ndarray, thres
     is at least ``threshold`` times its own largest, so that a weak core is measured as a
     strong one is (the strongest first: a weaker one whose disks reach a stronger core is
     one rearrangement with it, not a core of its own)."""
-    from scipy.sparse import coo_matrix  # not at import: a run's start-up
-    from scipy.sparse.csgraph import connected_components
-
     n = len(pos)
     pairs, sep = neighbour_pairs(pos, radius, width)
     q = d2min(disp, pairs, sep)
@@ -230,10 +246,7 @@ def nonaffine_cores(pos: np.ndarray, radius: np.ndarray, disp: np.ndarray, thres
 
     def clusters(level):
         hot = q >= level
-        both = hot[pairs[:, 0]] & hot[pairs[:, 1]]
-        graph = coo_matrix((np.ones(int(both.sum())), (pairs[both, 0], pairs[both, 1])),
-                           shape=(n, n))
-        return hot, connected_components(graph, directed=False)[1]
+        return hot, _hot_components(n, pairs[:, 0], pairs[:, 1], hot)
 
     top = float(q.max(initial=0.0))
     found = []
@@ -314,28 +327,15 @@ def avalanche_record(sim, walls, start, end, cfg, p_start: float) -> Avalanche:
         "largest_cluster": int(largest), "max_nonaffine": float(dna.max(initial=0.0)),
         "participation": participation(dna), "extent": extent(start.x, dna, width),
         "cores": len(cores), "x": float(cx), "y": float(cy),
-    }, {"core": np.arange(len(cores)), "disks": cores.disks, "rg": cores.rg,
-        "d2min": cores.d2min, "max_nonaffine": cores.peak, "x": cores.centre[:, 0],
-        "y": cores.centre[:, 1], "p_start": np.full(len(cores), p_start),
-        "jump_size": np.full(len(cores), jump)}, field)
+    }, cores.columns(p_start, jump), field)
 
 
 def _largest_cluster(sim, order: np.ndarray, moved_by_tag: np.ndarray) -> int:
     """Disks in the largest set of moved disks connected by touching contacts."""
-    from scipy.sparse import coo_matrix  # not at import: a run's start-up
-    from scipy.sparse.csgraph import connected_components
-
     st = sim.state
     moved = np.zeros(st.n, bool)
     moved[order[moved_by_tag]] = True
-    con = measure.contacts(sim)
-    both = moved[con.i] & moved[con.j]
-    idx = np.flatnonzero(moved)
-    if not len(idx):
+    if not moved.any():
         return 0
-    local = -np.ones(st.n, np.int64)
-    local[idx] = np.arange(len(idx))
-    graph = coo_matrix((np.ones(both.sum()), (local[con.i[both]], local[con.j[both]])),
-                       shape=(len(idx), len(idx)))
-    _, labels = connected_components(graph, directed=False)
-    return int(np.bincount(labels).max())
+    con = measure.contacts(sim)
+    return int(np.bincount(_hot_components(st.n, con.i, con.j, moved)[moved]).max())
