@@ -139,27 +139,32 @@ def test_a_table_written_with_other_columns_is_not_appended_to(finished_run):
 
 
 def test_a_table_read_in_chunks_keeps_its_types_and_bits(tmp_path):
-    """A column with a text cell only in a late chunk is text throughout (its numbers as
-    written); a text column's strings join across chunks of any width; a numeric column's
-    floats are the shortest round-trip reprs it was written with; a header alone is an empty
-    table; ``columns`` reads only those."""
+    """A column with a text cell only in a late chunk (past the rows the reader looks at
+    first) is text throughout (its numbers as written); a text column's strings join across
+    chunks of any width; a numeric column's floats, of any magnitude, are the shortest
+    round-trip reprs they were written with; a header alone is an empty table; ``columns``
+    reads only those."""
     from granslip.io.rundir import read_table
 
-    a = np.random.default_rng(3).normal(size=23).tolist()
-    rows = [f"{x!r},{i},{'' if i == 20 else repr(x / 7)},{'stick' if i < 9 else 'slip' * i}"
+    n, late = 230, 200
+    rng = np.random.default_rng(3)
+    a = (rng.normal(size=n) * 10.0 ** rng.uniform(-300, 300, n)).tolist()
+    rows = [f"{x!r},{i},{'' if i == late else repr(x / 7)},{'stick' if i < 9 else 'slip' * i}"
             for i, x in enumerate(a)]
     path = tmp_path / "t.csv"
     path.write_text("a,step,b,status\n" + "\n".join(rows) + "\n")
-    status = np.array(["stick"] * 9 + ["slip" * i for i in range(9, 23)])
-    for chunk in (1, 4, 100):
+    status = np.array(["stick"] * 9 + ["slip" * i for i in range(9, n)])
+    for chunk in (7, 100, 1000):
         t = read_table(path, chunk_rows=chunk)
         assert list(t) == ["a", "step", "b", "status"]
         assert t["status"].dtype == status.dtype and np.array_equal(t["status"], status)
         assert t["a"].dtype == float and np.array_equal(t["a"], a)
-        assert np.array_equal(t["step"], np.arange(23.0))
-        assert t["b"].dtype.kind == "U" and t["b"][20] == "" and t["b"][0] == repr(a[0] / 7)
+        assert np.array_equal(t["step"], np.arange(float(n)))
+        assert t["b"].dtype.kind == "U" and t["b"][late] == "" and t["b"][0] == repr(a[0] / 7)
     only = read_table(path, ["b", "a"], chunk_rows=4)
     assert list(only) == ["a", "b"] and np.array_equal(only["a"], a)
+    numbers = read_table(path, ["a", "step"], chunk_rows=40)
+    assert np.array_equal(numbers["a"], a) and np.array_equal(numbers["step"], np.arange(n))
     (tmp_path / "h.csv").write_text("a,b\n")
     assert read_table(tmp_path / "h.csv", chunk_rows=2) == {}
 

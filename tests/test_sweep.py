@@ -2,6 +2,7 @@
 are reported; the combined scaling report."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -52,6 +53,15 @@ def test_unknown_sweep_key_is_refused(tmp_path):
         expand(spec, base_dir)
 
 
+def test_every_example_sweep_expands_to_valid_points():
+    """The sweeps under examples/ name keys and values the config accepts."""
+    examples = sorted((Path(__file__).parents[1] / "examples").glob("*.toml"))
+    assert examples
+    for path in examples:
+        spec, base_dir = load_spec(path)
+        assert expand(spec, base_dir), path.name
+
+
 @pytest.fixture(scope="module")
 def local_sweep(sweep_file, tmp_path_factory):
     out = tmp_path_factory.mktemp("local") / "sw"
@@ -86,6 +96,21 @@ def test_dask_cluster_gives_identical_results(sweep_file, local_sweep, tmp_path)
             a = deterministic_rows(d / "steps.csv")
             b = deterministic_rows(dask_out / "points" / d.name / "steps.csv")
             assert a == b, d.name  # identical but for the timing columns
+
+
+def test_a_point_gets_the_spare_processes_for_its_packings(tmp_path):
+    """A sweep of one point of two packings with two processes runs the two side by side,
+    and its tables are those of the packings run one after the other."""
+    (tmp_path / "base.toml").write_text(config.dump(tiny(seeds=[1, 2])))
+    (tmp_path / "s.toml").write_text('base = "base.toml"\nname = "one"\n')
+    for workers in (1, 2):
+        results = run_sweep(tmp_path / "s.toml", tmp_path / f"sw{workers}", workers=workers)
+        assert [r["status"] for r in results] == ["done"]
+    one, two = (next((tmp_path / f"sw{w}" / "points").iterdir()) for w in (1, 2))
+    assert "start with 1 worker(s)" in (one / "log.txt").read_text()
+    assert "start with 2 worker(s)" in (two / "log.txt").read_text()
+    for table in ("steps.csv", "clusters.csv"):
+        assert deterministic_rows(one / table) == deterministic_rows(two / table), table
 
 
 def test_combined_report(local_sweep):

@@ -187,7 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", required=True, help="sweep directory")
     sw.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 "
                     "(default: local processes)")
-    sw.add_argument("--workers", type=int, help="local processes (default: one per core)")
+    sw.add_argument("--workers", type=int,
+                    help="local processes (default: one per core); with fewer points "
+                    "than processes, each point's packings share the spare ones")
     sw.add_argument("--no-report", action="store_true")
     sw.set_defaults(func=_cmd_sweep)
 

@@ -110,8 +110,9 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[tuple[str, config_mod.Config
     return out
 
 
-def run_point(cfg_data: dict, point_dir: str) -> dict:
-    """Run one point (a task for a process pool or a Dask worker). Never raises.
+def run_point(cfg_data: dict, point_dir: str, workers: int = 1) -> dict:
+    """Run one point (a task for a process pool or a Dask worker), its packings in
+    ``workers`` processes side by side. Never raises.
 
     A point folder that holds a run of this config is resumed (or skipped when done), one of
     this config with fewer seeds gets the others (`experiment.add_seeds`); one that holds a
@@ -134,10 +135,10 @@ def run_point(cfg_data: dict, point_dir: str) -> dict:
             return {"point": point.name, "status": "skipped"}
         with open(os.devnull, "w") as devnull:
             if resume and started != cfg:
-                experiment.add_seeds(point, cfg.seeds, stream=devnull, workers=1)
+                experiment.add_seeds(point, cfg.seeds, stream=devnull, workers=workers)
             else:
                 experiment.run(None if resume else cfg, point, resume=resume, stream=devnull,
-                               workers=1)
+                               workers=workers)
         return {"point": point.name, "status": "done"}
     except Exception as exc:  # a failed point is reported, the sweep goes on
         return {"point": point.name, "status": "failed",
@@ -169,21 +170,27 @@ def run_sweep(spec_path, out, scheduler: str | None = None,
     check_sweep_dir(out)
     (out / "points").mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "sweep.toml", Path(spec_path).read_text())
-    tasks = [(cfg.model_dump(mode="json"), str(out / "points" / name)) for name, cfg in points]
     if scheduler:
         from distributed import Client
 
         with Client(scheduler) as client:
-            futures = [client.submit(run_point, data, d, pure=False) for data, d in tasks]
+            futures = [client.submit(run_point, cfg.model_dump(mode="json"),
+                                     str(out / "points" / name), pure=False)
+                       for name, cfg in points]
             results = client.gather(futures)
     else:
         if workers is not None and workers < 1:
             raise ValueError(f"--workers: at least 1 process runs the points, got {workers}")
-        workers = workers or min(len(tasks), os.cpu_count() or 1)
-        if workers <= 1:
-            results = [run_point(data, d) for data, d in tasks]
+        workers = workers or os.cpu_count() or 1
+        # fewer points than processes: the spare ones run each point's packings side by side
+        # (a point of slow packings, e.g. the event stepper's, is then not one process long)
+        at_once = min(len(points), workers)
+        tasks = [(cfg.model_dump(mode="json"), str(out / "points" / name),
+                  max(1, min(workers // at_once, len(cfg.seeds)))) for name, cfg in points]
+        if at_once <= 1:
+            results = [run_point(*task) for task in tasks]
         else:
-            results = run_tasks("granslip.sweep:run_point", tasks, workers)
+            results = run_tasks("granslip.sweep:run_point", tasks, at_once)
     lines = [f"{r['point']}: {r['status']}" + (f" ({r['error']})" if "error" in r else "")
              for r in results]
     atomic_write_text(out / "status.txt", "\n".join(lines) + "\n")

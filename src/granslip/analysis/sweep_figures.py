@@ -1,6 +1,6 @@
 """The sweep report's figures, one function each: the amplitude against N and Pmax, the
 exponent against friction and the strain step, the collapse, and the slip clusters. Each
-takes the analysed points ``(name, Analysis, clusters table)`` and returns its figure and its
+takes the analysed points ``(name, Analysis, cluster_summary)`` and returns its figure and its
 entry of results.json."""
 
 from __future__ import annotations
@@ -136,27 +136,35 @@ def collapse(points):
     return fig, None
 
 
+PICTURE_CLUSTERS = 20_000  # a random subset for the mass-extent picture (the fit: power_fit)
+
+
+def cluster_summary(clusters: dict, p0: float) -> dict:
+    """A point's slip-cluster statistics (`scaling.avalanche_stats`) and the clusters its
+    mass-extent picture shows: all that the report keeps of a table that may be gigabytes."""
+    big = np.flatnonzero((clusters["size"] >= 3) & (clusters["rg"] > 0))
+    if len(big) > PICTURE_CLUSTERS:
+        big = np.random.default_rng(0).choice(big, PICTURE_CLUSTERS, replace=False)
+    return {"stats": avalanche_stats(clusters, p0),
+            "rg": clusters["rg"][big], "size": clusters["size"][big]}
+
+
 def slip_clusters(points):
     """The slip clusters of the steps: size distribution, mass-extent relation (d_s) and
-    the size-weighted extent xi(P) (zeta)."""
+    the size-weighted extent xi(P) (zeta), from each point's `cluster_summary`."""
     fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(12, 3.8))
     stats = []
     for name, a, cl in points:
         if not cl:
             continue
-        av = avalanche_stats(cl, a.cfg.contact.law().p0)
-        av["point"] = name
-        av["zeta_theory"] = 1.0 / a.cfg.contact.law().alpha
+        av = dict(cl["stats"], point=name, zeta_theory=1.0 / a.cfg.contact.law().alpha)
         stats.append(av)
         h = av["size_hist"]
         e = np.array(h["edges"], float)
         c = np.array(h["counts"], float)
         ok = c > 0
         a1.loglog(np.sqrt(e[1:] * e[:-1])[ok], (c / np.diff(e))[ok], "o-", ms=3, label=name)
-        big = np.flatnonzero((cl["size"] >= 3) & (cl["rg"] > 0))
-        if len(big) > 20_000:  # a random subset: the picture, not the fit (power_fit)
-            big = np.random.default_rng(0).choice(big, 20_000, replace=False)
-        a2.loglog(cl["rg"][big], cl["size"][big], ".", ms=2, alpha=0.4, rasterized=True)
+        a2.loglog(cl["rg"], cl["size"], ".", ms=2, alpha=0.4, rasterized=True)
         if "xi" in av:
             a3.loglog(av["xi_pressure"], av["xi"], "o-", ms=3,
                       label=f"{name}: zeta = {av['zeta']['zeta']:.2f}")

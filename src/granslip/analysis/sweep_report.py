@@ -32,13 +32,21 @@ def _points(sweep_dir: Path, bootstrap: int):
         except ValueError as exc:
             left_out.append((d.name, f"not analysed: {exc}"))
             continue
-        cl = (read_table(d / "clusters.csv", CLUSTER_COLUMNS)
-              if (d / "clusters.csv").exists() else {})
-        if cl:
-            keep = cl["cycle"] >= a.cfg.protocol.discard_cycles
-            cl = {k: v[keep] for k, v in cl.items()}
-        out.append((d.name, a, cl))
+        out.append((d.name, a, _clusters(d, a)))
     return out, left_out
+
+
+def _clusters(point: Path, a: Analysis) -> dict:
+    """The summary of the point's measured legs' slip clusters (empty without a table). The
+    table is read and dropped point by point: a long study's tables together outgrow memory."""
+    cl = (read_table(point / "clusters.csv", CLUSTER_COLUMNS)
+          if (point / "clusters.csv").exists() else {})
+    if not cl:
+        return {}
+    keep = cl.pop("cycle") >= a.cfg.protocol.discard_cycles
+    for k in cl:  # one column at a time: never two copies of the table
+        cl[k] = cl[k][keep]
+    return sf.cluster_summary(cl, a.cfg.contact.law().p0)
 
 
 def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
