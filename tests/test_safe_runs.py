@@ -54,6 +54,41 @@ def test_a_lock_left_by_a_killed_process_does_not_block(finished_run):
     assert res.returncode == 0, res.stderr
 
 
+def _exited(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")  # a zombie has ended
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="reads /proc (Linux)")
+def test_workers_end_when_their_parent_is_killed():
+    """A parent killed outright (no cleanup runs) leaves no worker writing: its lock died
+    with it, and a resume would write the same seed folders."""
+    parent = subprocess.Popen(
+        [sys.executable, "-c", "from granslip._workers import run_tasks\n"
+         "run_tasks('time:sleep', [(120,), (120,)], 2)"])
+    children = f"/proc/{parent.pid}/task/{parent.pid}/children"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        workers = [int(p) for p in open(children).read().split()]
+        if len(workers) == 2:
+            break
+        time.sleep(0.1)
+    assert len(workers) == 2
+    time.sleep(1.0)  # the workers are past their start-up
+    parent.send_signal(signal.SIGKILL)
+    parent.wait(timeout=30)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and not all(_exited(w) for w in workers):
+        time.sleep(0.2)
+    alive = [w for w in workers if not _exited(w)]
+    for w in alive:
+        os.kill(w, signal.SIGKILL)
+    assert not alive, "workers outlived their parent"
+
+
 def test_an_edited_config_is_not_resumed(finished_run):
     path = finished_run / "config.toml"
     cfg = config.load(path)

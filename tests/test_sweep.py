@@ -98,19 +98,30 @@ def test_dask_cluster_gives_identical_results(sweep_file, local_sweep, tmp_path)
             assert a == b, d.name  # identical but for the timing columns
 
 
-def test_a_point_gets_the_spare_processes_for_its_packings(tmp_path):
-    """A sweep of one point of two packings with two processes runs the two side by side,
-    and its tables are those of the packings run one after the other."""
+def test_a_points_packings_share_the_spare_processes_or_the_cluster(tmp_path):
+    """A sweep of one point of two packings runs them side by side: with two local
+    processes, or as two tasks of a Dask cluster; its tables are those of the packings run
+    one after the other."""
+    distributed = pytest.importorskip("distributed")
     (tmp_path / "base.toml").write_text(config.dump(tiny(seeds=[1, 2])))
     (tmp_path / "s.toml").write_text('base = "base.toml"\nname = "one"\n')
     for workers in (1, 2):
         results = run_sweep(tmp_path / "s.toml", tmp_path / f"sw{workers}", workers=workers)
         assert [r["status"] for r in results] == ["done"]
-    one, two = (next((tmp_path / f"sw{w}" / "points").iterdir()) for w in (1, 2))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client, distributed.get_task_stream(client) as ts:
+            results = run_sweep(tmp_path / "s.toml", tmp_path / "dask",
+                                scheduler=cluster.scheduler_address)
+    assert [r["status"] for r in results] == ["done"]
+    assert sum(str(t["key"]).startswith("seed_task") for t in ts.data) == 2
+    one, two, dask = (next((tmp_path / d / "points").iterdir()) for d in ("sw1", "sw2", "dask"))
     assert "start with 1 worker(s)" in (one / "log.txt").read_text()
     assert "start with 2 worker(s)" in (two / "log.txt").read_text()
+    assert "start with a cluster's workers" in (dask / "log.txt").read_text()
     for table in ("steps.csv", "clusters.csv"):
         assert deterministic_rows(one / table) == deterministic_rows(two / table), table
+        assert deterministic_rows(one / table) == deterministic_rows(dask / table), table
 
 
 def test_combined_report(local_sweep):

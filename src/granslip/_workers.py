@@ -17,9 +17,12 @@ import pickle
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from pathlib import Path
+
+PARENT_CHECK_S = 1.0  # how often a worker looks for its parent
 
 
 class TaskError(RuntimeError):
@@ -68,7 +71,18 @@ def run_tasks(function: str, tasks: list[tuple], workers: int) -> list:
     return results
 
 
+def _end_with(parent: int) -> None:
+    """End this worker once its parent is gone. A parent killed outright (SIGTERM, SIGKILL,
+    a batch system's time limit) stops no worker, and its run's lock dies with it: a worker
+    left running would write into a run that a resume then writes too. Its checkpoint and
+    tables are as safe as at a crash (atomic replaces, whole blocks of rows)."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_CHECK_S)
+    os._exit(1)
+
+
 def _main(job: str) -> None:
+    threading.Thread(target=_end_with, args=(os.getppid(),), daemon=True).start()
     job = Path(job)
     function, args = pickle.loads(job.with_suffix(".in").read_bytes())
     module, name = function.split(":")

@@ -110,9 +110,22 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[tuple[str, config_mod.Config
     return out
 
 
-def run_point(cfg_data: dict, point_dir: str, workers: int = 1) -> dict:
+def _on_the_cluster(tasks: list[tuple]) -> list[str]:
+    """A point's packings as tasks of the Dask cluster its own task runs on; that task
+    leaves the worker's pool while they run (`distributed.worker_client`)."""
+    from distributed import wait, worker_client
+
+    from granslip.protocol.experiment import seed_task
+
+    with worker_client() as client:
+        futures = [client.submit(seed_task, *task, pure=False) for task in tasks]
+        wait(futures)  # all of them end (and keep their output) before an error is raised
+        return client.gather(futures)
+
+
+def run_point(cfg_data: dict, point_dir: str, workers: int = 1, on_dask: bool = False) -> dict:
     """Run one point (a task for a process pool or a Dask worker), its packings in
-    ``workers`` processes side by side. Never raises.
+    ``workers`` processes side by side, or as tasks of the Dask cluster. Never raises.
 
     A point folder that holds a run of this config is resumed (or skipped when done), one of
     this config with fewer seeds gets the others (`experiment.add_seeds`); one that holds a
@@ -133,12 +146,13 @@ def run_point(cfg_data: dict, point_dir: str, workers: int = 1) -> dict:
         if resume and started == cfg and (point / "steps.csv").exists() and all(
                 (point / "seeds" / f"seed_{s}" / "done").exists() for s in cfg.seeds):
             return {"point": point.name, "status": "skipped"}
+        where = {"workers": workers, "run_seeds": _on_the_cluster if on_dask else None}
         with open(os.devnull, "w") as devnull:
             if resume and started != cfg:
-                experiment.add_seeds(point, cfg.seeds, stream=devnull, workers=workers)
+                experiment.add_seeds(point, cfg.seeds, stream=devnull, **where)
             else:
                 experiment.run(None if resume else cfg, point, resume=resume, stream=devnull,
-                               workers=workers)
+                               **where)
         return {"point": point.name, "status": "done"}
     except Exception as exc:  # a failed point is reported, the sweep goes on
         return {"point": point.name, "status": "failed",
@@ -175,7 +189,7 @@ def run_sweep(spec_path, out, scheduler: str | None = None,
 
         with Client(scheduler) as client:
             futures = [client.submit(run_point, cfg.model_dump(mode="json"),
-                                     str(out / "points" / name), pure=False)
+                                     str(out / "points" / name), 1, True, pure=False)
                        for name, cfg in points]
             results = client.gather(futures)
     else:

@@ -344,8 +344,8 @@ def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
     return SeedRun(cfg, seed, run_dir, progress, leg_offset).run()
 
 
-def _seed_worker(cfg_data: dict, seed: int, run_dir: str, show_progress: bool) -> str:
-    """A process-pool task: one seed, reporting its own progress (time left: this seed's)."""
+def seed_task(cfg_data: dict, seed: int, run_dir: str, show_progress: bool) -> str:
+    """A worker's task: one seed, reporting its own progress (time left: this seed's)."""
     cfg = config_mod.from_dict(cfg_data)
     rd = RunDir(run_dir)
     progress = Progress(2 * cfg.protocol.cycles, log=rd.log) if show_progress else None
@@ -357,12 +357,13 @@ def _check_workers(workers: int | None) -> None:
         raise ValueError(f"workers: at least 1 process runs the seeds, got {workers}")
 
 
-def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = None) -> Path:
+def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = None,
+        run_seeds=None) -> Path:
     """Run every seed of ``cfg`` into ``run_dir``; returns the joined table's path.
 
     ``workers`` processes run seeds side by side (default: one per core, at most one per
-    seed). Each seed is a deterministic computation of its own, so the tables are the same
-    whatever the number of workers.
+    seed), or ``run_seeds(tasks)`` runs the `seed_task` of each elsewhere (a Dask cluster).
+    Each seed is a deterministic computation of its own: the tables do not depend on where.
     """
     _check_workers(workers)
     rd = RunDir(run_dir)
@@ -372,7 +373,7 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
                                     "meta.json), nothing to resume")
         with rd.lock():
             rd.check_config()
-            return _run(config_mod.load(rd.config_path), rd, True, stream, workers)
+            return _run(config_mod.load(rd.config_path), rd, True, stream, workers, run_seeds)
     memory.check_memory(cfg, workers or min(len(cfg.seeds), os.cpu_count() or 1))
     rd.check_new()
     with rd.lock():
@@ -380,7 +381,7 @@ def run(cfg, run_dir, resume: bool = False, stream=None, workers: int | None = N
         rd.create(config_mod.dump(cfg), {"seeds": cfg.seeds, "dt": cfg.dt, "p0": law.p0,
                                          "alpha": law.alpha,
                                          "slip_count_default": cfg.slips.count})
-        return _run(cfg, rd, False, stream, workers)
+        return _run(cfg, rd, False, stream, workers, run_seeds)
 
 
 def adds_seeds(started, cfg) -> bool:
@@ -390,7 +391,7 @@ def adds_seeds(started, cfg) -> bool:
             and started.model_copy(update={"seeds": cfg.seeds}) == cfg)
 
 
-def add_seeds(run_dir, seeds, stream=None, workers: int | None = None) -> Path:
+def add_seeds(run_dir, seeds, stream=None, workers: int | None = None, run_seeds=None) -> Path:
     """Run more packings of a run: the ``seeds`` it lacks are appended to its config and run,
     its own are resumed or kept as they are. A seed is a computation of its own, so the
     joined tables are those of a run started with all of them. ``meta.json`` records which
@@ -410,29 +411,27 @@ def add_seeds(run_dir, seeds, stream=None, workers: int | None = None) -> Path:
             memory.check_memory(cfg, workers or min(len(new), os.cpu_count() or 1))
             rd.add_seeds(config_mod.dump(cfg), new)
             rd.log(f"seeds {', '.join(map(str, new))} added")
-        return _run(cfg, rd, True, stream, workers)
+        return _run(cfg, rd, True, stream, workers, run_seeds)
 
 
-def _run(cfg, rd: RunDir, resume: bool, stream, workers: int | None) -> Path:
-    run_dir = rd.path
-    if workers is None:
-        workers = min(len(cfg.seeds), os.cpu_count() or 1)
-    rd.log(("resume" if resume else "start") + f" with {workers} worker(s)")
+def _run(cfg, rd: RunDir, resume: bool, stream, workers: int | None, run_seeds=None) -> Path:
+    run_dir, data, legs_per_seed = rd.path, cfg.model_dump(mode="json"), 2 * cfg.protocol.cycles
+    workers = workers or min(len(cfg.seeds), os.cpu_count() or 1)
+    where = "a cluster's workers" if run_seeds else f"{workers} worker(s)"
+    rd.log(("resume" if resume else "start") + f" with {where}")
     t_start = time.perf_counter()
-    total = 2 * cfg.protocol.cycles * len(cfg.seeds)
-    progress = Progress(total, stream=stream, log=rd.log)
-    legs_per_seed = 2 * cfg.protocol.cycles
-    if workers <= 1:
+    progress = Progress(legs_per_seed * len(cfg.seeds), stream=stream, log=rd.log)
+    if run_seeds is not None:
+        paths = run_seeds([(data, seed, str(run_dir), False) for seed in cfg.seeds])
+    elif workers <= 1:
         paths = [run_seed(cfg, seed, run_dir, progress, leg_offset=legs_per_seed * k)
                  for k, seed in enumerate(cfg.seeds)]
     else:
-        data = cfg.model_dump(mode="json")
         show = stream is None or stream is sys.stderr
-        paths = run_tasks("granslip.protocol.experiment:_seed_worker",
+        paths = run_tasks("granslip.protocol.experiment:seed_task",
                           [(data, seed, str(run_dir), show) for seed in cfg.seeds], workers)
     joined = join_tables(paths, rd.path / "steps.csv")
     for name in ("clusters.csv", "avalanches.csv", "cores.csv"):
         join_tables([Path(p).with_name(name) for p in paths], rd.path / name)
-    progress.message(f"done in {fmt_time(time.perf_counter() - t_start)} "
-                     f"({workers} worker(s)): {joined}")
+    progress.message(f"done in {fmt_time(time.perf_counter() - t_start)} ({where}): {joined}")
     return joined
