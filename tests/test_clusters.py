@@ -38,3 +38,28 @@ def test_walls_do_not_join_clusters():
 
 def test_no_slips_no_clusters():
     assert len(slip_clusters(chain_state([]))) == 0
+
+
+def test_cluster_statistics_by_hand_and_in_any_chunks():
+    """Five clusters: their count, mean and largest size, the size-weighted extent of those
+    of two or more contacts, and d_s from the two of three or more with an extent; the same
+    whether the table comes whole or in chunks."""
+    import json
+
+    import pytest
+
+    from granslip.analysis.scaling import ClusterTally, avalanche_stats
+
+    table = {"size": np.array([1.0, 2, 1, 3, 5]), "rg": np.array([0.0, 1, 0, 2, 4]),
+             "pressure": np.array([0.5, 0.4, 0.3, 0.2, 0.1])}
+    whole = avalanche_stats(table, p0=1.0, bins=1)
+    assert (whole["clusters"], whole["mean_size"], whole["largest"]) == (5, 2.4, 5)
+    assert whole["xi"] == [pytest.approx((2 * 1 + 3 * 2 + 5 * 4) / (2 + 3 + 5))]
+    assert whole["d_s"]["slope"] == pytest.approx(np.log(5 / 3) / np.log(2))
+    hist = whole["size_hist"]
+    assert sum(hist["counts"]) == 5 and hist["counts"][0] == 2 and hist["edges"][:2] == [1, 2]
+    tally = ClusterTally()
+    for rows in (slice(0, 2), slice(2, 2), slice(2, 5)):
+        tally.add({k: v[rows] for k, v in table.items()})
+    same = json.dumps(tally.stats(p0=1.0, bins=1), sort_keys=True)
+    assert same == json.dumps(whole, sort_keys=True)  # (NaN, the slope of one point, too)

@@ -54,33 +54,76 @@ def power_fit(xv, yv, bootstrap: int = 500, seed: int = 0) -> dict:
 
 def avalanche_stats(clusters: dict, p0: float, min_size: int = 3, bins: int = 10) -> dict:
     """Cluster statistics from a clusters table (all measured decompression steps)."""
-    size = np.asarray(clusters["size"], float)
-    rg = np.asarray(clusters["rg"], float)
-    p = np.asarray(clusters["pressure"], float)
-    big = (size >= min_size) & (rg > 0)
-    mass_extent = power_fit(rg[big], size[big])
-    out = {"clusters": int(len(size)), "mean_size": float(size.mean()) if len(size) else 0.0,
-           "largest": int(size.max(initial=0)), "d_s": mass_extent}
-    # xi(P): mean extent of the clusters of a step, binned in pressure
-    pos = p > 0
-    if pos.sum() > 2 and big.any():
-        edges = np.geomspace(p[pos].min(), p[pos].max() * (1 + 1e-12), bins + 1)
-        idx = np.digitize(p, edges) - 1
-        centres, xi = [], []
-        for b in range(bins):
-            m = (idx == b) & (size >= 2)
-            if m.sum() >= 3:
-                centres.append(np.sqrt(edges[b] * edges[b + 1]))
-                xi.append(float(np.average(rg[m], weights=size[m])))
-        out["xi_pressure"] = centres
-        out["xi"] = xi
-        fit = power_fit(np.array(centres) / p0, xi)
-        out["zeta"] = {**fit, "zeta": -fit["slope"]}
-        if "slope_ci95_cov" in fit:
-            out["zeta"]["zeta_ci95_cov"] = sorted(-v for v in fit["slope_ci95_cov"])
-        if "slope_ci95_bootstrap" in fit:
-            out["zeta"]["zeta_ci95_bootstrap"] = sorted(-v for v in fit["slope_ci95_bootstrap"])
-    hist_edges = np.unique(np.geomspace(1, max(size.max(initial=1), 2) + 1, 15).astype(int))
-    counts, _ = np.histogram(size, bins=hist_edges)
-    out["size_hist"] = {"edges": hist_edges.tolist(), "counts": counts.tolist()}
-    return out
+    return ClusterTally().add(clusters).stats(p0, min_size, bins)
+
+
+class ClusterTally:
+    """A clusters table taken in chunks (``add``) and reduced to what its statistics read:
+    the count of each size, the range of the pressure, and the clusters of two or more
+    contacts in table order (the extent statistics use only those). A long study's table of
+    10^8 rows is never held whole."""
+
+    def __init__(self):
+        self.counts = np.zeros(1, np.int64)  # clusters per size
+        self.p_range = [np.inf, -np.inf]  # of the positive pressures
+        self.positive = 0
+        self._parts: list[tuple] = []
+
+    def add(self, clusters: dict) -> ClusterTally:
+        size = np.asarray(clusters["size"], float)
+        p = np.asarray(clusters["pressure"], float)
+        rg = np.asarray(clusters["rg"], float)
+        if len(size):
+            bc = np.bincount(size.astype(np.int64))
+            if len(bc) > len(self.counts):
+                self.counts = np.pad(self.counts, (0, len(bc) - len(self.counts)))
+            self.counts[:len(bc)] += bc
+        pos = p > 0
+        if pos.any():
+            self.p_range = [min(self.p_range[0], p[pos].min()), max(self.p_range[1], p[pos].max())]
+            self.positive += int(pos.sum())
+        keep = size >= 2
+        self._parts.append((p[keep], size[keep], rg[keep]))
+        return self
+
+    def extended(self) -> dict:
+        """The clusters of two or more contacts: pressure, size, rg."""
+        parts = self._parts or [(np.zeros(0),) * 3]
+        return {k: np.concatenate([part[i] for part in parts])
+                for i, k in enumerate(("pressure", "size", "rg"))}
+
+    def stats(self, p0: float, min_size: int = 3, bins: int = 10) -> dict:
+        if min_size < 2:
+            raise ValueError("min_size: the tally keeps the clusters of two or more contacts")
+        ext = self.extended()
+        size, rg, p = ext["size"], ext["rg"], ext["pressure"]
+        self._parts = [(p, size, rg)]
+        total = int(self.counts.sum())
+        sizes = np.arange(len(self.counts))
+        largest = int(sizes[self.counts > 0].max(initial=0))
+        big = (size >= min_size) & (rg > 0)
+        mass_extent = power_fit(rg[big], size[big])
+        mean = float(np.dot(sizes, self.counts)) / total if total else 0.0
+        out = {"clusters": total, "mean_size": mean, "largest": largest, "d_s": mass_extent}
+        # xi(P): mean extent of the clusters of a step, binned in pressure
+        if self.positive > 2 and big.any():
+            edges = np.geomspace(self.p_range[0], self.p_range[1] * (1 + 1e-12), bins + 1)
+            idx = np.digitize(p, edges) - 1
+            centres, xi = [], []
+            for b in range(bins):
+                m = idx == b
+                if m.sum() >= 3:
+                    centres.append(np.sqrt(edges[b] * edges[b + 1]))
+                    xi.append(float(np.average(rg[m], weights=size[m])))
+            out["xi_pressure"] = centres
+            out["xi"] = xi
+            fit = power_fit(np.array(centres) / p0, xi)
+            out["zeta"] = {**fit, "zeta": -fit["slope"]}
+            if "slope_ci95_cov" in fit:
+                out["zeta"]["zeta_ci95_cov"] = sorted(-v for v in fit["slope_ci95_cov"])
+            if "slope_ci95_bootstrap" in fit:
+                out["zeta"]["zeta_ci95_bootstrap"] = sorted(-v for v in fit["slope_ci95_bootstrap"])
+        hist_edges = np.unique(np.geomspace(1, max(largest, 1, 2) + 1, 15).astype(int))
+        counts, _ = np.histogram(sizes, bins=hist_edges, weights=self.counts)
+        out["size_hist"] = {"edges": hist_edges.tolist(), "counts": counts.tolist()}
+        return out

@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from granslip.analysis.fit import theory_exponent
-from granslip.analysis.scaling import avalanche_stats, power_fit
+from granslip.analysis.scaling import ClusterTally, power_fit
 
 
 def groups(points, key) -> dict:
@@ -139,14 +139,14 @@ def collapse(points):
 PICTURE_CLUSTERS = 20_000  # a random subset for the mass-extent picture (the fit: power_fit)
 
 
-def cluster_summary(clusters: dict, p0: float) -> dict:
-    """A point's slip-cluster statistics (`scaling.avalanche_stats`) and the clusters its
+def cluster_summary(tally: ClusterTally, p0: float) -> dict:
+    """A point's slip-cluster statistics (`scaling.ClusterTally`) and the clusters its
     mass-extent picture shows: all that the report keeps of a table that may be gigabytes."""
-    big = np.flatnonzero((clusters["size"] >= 3) & (clusters["rg"] > 0))
+    ext = tally.extended()
+    big = np.flatnonzero((ext["size"] >= 3) & (ext["rg"] > 0))
     if len(big) > PICTURE_CLUSTERS:
         big = np.random.default_rng(0).choice(big, PICTURE_CLUSTERS, replace=False)
-    return {"stats": avalanche_stats(clusters, p0),
-            "rg": clusters["rg"][big], "size": clusters["size"][big]}
+    return {"stats": tally.stats(p0), "rg": ext["rg"][big], "size": ext["size"][big]}
 
 
 def slip_clusters(points):

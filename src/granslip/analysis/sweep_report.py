@@ -10,13 +10,14 @@ from pathlib import Path
 from granslip.analysis import html as hx
 from granslip.analysis import sweep_figures as sf
 from granslip.analysis.report import Analysis
+from granslip.analysis.scaling import ClusterTally
 from granslip.analysis.sweep_studies import avalanche_study, quasistatic_study, schedule_study
 from granslip.io.lammps import atomic_write_text
-from granslip.io.rundir import read_table
+from granslip.io.rundir import table_chunks
 
 COLUMNS = ("point", "N", "model", "mu", "p_max", "legs", "C", "x", "x_ci95_bootstrap",
            "x_theory", "A_over_C")
-CLUSTER_COLUMNS = ("cycle", "pressure", "size", "rg")  # what `scaling.avalanche_stats` reads
+CLUSTER_COLUMNS = ("cycle", "pressure", "size", "rg")  # what `scaling.ClusterTally` reads
 
 
 def _points(sweep_dir: Path, bootstrap: int):
@@ -37,16 +38,14 @@ def _points(sweep_dir: Path, bootstrap: int):
 
 
 def _clusters(point: Path, a: Analysis) -> dict:
-    """The summary of the point's measured legs' slip clusters (empty without a table). The
-    table is read and dropped point by point: a long study's tables together outgrow memory."""
-    cl = (read_table(point / "clusters.csv", CLUSTER_COLUMNS)
-          if (point / "clusters.csv").exists() else {})
-    if not cl:
-        return {}
-    keep = cl.pop("cycle") >= a.cfg.protocol.discard_cycles
-    for k in cl:  # one column at a time: never two copies of the table
-        cl[k] = cl[k][keep]
-    return sf.cluster_summary(cl, a.cfg.contact.law().p0)
+    """The summary of the point's measured legs' slip clusters (empty without a table),
+    reduced as the table is read (a long point's is larger than memory)."""
+    path, tally, rows = point / "clusters.csv", ClusterTally(), 0
+    for chunk in table_chunks(path, CLUSTER_COLUMNS) if path.exists() else ():
+        keep = chunk["cycle"] >= a.cfg.protocol.discard_cycles
+        tally.add({k: chunk[k][keep] for k in ("pressure", "size", "rg")})
+        rows += len(keep)
+    return sf.cluster_summary(tally, a.cfg.contact.law().p0) if rows else {}
 
 
 def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:

@@ -300,6 +300,19 @@ def _fmt(v):
     return v
 
 
+def table_chunks(path, columns, chunk_rows: int = 1_000_000):
+    """The ``columns`` of a CSV of numbers as float arrays, ``chunk_rows`` rows at a time
+    (nothing for an empty table): a table larger than memory, reduced as it is read."""
+    import pandas as pd
+
+    try:
+        for df in pd.read_csv(path, usecols=columns, dtype=float, keep_default_na=False,
+                              chunksize=chunk_rows):
+            yield {k: df[k].to_numpy() for k in df.columns}
+    except pd.errors.EmptyDataError:
+        return
+
+
 def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.ndarray]:
     """Read a per-step CSV into numpy columns: float where every value parses as a number,
     strings otherwise (empty cells stay empty strings); only ``columns`` if given. Parsed
