@@ -88,16 +88,16 @@ class ClusterTally:
 
     def extended(self) -> dict:
         """The clusters of two or more contacts: pressure, size, rg."""
-        parts = self._parts or [(np.zeros(0),) * 3]
-        return {k: np.concatenate([part[i] for part in parts])
-                for i, k in enumerate(("pressure", "size", "rg"))}
+        if len(self._parts) != 1:  # joined once, kept joined
+            parts = self._parts or [(np.zeros(0),) * 3]
+            self._parts = [tuple(np.concatenate([part[i] for part in parts]) for i in range(3))]
+        return dict(zip(("pressure", "size", "rg"), self._parts[0], strict=True))
 
     def stats(self, p0: float, min_size: int = 3, bins: int = 10) -> dict:
         if min_size < 2:
             raise ValueError("min_size: the tally keeps the clusters of two or more contacts")
         ext = self.extended()
         size, rg, p = ext["size"], ext["rg"], ext["pressure"]
-        self._parts = [(p, size, rg)]
         total = int(self.counts.sum())
         sizes = np.arange(len(self.counts))
         largest = int(sizes[self.counts > 0].max(initial=0))

@@ -325,7 +325,8 @@ def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.
                            chunksize=chunksize)
 
     try:
-        head = read(columns, chunksize=100).get_chunk()
+        with read(columns, chunksize=100) as first:
+            head = first.get_chunk()
     except (pd.errors.EmptyDataError, StopIteration):
         return {}
     if len(head):
