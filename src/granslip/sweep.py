@@ -178,6 +178,12 @@ def check_sweep_dir(out: Path) -> None:
 
 def run_sweep(spec_path, out, scheduler: str | None = None,
               workers: int | None = None) -> list[dict]:
+    """Run every point of the sweep ``spec_path`` into ``out/points/NAME``; returns each
+    point's status (done, skipped, failed with the reason). Locally ``workers`` processes
+    (default: one per core) run the points, and where there are fewer points than processes
+    each point's packings share the spare ones; with ``scheduler`` (a Dask address) each point
+    is a task that hands its packings to the cluster. A finished point is skipped, an
+    unfinished one resumed, and one whose seeds the sweep file extends gains the others."""
     spec, base_dir = load_spec(spec_path)
     points = expand(spec, base_dir)
     out = Path(out)
