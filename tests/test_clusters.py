@@ -48,11 +48,11 @@ def test_cluster_statistics_by_hand_and_in_any_chunks():
 
     import pytest
 
-    from granslip.analysis.scaling import ClusterTally, avalanche_stats
+    from granslip.analysis.scaling import ClusterTally
 
     table = {"size": np.array([1.0, 2, 1, 3, 5]), "rg": np.array([0.0, 1, 0, 2, 4]),
              "pressure": np.array([0.5, 0.4, 0.3, 0.2, 0.1])}
-    whole = avalanche_stats(table, p0=1.0, bins=1)
+    whole = ClusterTally().add(table).stats(p0=1.0, bins=1)
     assert (whole["clusters"], whole["mean_size"], whole["largest"]) == (5, 2.4, 5)
     assert whole["xi"] == [pytest.approx((2 * 1 + 3 * 2 + 5 * 4) / (2 + 3 + 5))]
     assert whole["d_s"]["slope"] == pytest.approx(np.log(5 / 3) / np.log(2))

@@ -190,13 +190,13 @@ def run_sweep(spec_path, out, scheduler: str | None = None,
     check_sweep_dir(out)
     (out / "points").mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "sweep.toml", Path(spec_path).read_text())
+    tasks = [(cfg.model_dump(mode="json"), str(out / "points" / name)) for name, cfg in points]
     if scheduler:
         from distributed import Client
 
         with Client(scheduler) as client:
-            futures = [client.submit(run_point, cfg.model_dump(mode="json"),
-                                     str(out / "points" / name), 1, True, pure=False)
-                       for name, cfg in points]
+            futures = [client.submit(run_point, data, d, 1, True, pure=False)
+                       for data, d in tasks]
             results = client.gather(futures)
     else:
         if workers is not None and workers < 1:
@@ -204,9 +204,9 @@ def run_sweep(spec_path, out, scheduler: str | None = None,
         workers = workers or os.cpu_count() or 1
         # fewer points than processes: the spare ones run each point's packings side by side
         # (a point of slow packings, e.g. the event stepper's, is then not one process long)
-        at_once = min(len(points), workers)
-        tasks = [(cfg.model_dump(mode="json"), str(out / "points" / name),
-                  max(1, min(workers // at_once, len(cfg.seeds)))) for name, cfg in points]
+        at_once = min(len(tasks), workers)
+        tasks = [(data, d, max(1, min(workers // at_once, len(data["seeds"]))))
+                 for data, d in tasks]
         if at_once <= 1:
             results = [run_point(*task) for task in tasks]
         else:

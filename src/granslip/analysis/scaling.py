@@ -52,11 +52,6 @@ def power_fit(xv, yv, bootstrap: int = 500, seed: int = 0) -> dict:
     return out
 
 
-def avalanche_stats(clusters: dict, p0: float, min_size: int = 3, bins: int = 10) -> dict:
-    """Cluster statistics from a clusters table (all measured decompression steps)."""
-    return ClusterTally().add(clusters).stats(p0, min_size, bins)
-
-
 class ClusterTally:
     """A clusters table taken in chunks (``add``) and reduced to what its statistics read:
     the count of each size, the range of the pressure, and the clusters of two or more
@@ -94,6 +89,7 @@ class ClusterTally:
         return dict(zip(("pressure", "size", "rg"), self._parts[0], strict=True))
 
     def stats(self, p0: float, min_size: int = 3, bins: int = 10) -> dict:
+        """The statistics of the clusters added (all measured decompression steps)."""
         if min_size < 2:
             raise ValueError("min_size: the tally keeps the clusters of two or more contacts")
         ext = self.extended()

@@ -300,15 +300,18 @@ def _fmt(v):
     return v
 
 
-def table_chunks(path, columns, chunk_rows: int = 1_000_000):
-    """The ``columns`` of a CSV of numbers as float arrays, ``chunk_rows`` rows at a time
-    (nothing for an empty table): a table larger than memory, reduced as it is read."""
+def table_chunks(path, columns, chunk_rows: int = 1_000_000, kinds=float):
+    """The ``columns`` of a CSV, ``chunk_rows`` rows at a time (nothing for an empty table),
+    parsed by pandas' C reader as ``kinds`` (float, or a column -> float or str mapping): a
+    table larger than memory, reduced as it is read. A cell of a float column that is not a
+    number raises ValueError."""
     import pandas as pd
 
     try:
-        for df in pd.read_csv(path, usecols=columns, dtype=float, keep_default_na=False,
+        for df in pd.read_csv(path, usecols=columns, dtype=kinds, keep_default_na=False,
                               chunksize=chunk_rows):
-            yield {k: df[k].to_numpy() for k in df.columns}
+            yield {k: df[k].to_numpy() if (kinds.get(k) if isinstance(kinds, dict) else kinds)
+                   is float else df[k].to_numpy().astype(str) for k in df.columns}
     except pd.errors.EmptyDataError:
         return
 
@@ -320,8 +323,8 @@ def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.
     as text (a Python string per cell)."""
     import pandas as pd
 
-    def read(usecols, chunksize=None, dtype=str):
-        return pd.read_csv(path, dtype=dtype, keep_default_na=False, usecols=usecols,
+    def read(usecols, chunksize=None):
+        return pd.read_csv(path, dtype=str, keep_default_na=False, usecols=usecols,
                            chunksize=chunksize)
 
     try:
@@ -337,10 +340,9 @@ def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.
                  for k in head.columns}
         parts: dict[str, list] = {k: [] for k in head.columns}
         try:
-            for df in read(columns, chunk_rows, kinds):
-                for k in parts:
-                    parts[k].append(df[k].to_numpy() if kinds[k] is float
-                                    else df[k].to_numpy().astype(str))
+            for chunk in table_chunks(path, columns, chunk_rows, kinds):
+                for k, v in chunk.items():
+                    parts[k].append(v)
             return {k: np.concatenate(v) for k, v in parts.items()}
         except ValueError:
             pass
