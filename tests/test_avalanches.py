@@ -315,6 +315,13 @@ def test_fallbacks_per_band_count_departures_and_finishes_apart():
     assert [f["finished_by_dynamics"] for f in got] == [1, 1, 2, 1]
     old = {k: v for k, v in leg.items() if k != "dynamics_corrections"}
     assert [f["finished_by_dynamics"] for f in fallbacks([old])] == [0, 0, 0, 0]
+    # with event_down_to = 0.1 the steps that start below P/Pmax = 0.1 were relax steps:
+    # the step from 0.2 to 0.05 counts, the vanishing mode of the step from 0.05 does not
+    ranged = fallbacks([leg], 0.1)
+    assert [f["steps"] for f in ranged] == [2, 2, 1, 0]
+    assert [f["instability"] for f in ranged] == [1, 0, 0, 0]
+    assert [f["numerical"] for f in ranged] == [0, 1, 0, 0]
+    assert [f["finished_by_dynamics"] for f in ranged] == [1, 1, 1, 0]
 
 
 def test_points_of_two_resolutions_agree_above_the_coarser():
@@ -348,3 +355,45 @@ def test_points_of_two_resolutions_agree_above_the_coarser():
                       bootstrap(coarse, per_leg, 1000)) < 1
     # strain steps have no band, hence no resolution of this kind
     assert np.isnan(resolution(from_dict({})))
+
+
+def test_the_event_range_keeps_the_avalanches_with_onsets_above_event_down_to():
+    """An event point with ``event_down_to`` stepped its legs with the event stepper above
+    P/Pmax = event_down_to only: the comparison keeps the avalanches with onsets there, of
+    every column, and every leg (a leg without one counts as none)."""
+    from granslip.analysis.avalanche_stats import band_rate, onsets_from
+
+    legs = [{"seed": 1, "cycle": 1, "p_max": 2.0,
+             "aval": {"p_start": np.array([1.9, 0.5, 0.2, 0.19, 0.02]),
+                      "step": np.arange(5), "drop": np.array([5.0, 4.0, 3.0, 2.0, 1.0])}},
+            {"seed": 2, "cycle": 1, "p_max": 1.0, "aval": {}},
+            {"seed": 3, "cycle": 1, "p_max": 1.0,
+             "aval": {"p_start": np.array([0.05]), "step": np.array([7]),
+                      "drop": np.array([9.0])}}]
+    kept = onsets_from(legs, 0.1)
+    assert len(kept) == 3
+    assert list(kept[0]["aval"]["drop"]) == [5.0, 4.0, 3.0]  # 0.19 / 2 < 0.1
+    assert kept[1]["aval"] == {} and len(kept[2]["aval"]["step"]) == 0
+    assert per_leg(kept) == 1.0 and per_leg(legs) == 2.0
+    # the rates of the bands above are those of all the avalanches
+    assert band_rate((0.3, 1.0))(kept) == band_rate((0.3, 1.0))(legs)
+    assert onsets_from(legs, 0.0)[0]["aval"]["drop"].tolist() == [5.0, 4.0, 3.0, 2.0, 1.0]
+
+
+def test_cores_of_two_runs_match_where_they_are_one_rearrangement():
+    """The same rearrangement met by two runs: centres within r_max and onsets within a
+    factor p_ratio, closest first, each core once; across a periodic seam too."""
+    from granslip.analysis.avalanche_stats import matched_cores
+
+    a = {"p_start": np.array([1.0, 0.5, 0.2, 0.05]), "x": np.array([5.0, 20.0, 30.0, 49.5]),
+         "y": np.array([5.0, 20.0, 30.0, 10.0])}
+    b = {"p_start": np.array([0.8, 0.45, 0.05, 0.04, 0.3]),
+         "x": np.array([5.5, 21.0, 30.0, 0.5, 20.5]), "y": np.array([5.0, 20.0, 30.0, 10.0,
+                                                                     20.0])}
+    # b's core 2 is where a's core 2 was, but 4x later in P: another rearrangement; a's
+    # core 1 has two candidates, the closer (b's 4) wins
+    assert sorted(matched_cores(a, b)) == [(0, 0), (1, 4)]
+    assert sorted(matched_cores(a, b, width=50.0)) == [(0, 0), (1, 4), (3, 3)]
+    assert sorted(matched_cores(a, b, p_ratio=5.0)) == [(0, 0), (1, 4), (2, 2)]
+    assert matched_cores(a, b, r_max=0.1) == []
+    assert matched_cores(a, {"p_start": np.zeros(0), "x": np.zeros(0), "y": np.zeros(0)}) == []

@@ -413,3 +413,39 @@ def test_dynamics_that_only_finish_a_failed_corrector_are_no_fallback(static_pac
     assert departed.fallback.split(":")[0] in ("instability", "numerical")
     assert departed.dynamics_corrections == 0
     assert all(np.array_equal(ends[0][k], ends[1][k]) for k in ends[0])
+
+
+def test_the_relax_stepper_takes_conditioning_legs_and_the_steps_below_event_down_to(
+        tmp_path):
+    """With ``protocol.event_conditioning = false`` the conditioning cycle and the
+    compressions are a relax run's to the bit (so the first measured leg starts where the
+    relax run's does), and below P = ``event_down_to`` * Pmax the measured leg's steps are
+    relax steps (no events, no linear solves, no fallback), above it event steps."""
+    import os
+
+    import pandas as pd
+
+    from granslip.io.rundir import read_table
+    from granslip.protocol import experiment
+
+    tables = {}
+    for name, pc in (("relax", {"affine_shear": True}),
+                     ("mixed", {"affine_shear": True, "stepper": "event",
+                                "event_conditioning": False, "event_down_to": 0.5})):
+        with open(os.devnull, "w") as devnull:
+            experiment.run(tiny(protocol=pc), tmp_path / name, stream=devnull)
+        tables[name] = pd.DataFrame(read_table(tmp_path / name / "seeds/seed_3/steps.csv"))
+    relax_run, mixed = tables["relax"], tables["mixed"]
+    same = (mixed.cycle == 0) | (mixed.direction == "compress")
+    columns = [c for c in relax_run.columns if c not in ("wall_time", "dynamics_time")]
+    assert same.sum() > 20
+    pd.testing.assert_frame_equal(mixed[same][columns], relax_run[same.values][columns])
+
+    leg = mixed[(mixed.cycle == 1) & (mixed.direction == "decompress")]
+    p_turn = mixed[(mixed.cycle == 1) & (mixed.direction == "compress")].pressure.iloc[-1]
+    before = np.concatenate([[p_turn], leg.pressure.values[:-1]])  # P each step starts at
+    event_steps, relax_steps = leg[before >= 0.5 * p_turn], leg[before < 0.5 * p_turn]
+    assert len(event_steps) >= 3 and len(relax_steps) >= 3
+    assert (event_steps.events > 0).all()
+    assert (relax_steps.events == 0).all() and (relax_steps.linear_solves == 0).all()
+    assert (relax_steps.fallback.fillna("") == "").all()

@@ -154,7 +154,6 @@ class Relax(Strict):
                              "over the mean contact force")
     torque_tol: float = Field(1e-3, gt=0, description="largest net torque over <F_c> <R>")
 
-
     def damping(self):
         """The post-force damping of the relaxation dynamics (FIRE steers velocities
         itself and uses none)."""
@@ -185,6 +184,10 @@ class Protocol(Strict):
         "that path fails (granslip.protocol.steppers.event): the reference without a relaxation "
         "transient, slower than 'relax' except for steps eta <= 1e-4 near the turnaround "
         "(README, event-driven stepping)")
+    event_down_to: float = Field(0.0, ge=0, lt=1, description="stepper 'event': the relax "
+                                 "stepper takes a leg's steps below P = event_down_to * Pmax")
+    event_conditioning: bool = Field(True, description="stepper 'event': false gives the "
+                                     "conditioning cycles' decompressions to the relax stepper")
     moving_walls: Literal["top", "both"] = Field("top", description="which compression "
                                                   "walls move")
     compress_strain_step: float = Field(5e-4, gt=0, lt=0.1, description="strain of one "
@@ -315,8 +318,7 @@ class Output(Strict):
 
 
 class Config(Strict):
-    seeds: list[int] = Field([1], min_length=1, description="one independent packing per "
-                             "seed")
+    seeds: list[int] = Field([1], min_length=1, description="one independent packing per seed")
     system: System = System()
     contact: Contact = Contact()
     integration: Integration = Integration()
@@ -356,9 +358,7 @@ class Config(Strict):
 
     def with_changes(self, changes: dict) -> Config:
         """A validated copy with ``changes`` applied: dotted keys as in a sweep file, e.g.
-        ``{"system.n": 1000, "protocol.p_max": 1.0}``; the original is unchanged. (Pydantic's
-        own ``model_copy(deep=True)`` followed by attribute assignment works too, validating
-        each field on assignment.)"""
+        ``{"system.n": 1000, "protocol.p_max": 1.0}``; the original is unchanged."""
         data = self.model_dump(mode="json")
         for dotted, value in changes.items():
             set_dotted(data, dotted, value)

@@ -60,14 +60,30 @@ def above(legs, drop_min: float):
     return out
 
 
+def onsets_from(legs, u_min: float):
+    """The legs with only their avalanches whose onset lies at P/Pmax >= ``u_min``: the
+    part of a leg an event point with ``protocol.event_down_to`` = ``u_min`` stepped with
+    the event stepper."""
+    out = []
+    for leg in legs:
+        aval = leg["aval"]
+        if aval:
+            keep = aval["p_start"] / leg["p_max"] >= u_min
+            aval = {k: v[keep] for k, v in aval.items()}
+        out.append({**leg, "aval": aval})
+    return out
+
+
 def has_column(legs, column: str) -> bool:
     return any(column in leg["aval"] for leg in legs)
 
 
-def fallbacks(legs) -> list[dict]:
+def fallbacks(legs, event_down_to: float = 0.0) -> list[dict]:
     """Per band of P/Pmax (a step's pressure over its leg's turnaround), the event stepper's
     steps, those it left to damped dynamics by kind (`EventStepper.classify`), and those
-    where damped dynamics finished a failed corrector without leaving the path."""
+    where damped dynamics finished a failed corrector without leaving the path. Steps that
+    start below P = ``event_down_to`` * Pmax (``protocol.event_down_to``) are the relax
+    stepper's and not counted."""
     out = []
     for lo, hi in BANDS:
         steps = instab = numer = finished = 0
@@ -75,7 +91,8 @@ def fallbacks(legs) -> list[dict]:
             if "fallback" not in leg:
                 continue
             u = leg["pressure"] / leg["p_max"]
-            sel = (u >= lo) & (u < hi)
+            start = np.concatenate([[1.0], u[:-1]])  # P/Pmax each step started at
+            sel = (u >= lo) & (u < hi) & (start >= event_down_to)
             kinds = np.asarray(leg["fallback"][sel], str)
             steps += int(sel.sum())
             instab += int(np.char.startswith(kinds, "instability").sum())
@@ -201,3 +218,31 @@ def aval_fit(legs, size: str, samples, by=None) -> SignedPowerLawFit | None:
         return None
     return SignedPowerLawFit(bootstrap=min(samples, 200)).compute(
         u, per_leg.mean(axis=0), 1.0, per_leg, qs.leg_groups(legs, by))
+
+
+def matched_cores(a: dict, b: dict, r_max: float = 3.0, p_ratio: float = 2.0,
+                  width: float | None = None) -> list[tuple[int, int]]:
+    """The cores of one leg that two runs from the same state both met (their
+    ``cores.csv`` rows, ``a`` and ``b``: p_start, x, y): pairs (i, j) whose centres lie
+    within ``r_max`` diameters (x periodic of ``width`` if given) and whose onsets lie
+    within a factor ``p_ratio`` in P, closest first, each core in one pair at most. Two
+    steppers' paths part by round-off and the same instability comes at a pressure of
+    either path, so the onsets need not agree."""
+    if not len(a.get("x", [])) or not len(b.get("x", [])):
+        return []
+    dx = a["x"][:, None] - b["x"][None, :]
+    if width is not None:
+        dx -= width * np.round(dx / width)
+    dist = np.hypot(dx, a["y"][:, None] - b["y"][None, :])
+    ratio = np.abs(np.log(a["p_start"][:, None] / b["p_start"][None, :]))
+    dist[(dist > r_max) | (ratio > np.log(p_ratio))] = np.inf
+    pairs, used_a, used_b = [], set(), set()
+    for k in np.argsort(dist, axis=None, kind="stable"):
+        i, j = divmod(int(k), dist.shape[1])
+        if not np.isfinite(dist[i, j]):
+            break
+        if i not in used_a and j not in used_b:
+            pairs.append((i, j))
+            used_a.add(i)
+            used_b.add(j)
+    return pairs

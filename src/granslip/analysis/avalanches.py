@@ -40,6 +40,7 @@ from granslip.analysis.avalanche_stats import (
     largest,
     mass_extent,
     n_slope,
+    onsets_from,
     per_leg,
     resolution,
     total,
@@ -110,7 +111,9 @@ class AvalancheStudy:
                    "eta": cfg.protocol.step_fraction, "stepper": cfg.protocol.stepper,
                    "legs": len(legs), "packings": len({leg["seed"] for leg in legs}),
                    "psi": float(psi), "size": self.size, "resample": self.resample,
-                   "resolution": resolution(cfg)}
+                   "resolution": resolution(cfg),
+                   "event_down_to": cfg.protocol.event_down_to
+                   if cfg.protocol.stepper == "event" else 0.0}
             # tables without the columns (participation and extent: granslip 0.3) give NaN
             sized = has_column(legs, size) and has_column(legs, ext)
 
@@ -147,7 +150,8 @@ class AvalancheStudy:
             row["largest_near_unjamming"] = boot(lambda ls: largest(ls, size, BANDS[-1]))
             row["energy_released_total"] = float(np.sum(cat(legs, "energy_released")))
             row["cpu_seconds"] = float(sum(np.sum(t["wall_time"]) for t in a.tables))
-            row["fallbacks"] = fallbacks(legs) if cfg.protocol.stepper == "event" else None
+            row["fallbacks"] = (fallbacks(legs, cfg.protocol.event_down_to)
+                                if cfg.protocol.stepper == "event" else None)
             row["_sizes"] = cat(legs, size)
             row["_legs"] = legs
             rows.append(row)
@@ -184,12 +188,23 @@ class AvalancheStudy:
                 a, b = pair["relax"], pair["event"]
                 common = _common([a, b])
                 at = [self._at(r, per_leg, common) for r in (a, b)]
+                # where the event point's steps below event_down_to were relax steps, the
+                # steppers meet in the event range only
+                low = b["event_down_to"]
+                ranged = [qs.bootstrap(onsets_from(r["_legs"], low), per_leg, self.samples,
+                                       by=self.by) for r in (a, b)]
                 self.steppers.append({
                     "group": list(key), "per_leg": [a["per_leg"][0], b["per_leg"][0]],
                     "per_leg_separation": qs.separation(a["per_leg"], b["per_leg"]),
                     "largest": [a["largest"], b["largest"]],
                     "common_resolution": common, "per_leg_common": at,
-                    "per_leg_common_separation": qs.separation(*at)})
+                    "per_leg_common_separation": qs.separation(*at),
+                    "event_down_to": low, "per_leg_event_range": ranged,
+                    "per_leg_event_range_separation": qs.separation(*ranged),
+                    "band_separations_event_range": [
+                        qs.separation((x["rate"], x["ci95"]), (y["rate"], y["ci95"]))
+                        for x, y in zip(a["rate_per_ln_p"], b["rate_per_ln_p"])
+                        if x["band"][0] >= low]})
         self.scaling = []
         by_n: dict = {}
         for r in rows:
@@ -256,7 +271,8 @@ class AvalancheStudy:
             "CPU time"]
         rows = []
         for r in self.rows:
-            rows.append([f"{r['law']}, {r['N']}", f"{r['eta']:g}", str(r["legs"]),
+            stepper = "" if r["stepper"] == "relax" else f", {r['stepper']}"
+            rows.append([f"{r['law']}, {r['N']}{stepper}", f"{r['eta']:g}", str(r["legs"]),
                          _num(r["resolution"]), interval_text(r["per_leg"], 3)]
                         + [interval_text((b["rate"], b["ci95"]), 2) for b in r["rate_per_ln_p"]]
                         + [interval_text(r["tau"], 3), _num(r["largest"]),
@@ -292,12 +308,17 @@ class AvalancheStudy:
         if self.steppers:
             out += [""] + markdown_table(
                 ["law, N, η", "avalanches per leg, relax / event", "apart",
-                 "largest, relax / event", "per leg above the common resolution", "apart"],
+                 "largest, relax / event", "per leg above the common resolution", "apart",
+                 "event steps at P/Pmax ≥", "per leg there, relax / event", "apart",
+                 "rate apart there, by band"],
                 [[group(c), f"{_num(c['per_leg'][0])} / {_num(c['per_leg'][1])}",
                   _num(c["per_leg_separation"]),
                   f"{_num(c['largest'][0])} / {_num(c['largest'][1])}",
                   " / ".join(interval_text(x, 3) for x in c["per_leg_common"]),
-                  _num(c["per_leg_common_separation"])]
+                  _num(c["per_leg_common_separation"]), f"{c['event_down_to']:g}",
+                  " / ".join(interval_text(x, 3) for x in c["per_leg_event_range"]),
+                  _num(c["per_leg_event_range_separation"]),
+                  ", ".join(_num(s) for s in c["band_separations_event_range"])]
                  for c in self.steppers])
         if self.scaling:
             out += [""] + markdown_table(
@@ -381,7 +402,8 @@ def _common(rows) -> float:
 def _fallback_text(fallbacks) -> str:
     if fallbacks is None:
         return "n/a (relax)"
-    return "; ".join(f"{f['instability']}/{f['numerical']} of {f['steps']}"
+    return "; ".join("no event steps" if not f["steps"] else
+                     f"{f['instability']}/{f['numerical']} of {f['steps']}"
                      + (f" (+{f['finished_by_dynamics']})" if f["finished_by_dynamics"] else "")
                      for f in fallbacks)
 

@@ -260,7 +260,9 @@ class SeedRun:
         history = self.history
         policy = step_policy(pc, self.sim.law.alpha)
         p_unjam = pc.p_floor * cur.p_turn
+        measured = cur.cycle >= pc.discard_cycles
         while True:
+            self.quasistatic.stepper = self.stepper.for_step(measured, history)
             strain = policy.next_strain(history)
             taken = self.last_step = self.quasistatic.take(
                 -strain, p_unjam, None, lambda m: policy.accepts(history, m),

@@ -37,6 +37,10 @@ class RelaxStepper:
         perturbation = self._strained.force_residual
         return step_tolerances(self.cfg.relax, perturbation), perturbation
 
+    def for_step(self, measured: bool, history) -> RelaxStepper:
+        """The stepper of a leg's next decompression step (`EventStepper.for_step`): this."""
+        return self
+
     def advance(self, strain: float, p_unjam: float | None,
                 max_time: float | None = None) -> StepOutcome:
         self.apply_strain(strain)

@@ -36,8 +36,10 @@ Coulomb's law). For every decompression step (its size chosen by the step policy
 
 The factorization is reused across events and steps until the rank of its updates reaches
 MAX_RANK, a rattler gains a contact, or a corrector fails. Compression legs use the relax
-stepper. Assumptions: small steps (linear within one), no dynamics between events
-(velocities are dropped), no damping forces at rest.
+stepper, and so do the decompression steps below ``protocol.event_down_to`` * Pmax and,
+with ``protocol.event_conditioning`` false, the conditioning cycles'
+(`EventStepper.for_step`). Assumptions: small steps (linear within one), no dynamics
+between events (velocities are dropped), no damping forces at rest.
 
 Its parts: `lowrank` (the LU carried through low-rank changes: the algebra alone),
 `system` (the contacts of the tangent system, their statuses and the rattlers, tracked by

@@ -129,6 +129,18 @@ class EventStepper:
                                                     rates, u))
         raise NoLinearPath("no statuses consistent with the response", "statuses")
 
+    def for_step(self, measured: bool, history) -> EventStepper | RelaxStepper:
+        """The stepper of a leg's next decompression step after its ``history``
+        (`step_policies.LegHistory`): this one, or its relax stepper on a conditioning leg
+        (``measured`` false) where ``protocol.event_conditioning`` is false, and below
+        P = ``protocol.event_down_to`` * Pmax."""
+        pc = self.cfg.protocol
+        if ((measured or pc.event_conditioning)
+                and history.p_last >= pc.event_down_to * history.p_turn):
+            return self
+        self.solver = None  # the relax stepper moves the packing on: this linearization is stale
+        return self.relax_stepper
+
     def advance(self, strain: float, p_unjam, max_time=None) -> StepOutcome:
         if strain > 0:  # compression: the relax stepper's business
             self.solver = None
