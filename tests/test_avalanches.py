@@ -397,3 +397,23 @@ def test_cores_of_two_runs_match_where_they_are_one_rearrangement():
     assert sorted(matched_cores(a, b, p_ratio=5.0)) == [(0, 0), (1, 4), (2, 2)]
     assert matched_cores(a, b, r_max=0.1) == []
     assert matched_cores(a, {"p_start": np.zeros(0), "x": np.zeros(0), "y": np.zeros(0)}) == []
+
+
+def test_first_measured_legs_count_the_cores_both_runs_met():
+    """Per packing only its first measured leg counts (the later ones have parted), only
+    onsets at P/Pmax >= u_min, and only packings both points hold."""
+    from granslip.analysis.avalanche_stats import first_legs_matched
+
+    def leg(seed, cycle, p, x):
+        p, x = np.asarray(p, float), np.asarray(x, float)
+        return {"seed": seed, "cycle": cycle, "p_max": 1.0,
+                "aval": {"p_start": p, "x": x, "y": np.zeros_like(x),
+                         "step": np.arange(len(p))}}
+
+    relax = [leg(1, 1, [0.9, 0.5, 0.05], [0.0, 10.0, 20.0]), leg(1, 2, [0.8], [30.0]),
+             leg(2, 1, [0.6], [5.0]), leg(3, 1, [0.7], [0.0])]
+    event = [leg(1, 2, [0.8], [30.0]), leg(1, 1, [0.85, 0.3, 0.05], [0.5, 40.0, 20.0]),
+             leg(2, 1, [0.55, 0.2], [5.5, 9.0])]
+    # packing 1: 0.9 ~ 0.85 (0.05 is below u_min); packing 2: 0.6 ~ 0.55; packing 3: relax only
+    assert first_legs_matched(relax, event, 0.1) == (2, 3, 4)
+    assert first_legs_matched(relax, event, 0.0) == (3, 4, 5)

@@ -246,3 +246,25 @@ def matched_cores(a: dict, b: dict, r_max: float = 3.0, p_ratio: float = 2.0,
             used_a.add(i)
             used_b.add(j)
     return pairs
+
+
+def first_legs_matched(legs_a, legs_b, u_min: float) -> tuple[int, int, int]:
+    """Over the packings two points share, the cores of each packing's first measured leg
+    with onsets at P/Pmax >= ``u_min`` (legs of ``cores.csv`` rows): (met by both, by a, by
+    b), paired by `matched_cores`. A comparison of one rearrangement with itself where both
+    legs start from one state (an event point with ``protocol.event_conditioning = false``
+    against a relax point)."""
+    def first(legs):
+        out = {}
+        for leg in legs:
+            if leg["seed"] not in out or leg["cycle"] < out[leg["seed"]]["cycle"]:
+                out[leg["seed"]] = leg
+        return out
+
+    fa, fb = first(onsets_from(legs_a, u_min)), first(onsets_from(legs_b, u_min))
+    both = in_a = in_b = 0
+    for seed in sorted(fa.keys() & fb.keys()):
+        in_a += count(fa[seed])
+        in_b += count(fb[seed])
+        both += len(matched_cores(fa[seed]["aval"], fb[seed]["aval"]))
+    return both, in_a, in_b

@@ -36,6 +36,7 @@ from granslip.analysis.avalanche_stats import (
     cat,
     drops,
     fallbacks,
+    first_legs_matched,
     has_column,
     largest,
     mass_extent,
@@ -113,7 +114,9 @@ class AvalancheStudy:
                    "psi": float(psi), "size": self.size, "resample": self.resample,
                    "resolution": resolution(cfg),
                    "event_down_to": cfg.protocol.event_down_to
-                   if cfg.protocol.stepper == "event" else 0.0}
+                   if cfg.protocol.stepper == "event" else 0.0,
+                   "event_conditioning": cfg.protocol.event_conditioning
+                   or cfg.protocol.stepper != "event"}
             # tables without the columns (participation and extent: granslip 0.3) give NaN
             sized = has_column(legs, size) and has_column(legs, ext)
 
@@ -204,7 +207,10 @@ class AvalancheStudy:
                     "band_separations_event_range": [
                         qs.separation((x["rate"], x["ci95"]), (y["rate"], y["ci95"]))
                         for x, y in zip(a["rate_per_ln_p"], b["rate_per_ln_p"])
-                        if x["band"][0] >= low]})
+                        if x["band"][0] >= low],
+                    # one state, two steppers: the same rearrangements? (cores have centres)
+                    "first_legs_matched": first_legs_matched(a["_legs"], b["_legs"], low)
+                    if self.size == "cores" and not b["event_conditioning"] else None})
         self.scaling = []
         by_n: dict = {}
         for r in rows:
@@ -310,7 +316,8 @@ class AvalancheStudy:
                 ["law, N, η", "avalanches per leg, relax / event", "apart",
                  "largest, relax / event", "per leg above the common resolution", "apart",
                  "event steps at P/Pmax ≥", "per leg there, relax / event", "apart",
-                 "rate apart there, by band"],
+                 "rate apart there, by band", "cores from one state (first measured "
+                 "legs, there): both / relax / event"],
                 [[group(c), f"{_num(c['per_leg'][0])} / {_num(c['per_leg'][1])}",
                   _num(c["per_leg_separation"]),
                   f"{_num(c['largest'][0])} / {_num(c['largest'][1])}",
@@ -318,7 +325,8 @@ class AvalancheStudy:
                   _num(c["per_leg_common_separation"]), f"{c['event_down_to']:g}",
                   " / ".join(interval_text(x, 3) for x in c["per_leg_event_range"]),
                   _num(c["per_leg_event_range_separation"]),
-                  ", ".join(_num(s) for s in c["band_separations_event_range"])]
+                  ", ".join(_num(s) for s in c["band_separations_event_range"]),
+                  " / ".join(map(str, c["first_legs_matched"] or ())) or "n/a"]
                  for c in self.steppers])
         if self.scaling:
             out += [""] + markdown_table(
