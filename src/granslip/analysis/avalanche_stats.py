@@ -44,34 +44,34 @@ def resolution(cfg) -> float:
     return cfg.system.n * (1.0 + pc.step_fraction_band - _smooth(pc)) * pc.step_fraction
 
 
+def _keeping(legs, keep):
+    """The legs with only the avalanches where ``keep(leg, aval)`` is True (a mask; None
+    keeps them all)."""
+    out = []
+    for leg in legs:
+        aval = leg["aval"]
+        mask = keep(leg, aval) if aval else None
+        if mask is not None:
+            aval = {k: v[mask] for k, v in aval.items()}
+        out.append({**leg, "aval": aval})
+    return out
+
+
 def above(legs, drop_min: float):
     """The legs with only their avalanches of at least ``drop_min`` (`drops`): what a
     point whose resolution is ``drop_min`` would have seen of them; all of them where
     ``drop_min`` is NaN (no resolution to compare at)."""
     if not np.isfinite(drop_min):
         return legs
-    out = []
-    for leg in legs:
-        aval = leg["aval"]
-        if aval and "drop" in aval:
-            keep = aval["drop"] >= drop_min
-            aval = {k: v[keep] for k, v in aval.items()}
-        out.append({**leg, "aval": aval})
-    return out
+    return _keeping(legs, lambda leg, aval: aval["drop"] >= drop_min if "drop" in aval
+                    else None)
 
 
 def onsets_from(legs, u_min: float):
     """The legs with only their avalanches whose onset lies at P/Pmax >= ``u_min``: the
     part of a leg an event point with ``protocol.event_down_to`` = ``u_min`` stepped with
     the event stepper."""
-    out = []
-    for leg in legs:
-        aval = leg["aval"]
-        if aval:
-            keep = aval["p_start"] / leg["p_max"] >= u_min
-            aval = {k: v[keep] for k, v in aval.items()}
-        out.append({**leg, "aval": aval})
-    return out
+    return _keeping(legs, lambda leg, aval: aval["p_start"] / leg["p_max"] >= u_min)
 
 
 def has_column(legs, column: str) -> bool:

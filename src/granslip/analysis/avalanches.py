@@ -116,7 +116,7 @@ class AvalancheStudy:
                    "event_down_to": cfg.protocol.event_down_to
                    if cfg.protocol.stepper == "event" else 0.0,
                    "event_conditioning": cfg.protocol.event_conditioning
-                   or cfg.protocol.stepper != "event"}
+                   if cfg.protocol.stepper == "event" else None}
             # tables without the columns (participation and extent: granslip 0.3) give NaN
             sized = has_column(legs, size) and has_column(legs, ext)
 
@@ -210,7 +210,7 @@ class AvalancheStudy:
                         if x["band"][0] >= low],
                     # one state, two steppers: the same rearrangements? (cores have centres)
                     "first_legs_matched": first_legs_matched(a["_legs"], b["_legs"], low)
-                    if self.size == "cores" and not b["event_conditioning"] else None})
+                    if self.size == "cores" and b["event_conditioning"] is False else None})
         self.scaling = []
         by_n: dict = {}
         for r in rows:
