@@ -449,3 +449,33 @@ def test_the_relax_stepper_takes_conditioning_legs_and_the_steps_below_event_dow
     assert (event_steps.events > 0).all()
     assert (relax_steps.events == 0).all() and (relax_steps.linear_solves == 0).all()
     assert (relax_steps.fallback.fillna("") == "").all()
+
+
+def test_a_step_runs_one_blas_thread_whatever_the_caller_set(static_packing, monkeypatch):
+    """A threaded BLAS splits its sums by the thread count, so the event stepper's numbers
+    would depend on the machine's cores: a step factorizes and solves with one BLAS thread
+    and leaves the caller's setting as it was."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from granslip.protocol.steppers.event import lowrank
+
+    def blas_threads():
+        return {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+    seen = []
+    factorize = lowrank.LowRankLU.__init__
+
+    def spy(self, *args, **kwargs):
+        seen.append(blas_threads())
+        factorize(self, *args, **kwargs)
+
+    monkeypatch.setattr(lowrank.LowRankLU, "__init__", spy)
+    cfg, base, walls_array = static_packing
+    sim, walls = _sim(cfg, base, walls_array)
+    with threadpool_limits(2, user_api="blas"):
+        if blas_threads() != {2}:
+            pytest.skip("this machine's BLAS does not run two threads")
+        EventStepper(sim, walls, cfg).advance(-1e-4, None)
+        after = blas_threads()
+    assert seen and all(s == {1} for s in seen)
+    assert after == {2}

@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from granslip.engine import measure
 from granslip.engine.tangent import ContactRates
@@ -145,6 +146,12 @@ class EventStepper:
         if strain > 0:  # compression: the relax stepper's business
             self.solver = None
             return self.relax_stepper.advance(strain, p_unjam, max_time)
+        # one BLAS thread: a threaded BLAS splits its sums by the thread count, so a step's
+        # numbers would depend on the machine's cores (its matrices gain nothing from threads)
+        with threadpool_limits(1, user_api="blas"):
+            return self._decompress(strain, p_unjam)
+
+    def _decompress(self, strain: float, p_unjam) -> StepOutcome:
         sim, cfg, walls = self.sim, self.cfg, self.walls
         st = sim.state
         st.v[:] = 0.0
