@@ -417,3 +417,7 @@ def test_first_measured_legs_count_the_cores_both_runs_met():
     # packing 1: 0.9 ~ 0.85 (0.05 is below u_min); packing 2: 0.6 ~ 0.55; packing 3: relax only
     assert first_legs_matched(relax, event, 0.1) == (2, 3, 4)
     assert first_legs_matched(relax, event, 0.0) == (3, 4, 5)
+    # across a periodic seam: x = 49.8 and 0.3 are 0.5 apart in a box 50 wide
+    seam_a, seam_b = [leg(4, 1, [0.5], [49.8])], [leg(4, 1, [0.5], [0.3])]
+    assert first_legs_matched(seam_a, seam_b, 0.1) == (0, 1, 1)
+    assert first_legs_matched(seam_a, seam_b, 0.1, width=50.0) == (1, 1, 1)

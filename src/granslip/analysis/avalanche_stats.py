@@ -248,12 +248,13 @@ def matched_cores(a: dict, b: dict, r_max: float = 3.0, p_ratio: float = 2.0,
     return pairs
 
 
-def first_legs_matched(legs_a, legs_b, u_min: float) -> tuple[int, int, int]:
+def first_legs_matched(legs_a, legs_b, u_min: float,
+                       width: float | None = None) -> tuple[int, int, int]:
     """Over the packings two points share, the cores of each packing's first measured leg
     with onsets at P/Pmax >= ``u_min`` (legs of ``cores.csv`` rows): (met by both, by a, by
-    b), paired by `matched_cores`. A comparison of one rearrangement with itself where both
-    legs start from one state (an event point with ``protocol.event_conditioning = false``
-    against a relax point)."""
+    b), paired by `matched_cores` (x periodic of ``width`` if given). A comparison of one
+    rearrangement with itself where both legs start from one state (an event point with
+    ``protocol.event_conditioning = false`` against a relax point)."""
     def first(legs):
         out = {}
         for leg in legs:
@@ -266,5 +267,5 @@ def first_legs_matched(legs_a, legs_b, u_min: float) -> tuple[int, int, int]:
     for seed in sorted(fa.keys() & fb.keys()):
         in_a += count(fa[seed])
         in_b += count(fb[seed])
-        both += len(matched_cores(fa[seed]["aval"], fb[seed]["aval"]))
+        both += len(matched_cores(fa[seed]["aval"], fb[seed]["aval"], width=width))
     return both, in_a, in_b

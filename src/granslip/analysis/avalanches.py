@@ -51,6 +51,7 @@ from granslip.analysis.fit import size_exponent
 from granslip.analysis.html import markdown_table
 from granslip.analysis.schedules import interval_text
 from granslip.io.rundir import read_table
+from granslip.protocol.packing import scaled_box
 
 NAN = float("nan")
 
@@ -157,6 +158,8 @@ class AvalancheStudy:
                                 if cfg.protocol.stepper == "event" else None)
             row["_sizes"] = cat(legs, size)
             row["_legs"] = legs
+            row["_periodic_width"] = (scaled_box(cfg.system.n, cfg.system.box)[0]
+                                      if cfg.system.side_walls == "periodic" else None)
             rows.append(row)
         rows.sort(key=lambda r: (r["law"], r["N"], r["stepper"], -r["eta"]))
         self.rows = rows
@@ -209,7 +212,8 @@ class AvalancheStudy:
                         for x, y in zip(a["rate_per_ln_p"], b["rate_per_ln_p"])
                         if x["band"][0] >= low],
                     # one state, two steppers: the same rearrangements? (cores have centres)
-                    "first_legs_matched": first_legs_matched(a["_legs"], b["_legs"], low)
+                    "first_legs_matched": first_legs_matched(a["_legs"], b["_legs"], low,
+                                                             a["_periodic_width"])
                     if self.size == "cores" and b["event_conditioning"] is False else None})
         self.scaling = []
         by_n: dict = {}

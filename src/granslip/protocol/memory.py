@@ -3,9 +3,10 @@ run this machine cannot hold."""
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
+
+from granslip.protocol.packing import scaled_box
 
 # Memory of one packing, per particle (wall particles included), in bytes: the state's
 # arrays (128), their copy kept to undo an overshooting compression step, and per neighbor
@@ -23,11 +24,11 @@ def memory_estimate(cfg) -> dict:
     """Bytes one packing of ``cfg`` needs (see BYTES_PER_PARTICLE), as a dict with the
     particle count."""
     sc = cfg.system
-    scale = math.sqrt(sc.n / 4000.0)
+    width, height = scaled_box(sc.n, sc.box)
     spacing = sc.wall_spacing * sc.wall_diameter
-    walls = 2 * sc.box[0] * scale / spacing
+    walls = 2 * width / spacing
     if sc.side_walls == "particles":
-        walls += 2 * 1.2 * sc.box[1] * scale / spacing
+        walls += 2 * 1.2 * height / spacing
     particles = sc.n + int(walls)
     per = BYTES_PER_PARTICLE + BYTES_PER_THREAD_PARTICLE * cfg.integration.threads
     return {"particles": particles, "bytes": BYTES_FIXED + particles * per}

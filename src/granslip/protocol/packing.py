@@ -137,6 +137,13 @@ def _row(x0, x1, y, spacing, periodic):
     return np.column_stack([xs, np.full(len(xs), y)])
 
 
+def scaled_box(n: int, box=(57.0, 102.0)) -> tuple[float, float]:
+    """The box (width, height) of N disks: ``box`` is N = 4000's (the paper's 57 x 102), both
+    sides scaled by sqrt(N / 4000) so that every N starts at one packing fraction."""
+    scale = np.sqrt(n / 4000.0)
+    return box[0] * scale, box[1] * scale
+
+
 def walled_packing(n: int, box=(57.0, 102.0), seed: int = 1, side_walls: str = "particles",
                    wall_diameter: float = 1.0, wall_spacing: float = 0.5,
                    inertia: float = 0.5, max_overlap: float = 0.02,
@@ -156,8 +163,7 @@ def walled_packing(n: int, box=(57.0, 102.0), seed: int = 1, side_walls: str = "
     """
     rng = np.random.default_rng(seed)
     radius = bidisperse_radii(n, rng)
-    scale = np.sqrt(n / 4000.0)
-    width, height = box[0] * scale, box[1] * scale
+    width, height = scaled_box(n, box)
     rw = 0.5 * wall_diameter
     inner_width = width if side_walls == "periodic" else width - 2 * rw
     disk_area = float(np.pi * np.sum(radius**2))
