@@ -9,6 +9,7 @@ from conftest import tiny
 
 from granslip.analysis.avalanche_snapshots import write_cores_from_snapshots
 from granslip.analysis.avalanche_stats import above, drops, per_leg, resolution
+from granslip.analysis.avalanches import AvalancheStudy
 from granslip.analysis.fit import size_exponent
 from granslip.analysis.report import Analysis
 from granslip.io import lammps
@@ -324,10 +325,12 @@ def test_fallbacks_per_band_count_departures_and_finishes_apart():
     assert [f["finished_by_dynamics"] for f in ranged] == [1, 1, 1, 0]
 
 
-def test_points_of_two_resolutions_agree_above_the_coarser():
+def test_points_of_two_resolutions_agree_above_twice_the_coarser():
     """The same avalanches (drops from one power law, a Poisson number per leg) seen by two
-    steps: the finer resolution counts more per leg, many half-widths apart; above the
-    coarser one the two count the same within their intervals."""
+    steps, each of which sees only 30 % of the drops within twice its resolution (as the
+    avalanche study measured): the finer resolution counts more per leg, many half-widths
+    apart; above the coarser resolution the coarser step's deficit still shows; above twice
+    it (`AvalancheStudy(margin=2)`) the two count the same."""
     from granslip.analysis.quasistatic import bootstrap, separation
     from granslip.config import from_dict
 
@@ -338,21 +341,27 @@ def test_points_of_two_resolutions_agree_above_the_coarser():
                                       "jump_refinements": 2}})
         res = resolution(cfg)
         legs = []
-        for k in range(64):
+        for k in range(256):
             d = 0.5 * (1.0 - rng.random(rng.poisson(6.0))) ** (-1.0 / 0.8)  # p(D) ~ D^-1.8
-            d = d[d >= res]
+            d = d[(d >= 2 * res) | ((d >= res) & (rng.random(len(d)) < 0.3))]
             legs.append({"seed": k, "cycle": 1, "aval": {"drop": d, "step": np.arange(len(d))}})
         return legs, res
 
     fine, r_fine = point(0.0015)
     coarse, r_coarse = point(0.006)
     assert r_coarse == pytest.approx(4 * r_fine)
-    apart = separation(bootstrap(fine, per_leg, 1000), bootstrap(coarse, per_leg, 1000))
-    assert apart > 3
+
+    def apart(drop_min):
+        return separation(bootstrap(above(fine, drop_min), per_leg, 1000),
+                          bootstrap(above(coarse, drop_min), per_leg, 1000))
+
+    assert apart(0.0) > 3
     common = max(r_fine, r_coarse)
     assert all(np.all(leg["aval"]["drop"] >= common) for leg in above(fine, common))
-    assert separation(bootstrap(above(fine, common), per_leg, 1000),
-                      bootstrap(coarse, per_leg, 1000)) < 1
+    assert apart(common) > 1.5
+    assert apart(AvalancheStudy(margin=2).margin * common) < 1
+    with pytest.raises(ValueError, match="margin"):
+        AvalancheStudy(margin=0.5)
     # strain steps have no band, hence no resolution of this kind
     assert np.isnan(resolution(from_dict({})))
 

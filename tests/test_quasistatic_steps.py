@@ -109,3 +109,67 @@ def test_a_tiny_step_is_relaxed_below_its_own_perturbation(static_packing, toler
         assert out.force_tol == pytest.approx(0.1 * out.perturbation)
         assert residual < 0.1 * out.perturbation
         assert out.timesteps > 4 * cfg.relax.check_every
+
+
+class RecordingStepper(RelaxStepper):
+    """A relax stepper that keeps the tolerances each attempt was given and settled to."""
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self.attempts = []
+
+    def advance(self, strain, p_unjam, max_time=None, tolerances=None):
+        out = super().advance(strain, p_unjam, max_time, tolerances)
+        self.attempts.append((strain, tolerances, out))
+        return out
+
+
+@pytest.mark.parametrize("hold", [True, False])
+def test_a_refinement_is_settled_as_deep_as_the_step_it_refines(static_packing, hold):
+    """The jump test asks whether a step's change shrinks with its strain. Redone at half
+    the strain and relaxed to its own (half as large) tolerance, a refinement would also
+    free what the steps before it left unrelaxed, a change that does not shrink: with
+    ``hold_tolerances`` each attempt settles to the first attempt's tolerances."""
+    from granslip.protocol.packing import Walls
+    from granslip.protocol.quasistatic_step import QuasistaticStep
+
+    cfg = tiny(relax={"tolerance": "step", "check_every": 25})
+    sim = Simulation(static_packing[0].copy(), cfg.contact.law(), cfg.dt, viscous=0.5)
+    sim.resume()
+    walls = Walls.from_array(static_packing[1])
+    stepper = RecordingStepper(sim, walls, cfg)
+    taken = QuasistaticStep(sim, walls, cfg, stepper).take(
+        -2e-6, None, accept=lambda m: False, refinements=2, hold_tolerances=hold)
+    assert taken.measurements["jump"] == 1 and taken.measurements["refinements"] == 2
+    (s0, given0, first), *redone = stepper.attempts
+    assert given0 is None and [s for s, _, _ in redone] == [0.5 * s0, 0.25 * s0]
+    own = [out.perturbation * cfg.relax.step_tolerance for _, _, out in stepper.attempts]
+    assert first.force_tol == pytest.approx(own[0], rel=1e-12)  # below the fixed cap
+    for (_, given, out), mine in zip(redone, own[1:]):
+        if hold:
+            assert given is first.tolerances and out.tolerances == first.tolerances
+            assert out.force_tol > 1.5 * mine  # looser than its own strain's would be
+        else:
+            assert given is None and out.force_tol == pytest.approx(mine, rel=1e-12)
+    assert taken.outcome is stepper.attempts[-1][2]
+
+
+def test_a_run_settles_its_jump_refinements_to_the_planned_steps_tolerances(tmp_path):
+    """``relax.refinement_tolerance = "planned"`` (the default) reaches the decompression
+    legs: a step taken at once settles to its own perturbation's tolerance, a refined one
+    (its row's perturbation is the last attempt's) to the larger one of its planned strain."""
+    # a cap (force_tol; ke_tol with its square) above every step's own tolerance
+    cfg = tiny(system={"n": 200}, relax={"tolerance": "step", "force_tol": 1.0,
+                                         "ke_tol": 1e-3},
+               protocol={"decompress_step": "overlap", "step_fraction": ETA,
+                         "step_fraction_band": 0.05, "jump_refinements": 2,
+                         "strain_mode": "affine", "affine_shear": True})
+    assert cfg.relax.refinement_tolerance == "planned"
+    experiment.run(cfg, tmp_path / "run", stream=open(os.devnull, "w"))
+    t = read_table(tmp_path / "run" / "steps.csv")
+    dec = t["direction"] == "decompress"
+    own = np.minimum(cfg.relax.force_tol, cfg.relax.step_tolerance * t["perturbation"])
+    once, refined = dec & (t["refinements"] == 0), dec & (t["refinements"] > 0)
+    assert once.sum() > 10 and refined.sum() >= 3
+    assert t["force_tol"][once] == pytest.approx(own[once], rel=1e-12)
+    assert np.all(t["force_tol"][refined] > 1.5 * own[refined])

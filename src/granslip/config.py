@@ -104,29 +104,27 @@ class Relax(Strict):
                            "constant schedule): F -= gamma_v v")
     viscous_rotation: float = Field(
         0.0, ge=0, description="rotational viscous damping gamma_r on free disks, tau -= "
-        "gamma_r omega (LAMMPS fix viscous/sphere), with 'damped' or 'cundall'. Without it "
-        "only friction removes spin: with undamped contacts (gamman = 0 or dampflag = 0) "
-        "spinning rattlers keep rubbing their neighbours and relaxations may never settle")
+        "gamma_r omega (LAMMPS fix viscous/sphere), with 'damped' or 'cundall'. Without it only "
+        "friction removes spin: with undamped contacts (gamman = 0 or dampflag = 0) spinning "
+        "rattlers keep rubbing their neighbours and relaxations may never settle")
     cundall_linear: float = Field(0.7, ge=0, lt=1, description="cundall: F_k *= 1 - "
                                   "gamma_l sign(F_k v_k) per component (PFC's default 0.7)")
     cundall_angular: float = Field(0.7, ge=0, lt=1, description="cundall: tau *= 1 - "
                                    "gamma_a sign(tau omega)")
     viscous_schedule: Literal["constant", "critical"] = Field(
-        "constant", description="damped: 'constant' uses viscous; 'critical' sets gamma_v "
-        "at every relaxation to critical_fraction times the critical damping 2 m omega_min "
-        "of the slowest mode, omega_min = pi a sqrt(k/m) / H, from the current mean contact "
-        "stiffness k and wall gap H (Hertz contacts soften as P falls, so the damping falls "
-        "with them)")
+        "constant", description="damped: 'constant' uses viscous; 'critical' sets gamma_v at "
+        "every relaxation to critical_fraction times the critical damping 2 m omega_min of the "
+        "slowest mode, omega_min = pi a sqrt(k/m) / H, from the current mean contact stiffness "
+        "k and wall gap H (Hertz contacts soften as P falls, so the damping falls with them)")
     critical_fraction: float = Field(0.5, gt=0, le=5, description="'critical' schedule: "
                                      "this fraction of the slowest mode's critical damping")
     adaptive_dt: bool = Field(True, description="damped, cundall: set the timestep of each "
                               "relaxation from the current largest overlap (dt_fraction of "
                               "its contact time), never below integration.dt")
-    dt_fraction: float = Field(0.2, gt=0, le=0.3, description="largest timestep as a "
-                               "fraction of the shorter of the contact time and the damping "
-                               "time at the current largest overlap (fire, and damped with "
-                               "adaptive_dt); measured for Hertz at N = 4000: 0.4 is at the "
-                               "edge of stability, 0.5 blows up")
+    dt_fraction: float = Field(
+        0.2, gt=0, le=0.3, description="largest timestep as a fraction of the shorter of the "
+        "contact and damping times at the current largest overlap (fire, and damped with "
+        "adaptive_dt); Hertz at N = 4000: 0.4 is at the edge of stability, 0.5 blows up")
     fire_n_delay: int = Field(5, ge=0, description="FIRE: steps of positive power before "
                               "the timestep grows")
     fire_f_inc: float = Field(1.1, gt=1, le=2, description="FIRE: timestep growth")
@@ -134,20 +132,24 @@ class Relax(Strict):
     fire_alpha0: float = Field(0.1, gt=0, lt=1, description="FIRE: velocity mixing")
     fire_f_alpha: float = Field(0.99, gt=0, lt=1, description="FIRE: decay of the mixing")
     check_every: int = Field(25, ge=1, description="timesteps between convergence tests: a "
-                             "quick test on the forces of the last timestep; when it passes, "
-                             "a full check on a read-only force evaluation decides")
+                             "quick test on the last timestep's forces; when it passes, a "
+                             "full check on a read-only force evaluation decides")
     full_check_every: int = Field(250, ge=1, description="timesteps between full checks while "
-                                  "the quick test fails (they also test unjamming and "
-                                  "refresh the adaptive timestep)")
+                                  "the quick test fails (they also test unjamming and refresh "
+                                  "the adaptive timestep)")
     max_steps: int = Field(200_000, ge=1, description="timestep budget of one relaxation")
     tolerance: Literal["fixed", "step"] = Field(
         "fixed", description="'fixed': the tolerances below; 'step': for every quasistatic "
         "step the force and torque tolerances are step_tolerance times the step's own "
-        "perturbation (the largest net force the strain caused, over <F_c>) when that is "
-        "smaller, and ke_tol shrinks with the square of the ratio, so that a tiny step is "
-        "relaxed well below what it perturbed instead of being accepted unrelaxed")
+        "perturbation (the largest net force the strain caused, over <F_c>) where smaller, "
+        "ke_tol with the square of the ratio: a tiny step is relaxed well below what it "
+        "perturbed, not accepted unrelaxed")
     step_tolerance: float = Field(0.1, gt=0, le=1, description="'step' tolerance: fraction "
                                   "of the step's perturbation")
+    refinement_tolerance: Literal["planned", "own"] = Field(
+        "planned", description="'step' tolerance of a jump's refinement: 'planned', the planned "
+        "step's, so the jump test compares equally deep relaxations; 'own', its own (before "
+        "0.3: the deeper relaxation frees what a sliding region lagged, counted as a jump)")
     ke_tol: float = Field(1e-9, gt=0, description="translational kinetic energy per free "
                           "particle, in units of <F_c> a (mean contact force times diameter)")
     force_tol: float = Field(1e-3, gt=0, description="largest net force on a free particle "
@@ -310,10 +312,8 @@ class Output(Strict):
                                 "quasistatic steps (0: only at turnaround and leg ends)")
     snapshot_dlnp: float = Field(0.0, ge=0, description="also a snapshot whenever ln P "
                                  "changed by this much since the last one (0: off); with "
-                                 "snapshot_every = 0 the snapshots of a leg no longer grow "
-                                 "in number as the step shrinks")
-    checkpoint_seconds: float = Field(30.0, ge=0, description="at most this long between "
-                                      "checkpoints")
+                                 "snapshot_every = 0 a leg's snapshots do not grow as 1/eta")
+    checkpoint_seconds: float = Field(30.0, ge=0, description="longest time between checkpoints, s")
     report: bool = Field(True, description="write the report at the end of the run")
 
 

@@ -60,7 +60,9 @@ class AvalancheStudy:
     """The avalanches of a sweep's points (freud style: ``compute()``, then read ``rows``).
 
     ``points`` are ``(name, run directory, analysis)`` triples (`report.Analysis`,
-    computed); a point without ``avalanches.csv`` is left out."""
+    computed); a point without ``avalanches.csv`` is left out. Points of different
+    resolutions (`avalanche_stats.resolution`) are compared above ``margin`` times the
+    coarsest (2: beyond the octave where a coarser step sees fewer of the drops)."""
 
     # per measure of size: the table it is read from, its size and extent columns, and the
     # column of disks its largest moved
@@ -72,12 +74,16 @@ class AvalancheStudy:
     RESAMPLE = {"legs": None, "packings": "seed"}
 
     def __init__(self, samples: int = 500, s_min: int = 2, size: str = "participation",
-                 resample: str = "legs"):
+                 resample: str = "legs", margin: float = 1.0):
         if size not in self.SIZES:
             raise ValueError(f"AvalancheStudy: size = {size!r}; one of {list(self.SIZES)}")
         if resample not in self.RESAMPLE:
             raise ValueError(f"AvalancheStudy: resample = {resample!r}; one of "
                              f"{list(self.RESAMPLE)}")
+        if not margin >= 1:
+            raise ValueError(f"AvalancheStudy: margin = {margin!r}; at least 1 (points are "
+                             "compared above margin times the coarsest resolution)")
+        self.margin = margin
         self.samples = samples
         self.resample = resample
         self.by = self.RESAMPLE[resample]
@@ -171,8 +177,8 @@ class AvalancheStudy:
             if len(rs) >= 2:
                 a, b = rs[-2], rs[-1]
                 common = _common([a, b])
-                at = [self._at(r, per_leg, common) for r in (a, b)]
-                bands = [[self._at(r, band_rate(band), common) for r in (a, b)]
+                at = [self._at(r, per_leg, self.margin * common) for r in (a, b)]
+                bands = [[self._at(r, band_rate(band), self.margin * common) for r in (a, b)]
                          for band in BANDS]
                 self.convergence.append({
                     "group": list(key), "etas": [a["eta"], b["eta"]],
@@ -193,7 +199,7 @@ class AvalancheStudy:
             if {"relax", "event"} <= set(pair):
                 a, b = pair["relax"], pair["event"]
                 common = _common([a, b])
-                at = [self._at(r, per_leg, common) for r in (a, b)]
+                at = [self._at(r, per_leg, self.margin * common) for r in (a, b)]
                 # where the event point's steps below event_down_to were relax steps, the
                 # steppers meet in the event range only
                 low = b["event_down_to"]
@@ -246,7 +252,7 @@ class AvalancheStudy:
         common = _common(rs)
 
         def cut(stat):
-            return lambda ls: stat(above(ls, common))
+            return lambda ls: stat(above(ls, self.margin * common))
 
         return {
             "group": list(key), "N": [r["N"] for r in rs], "etas": [r["eta"] for r in rs],
@@ -256,7 +262,7 @@ class AvalancheStudy:
             "largest_unjamming_slope": n_slope(
                 rs, lambda ls: largest(ls, size, BANDS[-1]), self.samples, by),
             "common_resolution": common,
-            "per_leg_common": [per_leg(above(r["_legs"], common)) for r in rs],
+            "per_leg_common": [per_leg(above(r["_legs"], self.margin * common)) for r in rs],
             "per_leg_slope_common": n_slope(rs, cut(per_leg), self.samples, by),
             "total_slope_common": n_slope(rs, cut(lambda ls: total(ls, size)), self.samples,
                                           by)}
@@ -302,11 +308,13 @@ class AvalancheStudy:
         def group(c):
             return ", ".join(map(str, c["group"]))
 
+        m = f"{self.margin:g}"
+
         if self.convergence:
             out += [""] + markdown_table(
                 ["law, N, stepper", "two smallest η", "per leg apart", "rate apart, by band",
-                 "τ apart", "common resolution (disks' worth)", "per leg above it",
-                 "apart", "rate apart above it, by band"],
+                 "τ apart", "common resolution (disks' worth)", f"per leg above {m} × it",
+                 "apart", "rate apart there, by band"],
                 [[group(c), f"{c['etas'][0]:g}, {c['etas'][1]:g}",
                   _num(c["per_leg_separation"]),
                   ", ".join(_num(s) for s in c["band_separations"]), _num(c["tau_separation"]),
@@ -318,7 +326,8 @@ class AvalancheStudy:
         if self.steppers:
             out += [""] + markdown_table(
                 ["law, N, η", "avalanches per leg, relax / event", "apart",
-                 "largest, relax / event", "per leg above the common resolution", "apart",
+                 "largest, relax / event", f"per leg above {m} × the common resolution",
+                 "apart",
                  "event steps at P/Pmax ≥", "per leg there, relax / event", "apart",
                  "rate apart there, by band", "cores from one state (first measured "
                  "legs, there): both / relax / event"],
@@ -337,7 +346,7 @@ class AvalancheStudy:
                 ["law, η, stepper", "N", "avalanches per leg ~ N^a: a",
                  "N_aval per leg (end) ~ N^c: c", "largest per leg ~ N^b: b",
                  "largest near unjamming ~ N^b: b", "common resolution (disks' worth)",
-                 "per leg above it", "a above it", "c above it"],
+                 f"per leg above {m} × it", "a there", "c there"],
                 [[group(c) if c["group"][1] != "finest" else
                   f"{c['group'][0]}, finest η per N ({', '.join(f'{e:g}' for e in c['etas'])}), "
                   f"{c['group'][2]}", ", ".join(map(str, c["N"])),

@@ -54,14 +54,16 @@ class QuasistaticStep:
 
     def take(self, strain: float, p_unjam: float | None, max_time: float | None = None,
              accept: Callable[[dict], bool] | None = None, refinements: int = 0,
-             after: TakenStep | None = None) -> TakenStep:
+             after: TakenStep | None = None, hold_tolerances: bool = False) -> TakenStep:
         """Apply and settle a step of ``strain`` (compressive > 0), measure; while
         ``accept(measurements)`` is False, undo it and redo it at half the strain, at most
         ``refinements`` times. ``after``: the step this one follows, when nothing has moved
-        the state since it ended (its end measurements are then this step's start)."""
+        the state since it ended (its end measurements are then this step's start).
+        ``hold_tolerances``: settle the redone steps to the first attempt's tolerances (a
+        jump test compares states relaxed equally deep), not to their own."""
         sim = self.sim
         t0, dyn0, evals0 = time.perf_counter(), sim.dynamics_seconds, sim.force_evaluations
-        saved = None
+        saved = held = None
         timesteps = 0
         for attempt in range(refinements + 1):
             if attempt < refinements:
@@ -70,7 +72,9 @@ class QuasistaticStep:
                 start = start_step(sim, self.cfg, self.walls, after and after.end)
             else:  # the state is the start's again
                 sim.state.reset_slip_marks(start.mobilized)
-            out = self.stepper.advance(strain, p_unjam, max_time)
+            out = self.stepper.advance(strain, p_unjam, max_time, held)
+            if attempt == 0 and hold_tolerances:
+                held = out.tolerances
             timesteps += out.timesteps
             check_overlaps(sim, self.cfg.integration.max_overlap)
             end = measure_packing(sim, self.walls, self.cfg, start, out.end_evaluation)

@@ -22,7 +22,7 @@ class StepOutcome:
     relax: RelaxResult  # the (last) relaxation
     strain: float  # the strain applied (compressive > 0)
     perturbation: float  # largest net force right after the strain, over <F_c>
-    force_tol: float  # the force tolerance the settling used
+    tolerances: Tolerances  # what the settling was relaxed to
     timesteps: int  # every timestep of the step (relaxations and correctors)
     events: int = 0  # contact events crossed (event stepper)
     linear_solves: int = 0
@@ -31,6 +31,10 @@ class StepOutcome:
     dynamics_corrections: int = 0
     # the read-only evaluation of the state the step ended in, where its settling made one
     end_evaluation: tuple | None = None
+
+    @property
+    def force_tol(self) -> float:
+        return self.tolerances.force
 
 
 def strain_displacement(state, walls: Walls, strain: float, mode: str,

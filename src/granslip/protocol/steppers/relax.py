@@ -41,11 +41,14 @@ class RelaxStepper:
         """The stepper of a leg's next decompression step (`EventStepper.for_step`): this."""
         return self
 
-    def advance(self, strain: float, p_unjam: float | None,
-                max_time: float | None = None) -> StepOutcome:
+    def advance(self, strain: float, p_unjam: float | None, max_time: float | None = None,
+                tolerances: Tolerances | None = None) -> StepOutcome:
+        """Strain by ``strain`` (compressive > 0) and relax, to ``tolerances`` where given
+        (a refinement settled as the step it refines), else to the step's own."""
         self.apply_strain(strain)
         tol, perturbation = self.tolerances()
+        tol = tolerances or tol
         res = relax(self.sim, self.walls, self.cfg, p_unjam, self.relaxer, max_time=max_time,
                     tolerances=tol, start=self._strained)
-        return StepOutcome(res, strain, perturbation, tol.force, res.steps,
+        return StepOutcome(res, strain, perturbation, tol, res.steps,
                            end_evaluation=res.evaluation)

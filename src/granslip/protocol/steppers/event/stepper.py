@@ -142,16 +142,19 @@ class EventStepper:
         self.solver = None  # the relax stepper moves the packing on: this linearization is stale
         return self.relax_stepper
 
-    def advance(self, strain: float, p_unjam, max_time=None) -> StepOutcome:
+    def advance(self, strain: float, p_unjam, max_time=None,
+                tolerances: Tolerances | None = None) -> StepOutcome:
+        """`RelaxStepper.advance`'s contract: settled to ``tolerances`` where given."""
         if strain > 0:  # compression: the relax stepper's business
             self.solver = None
-            return self.relax_stepper.advance(strain, p_unjam, max_time)
+            return self.relax_stepper.advance(strain, p_unjam, max_time, tolerances)
         # one BLAS thread: a threaded BLAS splits its sums by the thread count, so a step's
         # numbers would depend on the machine's cores (its matrices gain nothing from threads)
         with threadpool_limits(1, user_api="blas"):
-            return self._decompress(strain, p_unjam)
+            return self._decompress(strain, p_unjam, tolerances)
 
-    def _decompress(self, strain: float, p_unjam) -> StepOutcome:
+    def _decompress(self, strain: float, p_unjam,
+                    tolerances: Tolerances | None = None) -> StepOutcome:
         sim, cfg, walls = self.sim, self.cfg, self.walls
         st = sim.state
         st.v[:] = 0.0
@@ -159,7 +162,7 @@ class EventStepper:
         # settled to the relax stepper's tolerances for the same step
         perturbation = (strain_perturbation(sim, walls, strain, cfg)
                         if cfg.relax.tolerance == "step" else 0.0)
-        tol = step_tolerances(cfg.relax, perturbation)
+        tol = tolerances or step_tolerances(cfg.relax, perturbation)
         target = -strain * walls.height  # the gap's increase over the step
         done = 0.0
         events = timesteps = moves = corrections = 0
@@ -184,7 +187,7 @@ class EventStepper:
                 # a mechanism or a near one (a disk nearly free to turn or move), or moves
                 # without end: the linear path is no guide, damped dynamics take the rest
                 out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam)
-                return StepOutcome(out.relax, strain, out.perturbation, tol.force,
+                return StepOutcome(out.relax, strain, out.perturbation, tol,
                                    timesteps + out.timesteps, events + 1,
                                    self.factorizations - solves0, fallback, corrections)
             lam = min(target - done, max(lam_event * (1.0 + PAST), PAST * target),
@@ -221,7 +224,7 @@ class EventStepper:
         if res is None:
             fres, tres = measure.residuals(st, contact_ft, con)
             res = self._static(tol, con, fres, tres)
-        return StepOutcome(res, strain, perturbation, tol.force, timesteps, events,
+        return StepOutcome(res, strain, perturbation, tol, timesteps, events,
                            self.factorizations - solves0, fallback, corrections)
 
     def classify(self, why: str, con) -> str:
