@@ -177,8 +177,8 @@ class AvalancheStudy:
             if len(rs) >= 2:
                 a, b = rs[-2], rs[-1]
                 common = _common([a, b])
-                at = [self._at(r, per_leg, self.margin * common) for r in (a, b)]
-                bands = [[self._at(r, band_rate(band), self.margin * common) for r in (a, b)]
+                at = [self._at(r, per_leg, common) for r in (a, b)]
+                bands = [[self._at(r, band_rate(band), common) for r in (a, b)]
                          for band in BANDS]
                 self.convergence.append({
                     "group": list(key), "etas": [a["eta"], b["eta"]],
@@ -199,7 +199,7 @@ class AvalancheStudy:
             if {"relax", "event"} <= set(pair):
                 a, b = pair["relax"], pair["event"]
                 common = _common([a, b])
-                at = [self._at(r, per_leg, self.margin * common) for r in (a, b)]
+                at = [self._at(r, per_leg, common) for r in (a, b)]
                 # where the event point's steps below event_down_to were relax steps, the
                 # steppers meet in the event range only
                 low = b["event_down_to"]
@@ -240,10 +240,15 @@ class AvalancheStudy:
                 self.scaling.append(self._scaling(key, rs))
         return self
 
-    def _at(self, row, stat, drop_min: float):
-        """``stat`` of the point's legs with only the avalanches of at least ``drop_min``
-        (`above`), and its interval."""
-        return qs.bootstrap(above(row["_legs"], drop_min), stat, self.samples, by=self.by)
+    def _above(self, legs, common: float):
+        """The legs with only the avalanches that points of the common resolution
+        ``common`` are compared on: drops of at least ``margin`` times it (`above`)."""
+        return above(legs, self.margin * common)
+
+    def _at(self, row, stat, common: float):
+        """``stat`` of the point's legs compared at the common resolution ``common``
+        (`_above`), and its interval."""
+        return qs.bootstrap(self._above(row["_legs"], common), stat, self.samples, by=self.by)
 
     def _scaling(self, key, rs) -> dict:
         """Slopes against N of a group of points, each point with all its avalanches and, at
@@ -252,7 +257,7 @@ class AvalancheStudy:
         common = _common(rs)
 
         def cut(stat):
-            return lambda ls: stat(above(ls, self.margin * common))
+            return lambda ls: stat(self._above(ls, common))
 
         return {
             "group": list(key), "N": [r["N"] for r in rs], "etas": [r["eta"] for r in rs],
@@ -262,7 +267,7 @@ class AvalancheStudy:
             "largest_unjamming_slope": n_slope(
                 rs, lambda ls: largest(ls, size, BANDS[-1]), self.samples, by),
             "common_resolution": common,
-            "per_leg_common": [per_leg(above(r["_legs"], self.margin * common)) for r in rs],
+            "per_leg_common": [per_leg(self._above(r["_legs"], common)) for r in rs],
             "per_leg_slope_common": n_slope(rs, cut(per_leg), self.samples, by),
             "total_slope_common": n_slope(rs, cut(lambda ls: total(ls, size)), self.samples,
                                           by)}
