@@ -200,9 +200,11 @@ def test_avalanche_records_of_a_run(tmp_path):
     """Relative steps with a narrow band mark jumps: each is a row of avalanches.csv whose
     released energy (work of the strain less the elastic energy gained) is what sliding and
     damping dissipated, for Hooke contacts."""
+    # a length between this run's largest non-affine displacements (1.1e-5 to 3.4e-5)
     cfg = tiny(contact={"model": "hooke"},
                protocol={"p_max": 2.0, "decompress_step": "overlap", "step_fraction": 0.01,
-                         "step_fraction_band": 0.02, "affine_shear": True})
+                         "step_fraction_band": 0.02, "affine_shear": True},
+               slips={"avalanche_length": 1.5e-5})
     with open(os.devnull, "w") as devnull:
         experiment.run(cfg, tmp_path / "run", stream=devnull)
     aval = read_table(tmp_path / "run" / "avalanches.csv")
@@ -268,6 +270,13 @@ def test_avalanche_records_of_a_run(tmp_path):
     measured = aval["cycle"] >= cfg.protocol.discard_cycles
     assert row["participation"] == aval["participation"][measured].max()
     assert ("largest_avalanche" in a.figures()) == (row["participation"] > 0)
+    # the table counts the avalanches that moved a disk by the length apart
+    study = AvalancheStudy(samples=20).compute([("run", tmp_path / "run", a)])
+    moved = np.count_nonzero(measured & (aval["max_nonaffine"] >= length))
+    assert 0 < moved < np.count_nonzero(measured)
+    assert study.rows[0]["rearranging_per_leg"][0] == pytest.approx(moved / len(a.legs))
+    only = AvalancheStudy(samples=20, rearranging=True).compute([("run", tmp_path / "run", a)])
+    assert only.rows[0]["per_leg"][0] == study.rows[0]["rearranging_per_leg"][0]
 
 
 def test_intervals_over_packings_carry_their_correlation():
@@ -364,6 +373,23 @@ def test_points_of_two_resolutions_agree_above_twice_the_coarser():
         AvalancheStudy(margin=0.5)
     # strain steps have no band, hence no resolution of this kind
     assert np.isnan(resolution(from_dict({})))
+
+
+def test_rearranging_keeps_the_avalanches_that_moved_a_disk_by_the_length():
+    """A jump that moved no free disk by ``slips.avalanche_length`` (a relaxation's lag
+    released) is left out; every leg stays (one without avalanches counts as none), and a
+    table without the column keeps all of its avalanches."""
+    from granslip.analysis.avalanche_stats import rearranging
+
+    legs = [{"seed": 1, "cycle": 1,
+             "aval": {"max_nonaffine": np.array([0.2, 5e-4, 1e-3, 1e-5]),
+                      "drop": np.array([9.0, 0.2, 0.5, 0.15]), "step": np.arange(4)}},
+            {"seed": 2, "cycle": 1, "aval": {}},
+            {"seed": 3, "cycle": 1, "aval": {"drop": np.array([1.0]), "step": np.array([3])}}]
+    kept = rearranging(legs, 1e-3)
+    assert list(kept[0]["aval"]["drop"]) == [9.0, 0.5]
+    assert kept[1]["aval"] == {} and list(kept[2]["aval"]["drop"]) == [1.0]
+    assert per_leg(kept) == 1.0 and per_leg(legs) == pytest.approx(5 / 3)
 
 
 def test_the_event_range_keeps_the_avalanches_with_onsets_above_event_down_to():

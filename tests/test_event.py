@@ -13,6 +13,7 @@ from granslip.protocol.packing import BOTTOM, TOP, Walls
 from granslip.protocol.relaxation import Tolerances, relax
 from granslip.protocol.steppers import RelaxStepper, strain_perturbation
 from granslip.protocol.steppers.event import EventStepper, TangentSolver
+from granslip.protocol.steppers.event.system import NoLinearPath
 
 TIGHT = {"force_tol": 1e-11, "torque_tol": 1e-11, "ke_tol": 1e-26, "max_steps": 400_000,
          "viscous_rotation": 0.5}
@@ -413,6 +414,43 @@ def test_dynamics_that_only_finish_a_failed_corrector_are_no_fallback(static_pac
     assert departed.fallback.split(":")[0] in ("instability", "numerical")
     assert departed.dynamics_corrections == 0
     assert all(np.array_equal(ends[0][k], ends[1][k]) for k in ends[0])
+
+
+def test_a_fallback_to_dynamics_settles_as_deep_as_its_whole_step(static_packing,
+                                                                 monkeypatch):
+    """Where the linear path ends partway through a step, damped dynamics take the rest of
+    its strain. With ``relax.refinement_tolerance = "planned"`` they settle it to the whole
+    step's tolerance (the relax stepper's for the step, probed independently), so a
+    fallback is not relaxed deeper than a step the relax stepper settles; with "own" to the
+    remainder's, which perturbs less and is relaxed deeper."""
+    cfg, base, walls_array = static_packing
+    cfg = cfg.with_changes({"relax.tolerance": "step", "relax.force_tol": 1.0,
+                            "relax.torque_tol": 1.0, "relax.ke_tol": 1e-12})
+    strain = -2e-5
+    ref, ref_walls = _sim(cfg, base, walls_array)
+    whole = RelaxStepper(ref, ref_walls, cfg)
+    whole.apply_strain(strain)
+    planned, _ = whole.tolerances()
+    real = EventStepper.prediction
+    moves = []
+
+    def ends_after_one_move(self, con):
+        moves.append(True)
+        if len(moves) > 1:
+            raise NoLinearPath("the path ends here (test)", "singular")
+        return real(self, con)
+
+    monkeypatch.setattr(EventStepper, "prediction", ends_after_one_move)
+    outs = {}
+    for mode in ("planned", "own"):
+        moves.clear()
+        run_cfg = cfg.with_changes({"relax.refinement_tolerance": mode})
+        sim, walls = _sim(run_cfg, base, walls_array)
+        outs[mode] = EventStepper(sim, walls, run_cfg).advance(strain, None)
+        assert len(moves) == 2 and outs[mode].fallback  # one linear move, then dynamics
+        assert outs[mode].relax.force_residual <= outs[mode].force_tol
+    assert outs["planned"].force_tol == pytest.approx(planned.force, rel=1e-12)
+    assert outs["own"].force_tol < 0.9 * planned.force  # the remainder perturbs less
 
 
 def test_the_relax_stepper_takes_conditioning_legs_and_the_steps_below_event_down_to(

@@ -229,3 +229,9 @@ def test_the_avalanche_study_over_packings_beside_the_one_over_legs(tmp_path, mo
     measured = int(np.count_nonzero(cores["cycle"] >= 1))
     assert per_core["size"] == "cores" and list(cores) == list(CORE_COLUMNS)
     assert per_core["per_leg"][0] * per_core["legs"] == pytest.approx(measured)
+    # and the study of the avalanches that moved a disk by slips.avalanche_length
+    assert "<h3>Rearranging avalanches</h3>" in page
+    aval = read_table(next((tmp_path / "sw" / "points").iterdir()) / "avalanches.csv")
+    moved = np.count_nonzero((aval["cycle"] >= 1) & (aval["max_nonaffine"] >= 1e-3))
+    only = study["rearranging"]["rows"][0]
+    assert only["per_leg"][0] * only["legs"] == pytest.approx(moved)

@@ -13,14 +13,7 @@ from pathlib import Path
 from typing import Literal
 
 import tomli_w
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    ValidationError,
-    field_validator,
-    model_validator,
-)
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from granslip.engine.laws import MODELS, ContactLaw
 from granslip.engine.timestep import default_timestep, stable_timestep
@@ -147,9 +140,10 @@ class Relax(Strict):
     step_tolerance: float = Field(0.1, gt=0, le=1, description="'step' tolerance: fraction "
                                   "of the step's perturbation")
     refinement_tolerance: Literal["planned", "own"] = Field(
-        "planned", description="'step' tolerance of a jump's refinement: 'planned', the planned "
-        "step's, so the jump test compares equally deep relaxations; 'own', its own (before "
-        "0.3: the deeper relaxation frees what a sliding region lagged, counted as a jump)")
+        "planned", description="'step' tolerance of a jump's refinement and of the event "
+        "stepper's fallback to dynamics: 'planned', the planned step's, so the jump test "
+        "compares equally deep relaxations; 'own', their own strain's (before 0.3: the deeper "
+        "relaxation frees what a sliding region lagged, counted as a jump)")
     ke_tol: float = Field(1e-9, gt=0, description="translational kinetic energy per free "
                           "particle, in units of <F_c> a (mean contact force times diameter)")
     force_tol: float = Field(1e-3, gt=0, description="largest net force on a free particle "
@@ -206,6 +200,10 @@ class Protocol(Strict):
                                           "decompression step ('strain' mode)")
     step_fraction: float = Field(0.01, gt=0, lt=0.5, description="'overlap' and 'pressure' "
                                  "modes: the relative change of every step")
+    rate_window: Literal["all", "smooth"] = Field(
+        "all", description="the steps whose median rate predicts the next: 'all', the last "
+        "three; 'smooth', those of them not kept as jumps (a jump's change is a "
+        "rearrangement's, its strain a refinement's), also the bound's factor-2 reference")
     step_fraction_band: float = Field(
         0.3, gt=0, le=1, description="'overlap', 'pressure': a step that changes its "
         "quantity by more than (1 + band) step_fraction is undone and redone at half the "

@@ -67,6 +67,15 @@ def above(legs, drop_min: float):
                     else None)
 
 
+def rearranging(legs, length: float):
+    """The legs with only their avalanches that moved a free disk non-affinely by at least
+    ``length`` (``slips.avalanche_length``): a jump of the path that moved none is a
+    relaxation's lag released, not a rearrangement (as the event stepper's dynamics that
+    only finish a corrector). Tables without the column keep them all."""
+    return _keeping(legs, lambda leg, aval: aval["max_nonaffine"] >= length
+                    if "max_nonaffine" in aval else None)
+
+
 def onsets_from(legs, u_min: float):
     """The legs with only their avalanches whose onset lies at P/Pmax >= ``u_min``: the
     part of a leg an event point with ``protocol.event_down_to`` = ``u_min`` stepped with
@@ -269,3 +278,13 @@ def first_legs_matched(legs_a, legs_b, u_min: float,
         in_b += count(fb[seed])
         both += len(matched_cores(fa[seed]["aval"], fb[seed]["aval"], width=width))
     return both, in_a, in_b
+
+
+def fallback_text(fallbacks) -> str:
+    """The event stepper's fallbacks per band (`fallbacks`) as table text."""
+    if fallbacks is None:
+        return "n/a (relax)"
+    return "; ".join("no event steps" if not f["steps"] else
+                     f"{f['instability']}/{f['numerical']} of {f['steps']}"
+                     + (f" (+{f['finished_by_dynamics']})" if f["finished_by_dynamics"] else "")
+                     for f in fallbacks)

@@ -35,6 +35,7 @@ from granslip.analysis.avalanche_stats import (
     band_rate,
     cat,
     drops,
+    fallback_text,
     fallbacks,
     first_legs_matched,
     has_column,
@@ -43,6 +44,7 @@ from granslip.analysis.avalanche_stats import (
     n_slope,
     onsets_from,
     per_leg,
+    rearranging,
     resolution,
     total,
     xi_slope,
@@ -62,7 +64,9 @@ class AvalancheStudy:
     ``points`` are ``(name, run directory, analysis)`` triples (`report.Analysis`,
     computed); a point without ``avalanches.csv`` is left out. Points of different
     resolutions (`avalanche_stats.resolution`) are compared above ``margin`` times the
-    coarsest (2: beyond the octave where a coarser step sees fewer of the drops)."""
+    coarsest (2: beyond the octave where a coarser step sees fewer of the drops). With
+    ``rearranging``, only the avalanches that moved a disk by ``slips.avalanche_length``
+    (`avalanche_stats.rearranging`); the table counts those per leg either way."""
 
     # per measure of size: the table it is read from, its size and extent columns, and the
     # column of disks its largest moved
@@ -74,7 +78,7 @@ class AvalancheStudy:
     RESAMPLE = {"legs": None, "packings": "seed"}
 
     def __init__(self, samples: int = 500, s_min: int = 2, size: str = "participation",
-                 resample: str = "legs", margin: float = 1.0):
+                 resample: str = "legs", margin: float = 1.0, rearranging: bool = False):
         if size not in self.SIZES:
             raise ValueError(f"AvalancheStudy: size = {size!r}; one of {list(self.SIZES)}")
         if resample not in self.RESAMPLE:
@@ -83,7 +87,7 @@ class AvalancheStudy:
         if not margin >= 1:
             raise ValueError(f"AvalancheStudy: margin = {margin!r}; at least 1 (points are "
                              "compared above margin times the coarsest resolution)")
-        self.margin = margin
+        self.margin, self.rearranging = margin, rearranging
         self.samples = samples
         self.resample = resample
         self.by = self.RESAMPLE[resample]
@@ -102,7 +106,7 @@ class AvalancheStudy:
             if "jump_size" in aval:
                 aval["drop"] = drops(aval, a.cfg.protocol, a.cfg.system.n)
             legs.append({**leg, "aval": aval})
-        return legs
+        return rearranging(legs, a.cfg.slips.avalanche_length) if self.rearranging else legs
 
     def compute(self, points) -> AvalancheStudy:
         rows = []
@@ -131,6 +135,8 @@ class AvalancheStudy:
                 return qs.bootstrap(legs, stat, self.samples, by=by) if sized else (NAN, None)
 
             row["per_leg"] = qs.bootstrap(legs, per_leg, self.samples, by=by)
+            row["rearranging_per_leg"] = qs.bootstrap(
+                rearranging(legs, cfg.slips.avalanche_length), per_leg, self.samples, by=by)
             row["rate_per_ln_p"] = [
                 {"band": list(b), **dict(zip(("rate", "ci95"), qs.bootstrap(
                     legs, band_rate(b), self.samples, by=by)))}
@@ -280,7 +286,8 @@ class AvalancheStudy:
 
     def table(self) -> tuple[list[str], list[list[str]]]:
         head = ["law, N", "η", "legs", "smallest drop detected (disks' worth)",
-                "avalanches per leg"] + [
+                "avalanches per leg", "of them rearranging (a disk moved ≥ "
+                "slips.avalanche_length)"] + [
             f"rate per ln P, P/Pmax in [{lo:g}, {hi:g}]" for lo, hi in BANDS] + [
             f"τ ({self.size})", f"largest ({self.size})",
             "largest (disks of a core)" if self.size == "cores" else "largest (disks moved)",
@@ -294,7 +301,8 @@ class AvalancheStudy:
         for r in self.rows:
             stepper = "" if r["stepper"] == "relax" else f", {r['stepper']}"
             rows.append([f"{r['law']}, {r['N']}{stepper}", f"{r['eta']:g}", str(r["legs"]),
-                         _num(r["resolution"]), interval_text(r["per_leg"], 3)]
+                         _num(r["resolution"]), interval_text(r["per_leg"], 3),
+                         interval_text(r["rearranging_per_leg"], 3)]
                         + [interval_text((b["rate"], b["ci95"]), 2) for b in r["rate_per_ln_p"]]
                         + [interval_text(r["tau"], 3), _num(r["largest"]),
                            f"{r['largest_grains']:.0f}",
@@ -303,7 +311,7 @@ class AvalancheStudy:
                            interval_text(r["x_measured"], 2), interval_text(r["a_measured"], 3),
                            interval_text(r["total_per_leg"], 3),
                            interval_text(r["largest_near_unjamming"], 3),
-                           _fallback_text(r["fallbacks"]),
+                           fallback_text(r["fallbacks"]),
                            f"{int(r['cpu_seconds'] // 60)}m{int(r['cpu_seconds'] % 60):02d}s"])
         return head, rows
 
@@ -423,15 +431,6 @@ def _common(rows) -> float:
     """The coarsest resolution of ``rows`` (NaN where none has one: strain steps)."""
     res = [r["resolution"] for r in rows if np.isfinite(r["resolution"])]
     return max(res) if res else NAN
-
-
-def _fallback_text(fallbacks) -> str:
-    if fallbacks is None:
-        return "n/a (relax)"
-    return "; ".join("no event steps" if not f["steps"] else
-                     f"{f['instability']}/{f['numerical']} of {f['steps']}"
-                     + (f" (+{f['finished_by_dynamics']})" if f["finished_by_dynamics"] else "")
-                     for f in fallbacks)
 
 
 def _num(v) -> str:

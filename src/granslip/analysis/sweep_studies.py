@@ -69,7 +69,8 @@ def avalanche_study(sweep_dir: Path, points) -> dict | None:
             "path jumped); per point, with 95 % bootstrap intervals over legs: avalanches "
             "per leg, their rate per unit ln P by band of P/Pmax at the onset, the exponent "
             "τ of the distribution of their sizes s (participation numbers of the non-affine "
-            "field), the largest (and the most disks one moved beyond slips.avalanche_length), "
+            "field), those that moved a disk beyond slips.avalanche_length, the largest (and "
+            "the most disks one moved beyond it), "
             "d_s of s ~ R^d_s (R: the extent, the radius of gyration weighted as the "
             "participation number), ν from ξ(P) ~ P^(-ν/ψ), the theory's x = ν (2 - d_s)/ψ "
             "and the measured x of N_aval(P), the sizes summed from Pmax down to P. A step "
@@ -103,6 +104,15 @@ def avalanche_study(sweep_dir: Path, points) -> dict | None:
                  f"{MIN_PACKINGS} packings, resampling packings (each with all its legs) "
                  "instead of legs: the legs of one packing share its structure.</p>"
                  + hx.table(*sp.table()))
+    # a jump that moved no disk by slips.avalanche_length is a relaxation's lag released
+    sr = AvalancheStudy(rearranging=True).compute(chosen)
+    results["rearranging"] = sr.results()
+    markdown += ("\nRearranging avalanches only (a free disk moved non-affinely by at least "
+                 "slips.avalanche_length):\n\n" + sr.table_markdown())
+    text += ("<h3>Rearranging avalanches</h3><p>The same, for the avalanches that moved a "
+             "free disk non-affinely by at least slips.avalanche_length: a jump that moved "
+             "none released what the relaxation had lagged, no rearrangement (as the event "
+             "stepper's dynamics that only finish a corrector).</p>" + hx.table(*sr.table()))
     # a step may hold several rearranging cores: the same study with one avalanche per core
     cored = [c for c in chosen if (c[1] / "cores.csv").exists()]
     if cored:

@@ -272,7 +272,7 @@ class SeedRun:
             end = (out.relax.unjammed or meas["pressure"] < p_unjam or meas["z"] < pc.z_floor
                    or cur.step + 1 >= pc.max_steps_per_leg)
             self._record(taken, end)
-            history.record(abs(out.strain), meas["overlap_change"], meas["pressure"])
+            history.record(abs(out.strain), meas["overlap_change"], meas["pressure"], meas["jump"])
             if end:
                 break
             self._maybe_checkpoint()

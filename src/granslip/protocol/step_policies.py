@@ -11,10 +11,11 @@ the same steps.
   load-bearing contacts it starts from by the fraction :math:`\eta` (``step_fraction``),
   :math:`\Delta\varepsilon = \eta / r` with :math:`r` the relative overlap change per unit
   strain measured over the previous steps (the median of the last three, so that one
-  rearrangement does not skew the next step; the first step: the affine estimate
-  :math:`\sum r_y^2/r \,/ \sum\delta` of the contacts). Measured on the step's own contacts,
-  the change does not jump when a weak contact opens. Every step is then the same relative
-  perturbation of the contact network, at every pressure.
+  rearrangement does not skew the next step; with ``rate_window = "smooth"``, of those of
+  them that were not jumps, whose change is a rearrangement's; the first step: the affine
+  estimate :math:`\sum r_y^2/r \,/ \sum\delta` of the contacts). Measured on the step's
+  own contacts, the change does not jump when a weak contact opens. Every step is then the
+  same relative perturbation of the contact network, at every pressure.
 * `PressureFraction` (``"pressure"``): the same with :math:`\Delta P/P = \eta` (first step:
   :math:`d\ln P/d\varepsilon \approx \alpha\, d\ln\delta/d\varepsilon`, F_n ∝ δ^α).
 * `PressureDrop` (``"pressure_drop"``): uniform pressure steps, the same
@@ -24,7 +25,8 @@ the same steps.
   estimate of the relative overlap rate). A leg then takes about 1/η steps whatever the law, and the
   cumulative count of a leg weighs every pressure interval alike.
 
-A predicted step is held within a factor 2 of the previous one and within
+A predicted step is held within a factor 2 of the previous one (the previous smooth one with
+``rate_window = "smooth"``: a jump's strain is its refinement's) and within
 ``[min_strain_step, max_strain_step]``. A step that changes its quantity by more than
 (1 + ``step_fraction_band``) :math:`\eta` is undone and redone at half the strain
 (`StepPolicy.accepts`), at most ``jump_refinements`` times; one that still does holds a
@@ -48,10 +50,10 @@ class LegHistory:
     """What the step policies read: the leg's turnaround pressure, the affine estimate of
     the relative overlap rate of its first state, and for the latest `WINDOW` steps the
     strain applied, the measured relative overlap change of the contacts it started from
-    (`StepStart`) and the pressure reached, with the pressure before the first of them
-    (``p_before``). A bounded window, so that keeping it (and saving it in every checkpoint)
-    costs the same at step 10 and at step 10^5; ``steps`` counts every step recorded.
-    JSON-able, so it travels in the checkpoint."""
+    (`StepStart`), the pressure reached and whether it was kept as a jump, with the pressure
+    before the first of them (``p_before``). A bounded window, so that keeping it (and saving
+    it in every checkpoint) costs the same at step 10 and at step 10^5; ``steps`` counts every
+    step recorded. JSON-able, so it travels in the checkpoint."""
 
     p_turn: float
     affine_overlap_rate: float
@@ -60,14 +62,18 @@ class LegHistory:
     pressure: list[float] = field(default_factory=list)
     p_before: float | None = None  # the pressure before pressure[0] (None: p_turn)
     steps: int = 0
+    jumps: list[int] = field(default_factory=list)  # 1: the step was kept as a jump
 
     def __post_init__(self) -> None:
+        self.jumps = [0] * (len(self.pressure) - len(self.jumps)) + self.jumps  # 0.2's had none
         self._trim()
 
-    def record(self, strain_step: float, overlap_change: float, pressure: float) -> None:
+    def record(self, strain_step: float, overlap_change: float, pressure: float,
+               jump: bool = False) -> None:
         self.strain_steps.append(float(strain_step))
         self.overlap_change.append(float(overlap_change))
         self.pressure.append(float(pressure))
+        self.jumps.append(int(jump))
         self.steps += 1
         self._trim()
 
@@ -76,6 +82,20 @@ class LegHistory:
         if extra > 0:
             self.p_before = self.pressure[extra - 1]
             del self.strain_steps[:extra], self.overlap_change[:extra], self.pressure[:extra]
+            del self.jumps[:extra]
+
+    def _read(self, smooth: bool) -> list[int]:
+        """The window's steps a rate reads: all, or with ``smooth`` those not kept as
+        jumps (all where every one was)."""
+        every = list(range(len(self.pressure)))
+        if smooth:
+            return [k for k in every if not self.jumps[k]] or every
+        return every
+
+    def last_strain(self, smooth: bool = False) -> float | None:
+        """The strain of the latest step (with ``smooth``: of the latest not a jump)."""
+        read = self._read(smooth)
+        return self.strain_steps[read[-1]] if read else None
 
     @property
     def p_last(self) -> float:
@@ -96,10 +116,10 @@ class LegHistory:
         before = [first] + self.pressure[:-1]
         return [(b - a) / b if b else 0.0 for b, a in zip(before, self.pressure)]
 
-    def rate(self, changes: list[float], last: int = WINDOW) -> float | None:
-        """The relative change per unit strain: the median over the last ``last`` steps of
-        those that changed it the right way, or None."""
-        rates = [c / e for c, e in zip(changes[-last:], self.strain_steps[-last:]) if c > 0]
+    def rate(self, changes: list[float], smooth: bool = False) -> float | None:
+        """The change per unit strain: the median over the window's steps (with ``smooth``:
+        those not kept as jumps, `_read`) of those that changed it the right way, or None."""
+        rates = [changes[k] / self.strain_steps[k] for k in self._read(smooth) if changes[k] > 0]
         # statistics.median of a few floats: numpy's value, without its overhead per step
         return float(statistics.median(rates)) if rates else None
 
@@ -107,7 +127,7 @@ class LegHistory:
         return {"p_turn": self.p_turn, "affine_overlap_rate": self.affine_overlap_rate,
                 "strain_steps": list(self.strain_steps),
                 "overlap_change": list(self.overlap_change), "pressure": list(self.pressure),
-                "p_before": self.p_before, "steps": self.steps}
+                "p_before": self.p_before, "steps": self.steps, "jumps": list(self.jumps)}
 
     @classmethod
     def from_json(cls, data: dict) -> LegHistory:
@@ -123,6 +143,7 @@ class StepPolicy:
 
     def __init__(self, pc):
         self.pc = pc
+        self.smooth = pc.rate_window == "smooth"
 
     def next_strain(self, history: LegHistory) -> float:
         raise NotImplementedError
@@ -133,8 +154,8 @@ class StepPolicy:
         return True
 
     def _bounded(self, strain: float, history: LegHistory) -> float:
-        if history.strain_steps:
-            last = history.strain_steps[-1]
+        last = history.last_strain(self.smooth)
+        if last is not None:
             strain = min(max(strain, 0.5 * last), 2.0 * last)
         return min(max(strain, self.pc.min_strain_step), self.pc.max_strain_step)
 
@@ -162,7 +183,7 @@ def _drift(eta: float) -> float:
 class OverlapFraction(StepPolicy):
     def next_strain(self, history: LegHistory) -> float:
         eta = self.pc.step_fraction
-        rate = history.rate(history.overlap_change)
+        rate = history.rate(history.overlap_change, self.smooth)
         rate = rate * _drift(eta) if rate else history.affine_overlap_rate
         return self._bounded(eta / rate, history)
 
@@ -177,7 +198,7 @@ class PressureFraction(StepPolicy):
 
     def next_strain(self, history: LegHistory) -> float:
         eta = self.pc.step_fraction
-        rate = history.rate(history.pressure_changes())
+        rate = history.rate(history.pressure_changes(), self.smooth)
         # first step: the affine estimate, dlnP = alpha dln(delta)
         rate = rate * _drift(eta) if rate else self.alpha * history.affine_overlap_rate
         return self._bounded(eta / rate, history)
@@ -193,7 +214,7 @@ class PressureDrop(StepPolicy):
 
     def next_strain(self, history: LegHistory) -> float:
         target = self.pc.step_fraction * history.p_turn
-        rate = history.rate(history.pressure_drops())
+        rate = history.rate(history.pressure_drops(), self.smooth)
         if rate:
             rate *= self._drift(history, target)
         else:  # first step: dP/d strain = alpha P d ln(delta)/d strain, at the turnaround

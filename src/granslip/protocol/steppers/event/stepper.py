@@ -185,9 +185,12 @@ class EventStepper:
             if not linear:
                 fallback = fallback or self.classify(why, con)
                 # a mechanism or a near one (a disk nearly free to turn or move), or moves
-                # without end: the linear path is no guide, damped dynamics take the rest
-                out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam)
-                return StepOutcome(out.relax, strain, out.perturbation, tol,
+                # without end: the linear path is no guide, damped dynamics take the rest,
+                # settled as deep as the whole step would be (`relax.refinement_tolerance`)
+                held = tol if cfg.relax.refinement_tolerance == "planned" else None
+                out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam,
+                                                 None, held)
+                return StepOutcome(out.relax, strain, out.perturbation, out.tolerances,
                                    timesteps + out.timesteps, events + 1,
                                    self.factorizations - solves0, fallback, corrections)
             lam = min(target - done, max(lam_event * (1.0 + PAST), PAST * target),
