@@ -52,8 +52,7 @@ class Contact(Strict):
     kn: float = Field(1.0e4, gt=0, description="normal stiffness (LAMMPS kn); P0 = kn")
     kt: float | None = Field(None, gt=0, description="tangential stiffness; default 2/7 kn")
     gamman: float = Field(50.0, ge=0, description="normal damping (LAMMPS gamman)")
-    gammat: float | None = Field(None, ge=0, description="tangential damping; default "
-                                 "gamman/2")
+    gammat: float | None = Field(None, ge=0, description="tangential damping; default gamman/2")
     xmu: float = Field(0.1, ge=0, description="friction coefficient mu")
     dampflag: Literal[0, 1] = Field(1, description="LAMMPS dampflag: 0 switches the "
                                     "tangential damping off")
@@ -150,6 +149,10 @@ class Relax(Strict):
                              "over the mean contact force")
     torque_tol: float = Field(1e-3, gt=0, description="largest net torque over <F_c> <R>")
 
+    @property
+    def holds_planned(self) -> bool:  # a step's re-settlings keep its planned tolerances
+        return self.refinement_tolerance == "planned"
+
     def damping(self):
         """The post-force damping of the relaxation dynamics (FIRE steers velocities
         itself and uses none)."""
@@ -214,8 +217,7 @@ class Protocol(Strict):
                                   "kept as a jump")
     min_strain_step: float = Field(1e-9, gt=0, description="'overlap', 'pressure': bounds "
                                    "of a predicted step")
-    max_strain_step: float = Field(1e-2, gt=0, lt=0.1, description="largest predicted "
-                                   "step")
+    max_strain_step: float = Field(1e-2, gt=0, lt=0.1, description="largest predicted step")
     loose_strain_step: float = Field(2e-3, gt=0, lt=0.1, description="compression step "
                                      "while the packing is loose: until a relaxation of the "
                                      "leg reaches static equilibrium at P >= p_floor * p_max "

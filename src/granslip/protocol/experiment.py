@@ -261,13 +261,13 @@ class SeedRun:
         policy = step_policy(pc, self.sim.law.alpha)
         p_unjam = pc.p_floor * cur.p_turn
         measured = cur.cycle >= pc.discard_cycles
-        hold = self.cfg.relax.refinement_tolerance == "planned"  # for the jump test
         while True:
             self.quasistatic.stepper = self.stepper.for_step(measured, history)
             strain = policy.next_strain(history)
             taken = self.last_step = self.quasistatic.take(
                 -strain, p_unjam, None, lambda m: policy.accepts(history, m),
-                pc.jump_refinements, self.last_step, hold_tolerances=hold)
+                pc.jump_refinements, self.last_step,
+                hold_tolerances=self.cfg.relax.holds_planned)
             out, meas = taken.outcome, taken.measurements
             end = (out.relax.unjammed or meas["pressure"] < p_unjam or meas["z"] < pc.z_floor
                    or cur.step + 1 >= pc.max_steps_per_leg)

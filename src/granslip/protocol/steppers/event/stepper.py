@@ -187,9 +187,8 @@ class EventStepper:
                 # a mechanism or a near one (a disk nearly free to turn or move), or moves
                 # without end: the linear path is no guide, damped dynamics take the rest,
                 # settled as deep as the whole step would be (`relax.refinement_tolerance`)
-                held = tol if cfg.relax.refinement_tolerance == "planned" else None
                 out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam,
-                                                 None, held)
+                                                 None, tol if cfg.relax.holds_planned else None)
                 return StepOutcome(out.relax, strain, out.perturbation, out.tolerances,
                                    timesteps + out.timesteps, events + 1,
                                    self.factorizations - solves0, fallback, corrections)
