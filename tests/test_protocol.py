@@ -113,6 +113,18 @@ def test_same_seed_same_table(reference, tmp_path):
     assert again == deterministic_rows(reference / "steps.csv")
 
 
+def test_a_run_without_its_cluster_table_keeps_every_other_table(reference, tmp_path):
+    """output.clusters = false leaves clusters.csv (a run's largest file at small steps) with
+    its header only and changes no other table."""
+    out = tmp_path / "no-clusters"
+    experiment.run(tiny(output={"clusters": False}), out, stream=open(os.devnull, "w"))
+    header = (reference / "clusters.csv").read_text().splitlines()[0]
+    assert len((reference / "clusters.csv").read_text().splitlines()) > 1
+    assert (out / "clusters.csv").read_text().splitlines() == [header]
+    for name in ("steps.csv", "avalanches.csv", "cores.csv"):
+        assert deterministic_rows(out / name) == deterministic_rows(reference / name), name
+
+
 def test_seeds_added_to_a_run_give_the_run_started_with_all(reference, tiny_ensemble,
                                                              tmp_path):
     """Seed 3's run given seed 4 by a sweep point and seed 5 on the command line (3 again is

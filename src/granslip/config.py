@@ -315,6 +315,8 @@ class Output(Strict):
                                  "snapshot_every = 0 a leg's snapshots do not grow as 1/eta")
     checkpoint_seconds: float = Field(30.0, ge=0, description="longest time between checkpoints, s")
     report: bool = Field(True, description="write the report at the end of the run")
+    clusters: bool = Field(True, description="write clusters.csv, a row per slip cluster of a "
+                           "step (at small steps a run's largest file; false: header only)")
 
 
 class Config(Strict):
@@ -373,8 +375,7 @@ def set_dotted(data: dict, dotted: str, value, source: str = "") -> None:
     """Set the key ``dotted`` ("section.key", or a top-level key) of a config's data to
     ``value``: how a sweep and `Config.with_changes` change a config. An unknown key is an
     error naming it."""
-    node = data
-    keys = dotted.split(".")
+    node, keys = data, dotted.split(".")
     where = f"{source} key " if source else ""
     for k in keys[:-1]:
         if not isinstance(node.get(k), dict):
@@ -393,8 +394,7 @@ class ConfigError(ValueError):
 def _format_errors(err: ValidationError, source: str) -> str:
     lines = [f"{source}: invalid configuration"]
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
-        msg = e["msg"]
+        loc, msg = ".".join(str(p) for p in e["loc"]) or "(top level)", e["msg"]
         if e["type"] == "extra_forbidden":
             msg = "unknown key; remove it or check its spelling (granslip config --preset " \
                   "quick prints every key)"

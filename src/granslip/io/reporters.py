@@ -78,13 +78,18 @@ class StepTable(TableReporter):
 
 
 class ClusterTable(TableReporter):
-    """``clusters.csv``: one row per slip cluster of a decompression step."""
+    """``clusters.csv``: one row per slip cluster of a decompression step; with ``write``
+    false (``output.clusters``) the header only."""
 
     COLUMNS = CLUSTER_COLUMNS
 
+    def __init__(self, path: Path, write: bool = True):
+        super().__init__(path)
+        self.write = write
+
     def report(self, step: StepReport) -> None:
         r, c = step.record, step.clusters
-        if r.direction == "decompress" and len(c):
+        if self.write and r.direction == "decompress" and len(c):
             self.table.append_columns(
                 {"size": c.size, "particles": c.particles, "rg": c.rg, "x": c.centre[:, 0],
                  "y": c.centre[:, 1]},

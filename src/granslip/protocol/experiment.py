@@ -94,7 +94,7 @@ class SeedRun:
         self.rd = RunDir(run_dir)
         self.sdir = self.rd.seed_dir(seed)
         self.steps = StepTable(self.sdir / "steps.csv")
-        self.clusters = ClusterTable(self.sdir / "clusters.csv")
+        self.clusters = ClusterTable(self.sdir / "clusters.csv", cfg.output.clusters)
         self.avalanches = AvalancheTable(self.sdir / "avalanches.csv")
         self.cores = CoreTable(self.sdir / "cores.csv")
         self.table, self.ctable = self.steps.table, self.clusters.table
