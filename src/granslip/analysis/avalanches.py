@@ -135,7 +135,7 @@ class AvalancheStudy:
                 return qs.bootstrap(legs, stat, self.samples, by=by) if sized else (NAN, None)
 
             row["per_leg"] = qs.bootstrap(legs, per_leg, self.samples, by=by)
-            row["rearranging_per_leg"] = qs.bootstrap(
+            row["rearranging_per_leg"] = row["per_leg"] if self.rearranging else qs.bootstrap(
                 rearranging(legs, cfg.slips.avalanche_length), per_leg, self.samples, by=by)
             row["rate_per_ln_p"] = [
                 {"band": list(b), **dict(zip(("rate", "ci95"), qs.bootstrap(
