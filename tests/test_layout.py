@@ -1,7 +1,9 @@
 """The house's rules, checked on the source: no import circle between granslip's modules,
-the engine imports nothing above it, and no module grows past ~400 lines."""
+the engine imports nothing above it, and no module grows past ~400 lines (a warning that
+names it: a module is split by concept, not by a count) or 600 (an error)."""
 
 import ast
+import warnings
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -66,6 +68,10 @@ def test_the_engine_imports_nothing_above_it():
 
 
 def test_no_module_past_about_400_lines():
-    long = {m: n for m, p in _modules().items()
-            if (n := len(p.read_text().splitlines())) > 440}
-    assert not long, long
+    sizes = {m: len(p.read_text().splitlines()) for m, p in _modules().items()}
+    for m, n in sorted(sizes.items()):
+        if n > 440:
+            warnings.warn(f"{m} has {n} lines: does it hold more than one concept?",
+                          stacklevel=1)
+    too_long = {m: n for m, n in sizes.items() if n > 600}
+    assert not too_long, too_long

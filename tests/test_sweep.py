@@ -23,9 +23,8 @@ name = "test"
 "system.n" = [80, 120, 160]
 "protocol.p_max" = [0.5, 1.0]
 [[points]]
-"system.n" = 100
-"integration.max_overlap" = 0.0001
-"""
+case = { label = "never-jams", "system.n" = 64, "system.box" = [57.0, 400.0], "protocol.loose_strain_step" = 0.01, "protocol.max_steps_per_leg" = 97 }
+"""  # noqa: E501 - the last point: a compression that does not jam within its step budget
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +40,7 @@ def test_expand_makes_the_grid_and_the_points(sweep_file):
     pts = expand(spec, base_dir)
     assert len(pts) == 7
     names = [n for n, _ in pts]
-    assert "n=80,p_max=0.5" in names and "n=100,max_overlap=0.0001" in names
+    assert "n=80,p_max=0.5" in names and "never-jams" in names
     cfg = dict(pts)["n=160,p_max=1.0"]
     assert cfg.system.n == 160 and cfg.protocol.p_max == 1.0 and cfg.relax.method == "fire"
 
@@ -51,6 +50,14 @@ def test_unknown_sweep_key_is_refused(tmp_path):
     spec, base_dir = load_spec(tmp_path / "s.toml")
     with pytest.raises(config.ConfigError, match="system.nn"):
         expand(spec, base_dir)
+
+
+def test_a_point_that_cannot_work_is_refused_before_the_sweep_runs(tmp_path):
+    (tmp_path / "s.toml").write_text('base = "quick"\n[grid]\n'
+                                     '"integration.max_overlap" = [0.05, 0.0001]\n')
+    with pytest.raises(config.ConfigError, match="beyond integration.max_overlap = 0.0001"):
+        run_sweep(tmp_path / "s.toml", tmp_path / "out")
+    assert not (tmp_path / "out").exists()
 
 
 def test_every_example_sweep_expands_to_valid_points():
@@ -71,8 +78,8 @@ def local_sweep(sweep_file, tmp_path_factory):
 def test_failed_point_is_reported_and_others_finish(local_sweep):
     out, results = local_sweep
     status = {r["point"]: r for r in results}
-    assert status["n=100,max_overlap=0.0001"]["status"] == "failed"
-    assert "max_overlap" in status["n=100,max_overlap=0.0001"]["error"]
+    assert status["never-jams"]["status"] == "failed"
+    assert "did not jam within its step budget of 97 steps" in status["never-jams"]["error"]
     assert sum(r["status"] == "done" for r in results) == 6
     assert "failed" in (out / "status.txt").read_text()
 

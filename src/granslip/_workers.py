@@ -29,6 +29,11 @@ class TaskError(RuntimeError):
     pass
 
 
+# errors a worker reports as their one-line message (the CLI's in-process ones), not with
+# the worker's traceback: the input's or the protocol's, whose messages name the fix
+USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, RuntimeError, MemoryError)
+
+
 def run_tasks(function: str, tasks: list[tuple], workers: int) -> list:
     """``module:name(*task)`` for every task, in at most ``workers`` processes at once;
     the results in task order. The first failed task's error is raised once all have ended
@@ -67,7 +72,9 @@ def run_tasks(function: str, tasks: list[tuple], workers: int) -> list:
                 proc.wait()
     if errors:
         k = min(errors)
-        raise TaskError(f"task {k} ({function}{tasks[k]!r:.200}) failed:\n{errors[k]}")
+        first = errors[k]
+        raise TaskError(first if "\n" not in first  # a user error: its own line
+                        else f"task {k} ({function}{tasks[k]!r:.200}) failed:\n{first}")
     return results
 
 
@@ -88,6 +95,8 @@ def _main(job: str) -> None:
     module, name = function.split(":")
     try:
         value = (True, getattr(importlib.import_module(module), name)(*args))
+    except USER_ERRORS as exc:  # the config's or the protocol's: its message says it all
+        value = (False, f"{type(exc).__name__}: {exc}")
     except BaseException as exc:  # noqa: BLE001 - reported to the parent with its traceback
         value = (False, f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}")
     tmp = job.with_suffix(".tmp")

@@ -97,8 +97,7 @@ def _cmd_run(args) -> int:
     if cfg.output.report and not args.no_report:
         from granslip.analysis import report
 
-        path = report.write_report([out])
-        print(f"report: {path}")
+        _say_report(report.write_report([out]))
     print(f"table: {table}")
     return 0
 
@@ -106,9 +105,19 @@ def _cmd_run(args) -> int:
 def _cmd_report(args) -> int:
     from granslip.analysis import report
 
-    path = report.write_report(args.run_dirs, out=args.out)
-    print(f"report: {path}")
+    path = report.write_report(args.run_dirs, out=args.out, include_cut=args.include_cut)
+    _say_report(path)
     return 0
+
+
+def _say_report(path) -> None:
+    """Where the report is, and what it could not draw."""
+    import json
+
+    print(f"report: {path}")
+    not_drawn = json.loads(path.with_name("results.json").read_text()).get("not_drawn", {})
+    for what, why in not_drawn.items():
+        print(f"report: not drawn: {what}: {why}", file=sys.stderr)
 
 
 def _cmd_sweep(args) -> int:
@@ -196,6 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("report", help="figures, fits and report.html from run directories")
     rp.add_argument("run_dirs", nargs="+")
     rp.add_argument("--out", help="report folder (default RUN_DIR/report)")
+    rp.add_argument("--include-cut", action="store_true",
+                    help="keep the measured legs that did not reach their target (cut by "
+                    "their step budget, unfinished) in the fits and figures")
     rp.set_defaults(func=_cmd_report)
     return p
 

@@ -255,7 +255,12 @@ class Protocol(Strict):
     cycles: int = Field(3, ge=1, description="compression-decompression cycles per packing")
     discard_cycles: int = Field(2, ge=0, description="first cycles discarded as "
                                 "conditioning")
-    max_steps_per_leg: int = Field(5000, ge=1, description="quasistatic steps per leg")
+    max_steps_per_leg: int | None = Field(
+        None, ge=1, description="step budget of a leg: a leg that reaches it is cut (its "
+        "last row's leg_end is 'step_budget'; the fits leave it out). Unset: 3 times the "
+        "steps its schedule needs, estimated from the strain steps, decompress_step, p_max "
+        "and p_floor, + 100 (granslip.protocol.leg_budget); a budget below 3/4 of that "
+        "estimate is refused")
 
     @model_validator(mode="after")
     def _turnaround(self):
@@ -321,6 +326,16 @@ class Output(Strict):
 
 class Config(Strict):
     seeds: list[int] = Field([1], min_length=1, description="one independent packing per seed")
+
+    @field_validator("seeds")
+    @classmethod
+    def _distinct(cls, seeds: list[int]) -> list[int]:
+        twice = sorted({s for s in seeds if seeds.count(s) > 1})
+        if twice:
+            raise ValueError(f"seed(s) {', '.join(map(str, twice))} appear more than once: a "
+                             "seed is one packing, and a second copy would count its legs "
+                             "twice as independent; give distinct seeds")
+        return seeds
     system: System = System()
     contact: Contact = Contact()
     integration: Integration = Integration()
@@ -340,6 +355,10 @@ class Config(Strict):
                 f"{bound:.3g} set by contact.kn = {law.kn:g} at an overlap of "
                 f"integration.max_overlap = {self.integration.max_overlap:g}; use dt <= "
                 f"{bound:.3g} (or leave dt unset for {default:.3g})")
+        from granslip.protocol.leg_budget import problems
+
+        if found := problems(self):
+            raise ValueError("; and ".join(found))
         return self
 
     @property
@@ -394,7 +413,8 @@ class ConfigError(ValueError):
 def _format_errors(err: ValidationError, source: str) -> str:
     lines = [f"{source}: invalid configuration"]
     for e in err.errors():
-        loc, msg = ".".join(str(p) for p in e["loc"]) or "(top level)", e["msg"]
+        loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
+        msg = e["msg"].removeprefix("Value error, ")
         if e["type"] == "extra_forbidden":
             msg = "unknown key; remove it or check its spelling (granslip config --preset " \
                   "quick prints every key)"

@@ -12,7 +12,9 @@ Python API (freud style: ``compute()``, then read properties; ``plot_*(ax)`` dra
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
+import textwrap
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -25,11 +27,12 @@ from granslip.analysis import html as hx
 from granslip.analysis import quasistatic as qs
 from granslip.analysis.avalanche_snapshots import core_size, largest_avalanche
 from granslip.analysis.fit import PowerLawFit, theory_amplitude, theory_exponent
-from granslip.analysis.report_page import report_html
+from granslip.analysis.report_page import degenerate_html, report_html
 from granslip.analysis.slips import SlipCurve, decompression_legs
 from granslip.io import lammps
 from granslip.io.lammps import atomic_write_text
 from granslip.io.rundir import read_table
+from granslip.protocol.record import leg_ends
 
 PAPER = {
     "hertz": {"x": 0.64, "A": 9200.0, "N": 4000, "p_max": 2.18, "x_theory": 0.66,
@@ -68,11 +71,14 @@ class Analysis:
     """
 
     def __init__(self, run_dirs, window=(0.0, 1.0), bootstrap: int = 200,
-                 count: str | None = None):
+                 count: str | None = None, include_cut: bool = False):
         self.run_dirs = [Path(d) for d in run_dirs]
         self.window = window
         self.bootstrap = bootstrap
         self.count = count
+        # legs that did not reach their targets (`slips.decompression_legs`' ``whole``):
+        # left out of every statistic unless asked for, and named in the results
+        self.include_cut = include_cut
 
     def compute(self) -> Analysis:
         self.configs = [config_mod.load(d / "config.toml") for d in self.run_dirs]
@@ -86,7 +92,17 @@ class Analysis:
         legs = []
         for d, t in zip(self.run_dirs, self.tables):
             legs += decompression_legs(t, self.count, run=str(d))
-        self.legs = legs
+        self.legs = [leg for leg in legs if leg["whole"] or self.include_cut]
+        self.not_whole = [{"run": leg["run"], "seed": leg["seed"], "cycle": leg["cycle"],
+                           "why": leg["cut"], "included": self.include_cut}
+                          for leg in legs if not leg["whole"]]
+        if not self.legs and self.not_whole:
+            raise ValueError(f"no measured decompression leg reached its target: "
+                             f"{len(self.not_whole)} left out ("
+                             + "; ".join(c["why"] for c in self.not_whole)
+                             + "); include them with include_cut (granslip report "
+                             "--include-cut)")
+        legs = self.legs
         self.curve = SlipCurve().compute(legs)
         c = self.curve
         self.fit = PowerLawFit(self.window, self.bootstrap).compute(
@@ -108,7 +124,8 @@ class Analysis:
             "N": n, "contact_model": cfg.contact.model, "mu": cfg.contact.xmu,
             "kn": cfg.contact.kn, "P0": law.p0, "seeds": [list(c_.seeds) for c_ in
                                                           self.configs],
-            "legs": c.n_legs, "P_max": c.p_max, "P_max_over_P0": c.p_max / law.p0,
+            "legs": c.n_legs, "legs_not_whole": self.not_whole,
+            "P_max": c.p_max, "P_max_over_P0": c.p_max / law.p0,
             "C": c.c,
             "relaxations_not_converged": int(sum(
                 np.sum((t["converged"] == 0) & (t["unjammed"] == 0)) for t in self.tables)),
@@ -289,14 +306,28 @@ class Analysis:
         if largest and core_size(largest[0]) > 0:
             layout["largest_avalanche"] = [self.plot_largest_avalanche]
         out = {}
+        self.not_drawn = {}
         for name, panels in layout.items():
             size = (5.0, 8.0) if name in ("force_chains", "largest_avalanche") else (4.6, 3.8)
             fig, axes = figures.figure(len(panels), *size)
             for panel, ax in zip(panels, axes):
-                panel(ax)
+                self._draw(panel, ax)
             fig.tight_layout()
             out[name] = fig
         return out
+
+    def _draw(self, panel, ax) -> None:
+        """A panel, or on its axes (and in ``not_drawn``) why it could not be drawn: a
+        degenerate run (one step per leg, no pressure) is said so, never a failed report."""
+        try:
+            panel(ax)
+        except Exception as exc:  # noqa: BLE001 - any panel's failure becomes its note
+            why = f"{type(exc).__name__}: {exc}"
+            self.not_drawn[panel.__name__.removeprefix("plot_")] = why
+            ax.clear()
+            ax.set_axis_off()
+            ax.text(0.5, 0.5, "not drawn:\n" + "\n".join(textwrap.wrap(why, 40)),
+                    ha="center", va="center", transform=ax.transAxes, fontsize=8)
 
     def _coulomb_samples(self) -> list[tuple[float, np.ndarray]]:
         samples = []
@@ -340,6 +371,7 @@ class Analysis:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         png = hx.save_figures(self.figures(), out, dpi=130)
+        self._results["not_drawn"] = dict(self.not_drawn)
         atomic_write_text(out / "results.json", json.dumps(self._results, indent=2,
                                                            default=float) + "\n")
         atomic_write_text(out / "report.html", report_html(self, png))
@@ -412,7 +444,40 @@ def _join(tables: list[dict]) -> dict:
     return joined
 
 
-def write_report(run_dirs, out=None) -> Path:
+def write_report(run_dirs, out=None, include_cut: bool = False) -> Path:
+    """The report of ``run_dirs`` (default folder: the first one's ``report/``). A run with
+    nothing to fit (no measured leg that reached its target, legs of one step) gets a page
+    that says why and shows how each leg ended, with what can still be drawn."""
     run_dirs = [Path(d) for d in run_dirs]
     out = Path(out) if out else run_dirs[0] / "report"
-    return Analysis(run_dirs).compute().write(out)
+    try:
+        analysis = Analysis(run_dirs, include_cut=include_cut).compute()
+    except Exception as exc:  # noqa: BLE001 - a degenerate run's report says what failed
+        return _degenerate_report(run_dirs, out, f"{type(exc).__name__}: {exc}")
+    return analysis.write(out)
+
+
+def _degenerate_report(run_dirs: list[Path], out: Path, why: str) -> Path:
+    """The page of runs that cannot be analysed: why, every leg's end, the hysteresis loop
+    where the tables hold one."""
+    out.mkdir(parents=True, exist_ok=True)
+    tables = [read_table(d / "steps.csv") if (d / "steps.csv").exists() else {}
+              for d in run_dirs]
+    legs = [(str(d), e) for d, t in zip(run_dirs, tables) for e in leg_ends(t) or []]
+    figs, not_drawn = {}, {"report": why}
+    if any(len(t.get("seed", ())) for t in tables):
+        fig, (ax,) = figures.figure(1, 4.6, 3.8)
+        try:
+            figures.draw_hysteresis(ax, _join([t for t in tables if t]))
+            figs["hysteresis"] = fig
+        except Exception as exc:  # noqa: BLE001
+            not_drawn["hysteresis"] = f"{type(exc).__name__}: {exc}"
+            plt.close(fig)
+    png = hx.save_figures(figs, out, dpi=130)
+    results = {"granslip_version": __version__, "runs": [str(d) for d in run_dirs],
+               "not_drawn": not_drawn,
+               "legs": [{"run": r, **dataclasses.asdict(e), "reached": e.reached}
+                        for r, e in legs]}
+    atomic_write_text(out / "results.json", json.dumps(results, indent=2) + "\n")
+    atomic_write_text(out / "report.html", degenerate_html(results, png))
+    return out / "report.html"

@@ -45,6 +45,46 @@ CAPTIONS = {
 }
 
 
+def _not_whole_note(legs: list[dict]) -> str:
+    """Which measured legs did not reach their target, and whether the fits hold them."""
+    if not legs:
+        return ""
+    included = legs[0]["included"]
+    items = "".join(f"<li>{html.escape(leg['run'])}: {html.escape(leg['why'])}</li>"
+                    for leg in legs)
+    return hx.note(
+        f"<b>{figures.plural(len(legs), 'measured leg')} did not reach the target its "
+        "protocol set</b> (step table: leg_end), "
+        + ("and every number and figure below <b>includes</b> them (include_cut):"
+           if included else "and every number and figure below leaves them out (granslip "
+           "report --include-cut keeps them):") + f"<ul>{items}</ul>")
+
+
+def _not_drawn_note(not_drawn: dict) -> str:
+    if not not_drawn:
+        return ""
+    items = "".join(f"<li><b>{html.escape(k)}</b>: {html.escape(v)}</li>"
+                    for k, v in not_drawn.items())
+    return hx.note(f"<b>Not drawn</b> (the run's data do not allow it):<ul>{items}</ul>")
+
+
+def degenerate_html(results: dict, png: dict[str, str]) -> str:
+    """The page of runs that could not be analysed (`report._degenerate_report`)."""
+    rows = [[leg["run"], str(leg["seed"]), str(leg["cycle"]), leg["direction"],
+             str(leg["step"] + 1), leg["end"] or "(not finished)", f"{leg['pressure']:.4g}"]
+            for leg in results["legs"]]
+    legs = (hx.table(["run", "seed", "cycle", "leg", "steps", "ended at", "last P"], rows)
+            if rows else "<p>The step tables record no leg end (written before granslip "
+            "recorded them, or empty).</p>")
+    imgs = "".join(hx.figure(n, b, CAPTIONS.get(n, n)) for n, b in png.items())
+    return hx.page("granslip report", f"""<h1>Frictional slips on decompression</h1>
+{_not_drawn_note(results['not_drawn'])}
+<h2>How each leg ended</h2>{legs}
+{imgs}
+<p>Report by granslip {results['granslip_version']}; runs:
+{html.escape(', '.join(results['runs']))}</p>""")
+
+
 def _made_by(made_by: dict) -> str:
     """"runs by granslip 0.3.0 (seeds 3, 4 added by 0.3.1)", one clause per version."""
     versions = sorted({m["granslip_version"] or "0.2 or older" for m in made_by.values()})
@@ -87,7 +127,7 @@ def report_html(analysis, png: dict[str, str]) -> str:
     imgs = "".join(hx.figure(name, b64, CAPTIONS.get(name, name)) for name, b64 in png.items())
     cfg_text = html.escape(config_mod.dump(cfg))
     q = r["quasistatic"]
-    warning = ""
+    warning = _not_whole_note(r["legs_not_whole"]) + _not_drawn_note(r.get("not_drawn", {}))
     if q["warning"]:
         key = ("protocol.decompress_strain_step"
                if cfg.protocol.decompress_step == "strain" else "protocol.step_fraction")
@@ -95,7 +135,7 @@ def report_html(analysis, png: dict[str, str]) -> str:
                 "which grow against the overlaps as P falls"
                 if cfg.protocol.decompress_step == "strain" else
                 f"steps of protocol.step_fraction = {cfg.protocol.step_fraction:g}")
-        warning = hx.note(
+        warning += hx.note(
             f"<b>Steps beyond the quasistatic limit below P/P<sub>max</sub> ≈ "
             f"{q['above_from_p_over_pmax']:.2g}</b> "
             f"({100 * q['share_of_steps_above']:.0f} % of the fitted steps): there up to "

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from granslip.protocol.record import leg_ends
+
 COUNT_COLUMNS = {"contacts": "slips_contacts", "onsets": "slips_onsets",
                  "new": "slips_new", "moved": "slips_moved"}
 # every slip measure of a step, by name (`granslip.config.Slips`): the counts and the two
@@ -27,8 +29,12 @@ MEASURE_COLUMNS = {**COUNT_COLUMNS, "repeated": "slips_repeated", "slip_distance
 def decompression_legs(table: dict, count: str = "contacts", run: str = "") -> list[dict]:
     """Measured decompression legs of a per-step table, each with its turnaround pressure,
     the slips of ``count`` (a key of `MEASURE_COLUMNS`), and every other measure in
-    ``measures`` (those a table of an older version lacks are left out)."""
+    ``measures`` (those a table of an older version lacks are left out). ``whole`` says
+    whether the leg and the compression before it reached their targets (`leg_ends`; legs of
+    tables that do not record it count as whole), ``cut`` why not ('' where whole)."""
     col = MEASURE_COLUMNS[count]
+    ends = leg_ends(table)
+    ended = {(e.seed, e.cycle, e.direction): e for e in ends or []}
     legs = []
     seeds = np.unique(table["seed"])
     for seed in seeds:
@@ -48,7 +54,14 @@ def decompression_legs(table: dict, count: str = "contacts", run: str = "") -> l
                 "measures": {name: table[c][dec][order] for name, c in MEASURE_COLUMNS.items()
                              if c in table},
                 "steps": int(dec.sum()),
+                "whole": True, "cut": "",
             }
+            if ends is not None:
+                for direction in ("compress", "decompress"):
+                    e = ended[(int(seed), int(cycle), direction)]
+                    if not e.reached:
+                        leg.update(whole=False, cut=e.sentence())
+                        break
             for key in ("phi", "z", "mobilized", "contacts", "rattlers", "strain",
                         "strain_step", "mean_overlap", "overlap_change", "slipped_fraction",
                         "wall_time", "relax_steps", "events", "linear_solves",

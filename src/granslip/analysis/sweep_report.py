@@ -67,7 +67,8 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
                      "x": r["fit"]["x"], "x_ci95_bootstrap": r["fit"]["x_ci95_bootstrap"],
                      "A_over_C": r["fit"]["A_over_C"], "x_theory": r["theory"]["x"],
                      "decompress_strain_step": a.cfg.protocol.decompress_strain_step,
-                     "relax_method": a.cfg.relax.method, "force_tol": a.cfg.relax.force_tol})
+                     "relax_method": a.cfg.relax.method, "force_tol": a.cfg.relax.force_tol,
+                     "legs_not_whole": r["legs_not_whole"]})
     results = {"points": rows, "left_out": [{"point": n, "reason": why} for n, why in left_out]}
     figs = {}
     for name, draw, key in (("A_vs_N", sf.amplitude_against_n, "A_vs_N"),
@@ -106,7 +107,7 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
             "<h2>Slip clusters (d_s: theory 1; ζ: theory ν/ψ)</h2>"
             f"{_avalanches_html(results['avalanches'])}"
             + "".join(part["html"] for part in (study, schedules, avalanches) if part)
-            + _left_out_html(left_out)
+            + _left_out_html(left_out) + _not_whole_html(rows)
             + "".join(hx.figure(n, b) for n, b in pngs.items()))
     atomic_write_text(out / "report.html", hx.page("granslip sweep report", body, width=1100))
     return out / "report.html"
@@ -118,6 +119,16 @@ def _left_out_html(left_out) -> str:
     items = "".join(f"<li><b>{html.escape(n)}</b>: {html.escape(why)}</li>" for n, why in left_out)
     return (hx.note(f"<b>{len(left_out)} point(s) left out of this report:</b>")
             + f"<ul>{items}</ul>")
+
+
+def _not_whole_html(rows) -> str:
+    """The points' measured legs that did not reach their targets (left out of the fits)."""
+    items = "".join(f"<li><b>{html.escape(r['point'])}</b>: {html.escape(leg['why'])}</li>"
+                    for r in rows for leg in r["legs_not_whole"])
+    if not items:
+        return ""
+    return (hx.note("<b>Measured legs that did not reach their target</b>, left out of every "
+                    "number above (the step tables' leg_end):") + f"<ul>{items}</ul>")
 
 
 def _fits_html(results: dict) -> str:

@@ -38,18 +38,20 @@ from granslip.io.rundir import (
     RunDir,
     join_tables,
     load_checkpoint,
+    read_table,
     save_checkpoint,
 )
 from granslip.protocol import memory
 from granslip.protocol.avalanche import avalanche_record
 from granslip.protocol.cursor import Cursor
+from granslip.protocol.leg_budget import step_budget
 from granslip.protocol.measurements import affine_overlap_rate
 from granslip.protocol.packing import Walls, walled_packing
 from granslip.protocol.quasistatic_step import QuasistaticStep, TakenStep
-from granslip.protocol.record import StepRecord
+from granslip.protocol.record import LEG_TARGETS, STEP_BUDGET, StepRecord, leg_ends
 from granslip.protocol.relaxation import make_relaxer
 from granslip.protocol.step_policies import LegHistory, step_policy
-from granslip.protocol.steppers import StepOutcome, make_stepper
+from granslip.protocol.steppers import make_stepper
 
 # the record's columns that `measure_packing` measures
 MEASURED = ("phi", "pressure", "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "rattlers",
@@ -59,6 +61,10 @@ MEASURED = ("phi", "pressure", "p_over_p0", "sxx", "syy", "sxy", "z", "z_all", "
             "started_sliding", "stopped_sliding", "elastic_energy", "elastic_tangential",
             "work_imposed", "energy_truncated", "energy_damped", "energy_dashpots",
             "energy_residual")
+
+
+class ProtocolError(RuntimeError):
+    """The protocol cannot go on as the config asks (a compression that never jams)."""
 
 
 def make_simulation(cfg, state) -> Simulation:
@@ -210,6 +216,7 @@ class SeedRun:
         redone at half the strain."""
         pc, cur = self.cfg.protocol, self.cur
         p_floor = pc.p_floor * pc.p_max if pc.p_max is not None else None
+        budget = step_budget(self.cfg, "compress")
         while True:
             loose = pc.p_max is not None and not cur.jammed
             strain = pc.loose_strain_step if loose else pc.compress_strain_step
@@ -221,9 +228,11 @@ class SeedRun:
                 out.relax = dataclasses.replace(out.relax, unjammed=True)
             strain_total = 1.0 - self.walls.height / cur.h0
             # never turn around on a loose step: the state at Pmax must be static
-            end = ((pc.p_max is not None and p >= pc.p_max and not loose)
-                   or (pc.p_max is None and strain_total >= pc.strain_max)
-                   or cur.step + 1 >= pc.max_steps_per_leg)
+            if pc.p_max is not None:
+                end = "p_max" if p >= pc.p_max and not loose else ""
+            else:
+                end = "strain_max" if strain_total >= pc.strain_max else ""
+            end = end or (STEP_BUDGET if cur.step + 1 >= budget else "")
             self._record(taken, end)
             if loose and ((p >= p_floor and out.relax.converged)
                           or p >= pc.loose_exit * pc.p_max):
@@ -231,7 +240,14 @@ class SeedRun:
             if end:
                 break
             self._maybe_checkpoint()
-        self._log_leg_end(out)
+        if end == STEP_BUDGET and pc.p_max is not None and not cur.jammed:
+            raise ProtocolError(
+                f"seed {self.seed} cycle {cur.cycle}: the compression did not jam within its "
+                f"step budget of {budget} steps (protocol.max_steps_per_leg): P = {p:.3g} at "
+                f"phi = {meas['phi']:.3f} after a strain of {strain_total:.3g}. Likely too "
+                "few disks for the box (system.n, system.box), a loose_strain_step too small "
+                "to reach jamming in the budget, or relaxations that never settle (relax)")
+        self._log_leg_end(end, budget)
         if pc.p_max is not None and cur.p_last > pc.p_max * (1.0 + pc.p_max_tolerance):
             self.rd.log(f"ERROR seed {self.seed} cycle {cur.cycle}: the compression "
                         f"turned around at P = {cur.p_last:.4g}, "
@@ -260,6 +276,7 @@ class SeedRun:
         history = self.history
         policy = step_policy(pc, self.sim.law.alpha)
         p_unjam = pc.p_floor * cur.p_turn
+        budget = step_budget(self.cfg, "decompress")
         measured = cur.cycle >= pc.discard_cycles
         while True:
             self.quasistatic.stepper = self.stepper.for_step(measured, history)
@@ -269,19 +286,20 @@ class SeedRun:
                 pc.jump_refinements, self.last_step,
                 hold_tolerances=self.cfg.relax.holds_planned)
             out, meas = taken.outcome, taken.measurements
-            end = (out.relax.unjammed or meas["pressure"] < p_unjam or meas["z"] < pc.z_floor
-                   or cur.step + 1 >= pc.max_steps_per_leg)
+            ends = (("unjammed", out.relax.unjammed), ("p_floor", meas["pressure"] < p_unjam),
+                    ("z_floor", meas["z"] < pc.z_floor), (STEP_BUDGET, cur.step + 1 >= budget))
+            end = next((name for name, now in ends if now), "")
             self._record(taken, end)
             history.record(abs(out.strain), meas["overlap_change"], meas["pressure"], meas["jump"])
             if end:
                 break
             self._maybe_checkpoint()
-        self._log_leg_end(out)
+        self._log_leg_end(end, budget)
 
     # -- one step ---------------------------------------------------------------------------
-    def _record(self, taken: TakenStep, end: bool) -> None:
+    def _record(self, taken: TakenStep, end: str) -> None:
         """The step's record, handed to the reporters (table, clusters, snapshot, log,
-        progress)."""
+        progress); ``end``: why the leg ends with it ('' where it goes on)."""
         cfg, cur = self.cfg, self.cur
         out, meas = taken.outcome, taken.measurements
         cycle, direction, step = cur.cycle, cur.direction, cur.step
@@ -302,7 +320,7 @@ class SeedRun:
             events=out.events, linear_solves=out.linear_solves, fallback=out.fallback,
             dynamics_corrections=out.dynamics_corrections,
             perturbation=out.perturbation, force_tol=out.force_tol,
-            converged=int(res.converged), unjammed=int(res.unjammed), ke=res.ke,
+            converged=int(res.converged), unjammed=int(res.unjammed), leg_end=end, ke=res.ke,
             ke_rot=d.ke_rot, force_residual=res.force_residual,
             torque_residual=res.torque_residual, sliding_contacts=d.sliding,
             worst_particle=d.worst_tag,
@@ -334,11 +352,23 @@ class SeedRun:
             return not last or last <= 0 or abs(math.log(p / last)) >= out.snapshot_dlnp
         return False
 
-    def _log_leg_end(self, out: StepOutcome) -> None:
+    def _log_leg_end(self, end: str, budget: int) -> None:
         cur = self.cur
-        self.rd.log(f"seed {self.seed} cycle {cur.cycle} {cur.direction}: "
-                    f"{cur.step} steps, P = {cur.p_last:.4g}"
-                    f"{', unjammed' if out.relax.unjammed else ''}")
+        line = (f"seed {self.seed} cycle {cur.cycle} {cur.direction}: {cur.step} steps, "
+                f"P = {cur.p_last:.4g}, ended at {end}")
+        if end in LEG_TARGETS[cur.direction]:
+            self.rd.log(line)
+            return
+        turn = cur.p_turn if cur.direction == "decompress" else self.cfg.protocol.p_max
+        where = f", {100 * cur.p_last / turn:.2g} % of {turn:.4g}," if turn else ""
+        text = (f"WARNING seed {self.seed} cycle {cur.cycle} {cur.direction}: cut by its step "
+                f"budget of {budget} steps (protocol.max_steps_per_leg) at P = "
+                f"{cur.p_last:.4g}{where} before its target; the reports name it and the fits "
+                "leave it out")
+        if self.progress is not None:
+            self.progress.message(text)
+        else:
+            self.rd.log(text)
 
 
 def run_seed(cfg, seed: int, run_dir, progress: Progress | None = None,
@@ -436,5 +466,11 @@ def _run(cfg, rd: RunDir, resume: bool, stream, workers: int | None, run_seeds=N
     joined = join_tables(paths, rd.path / "steps.csv")
     for name in ("clusters.csv", "avalanches.csv", "cores.csv"):
         join_tables([Path(p).with_name(name) for p in paths], rd.path / name)
-    progress.message(f"done in {fmt_time(time.perf_counter() - t_start)} ({where}): {joined}")
+    cut = [e for e in leg_ends(read_table(joined, ["seed", "cycle", "direction", "step",
+                                                   "pressure", "leg_end"])) or []
+           if not e.reached]
+    progress.message(f"done in {fmt_time(time.perf_counter() - t_start)} ({where}): {joined}"
+                     + (f"\nWARNING {len(cut)} leg(s) did not reach their target (the "
+                        "reports name them, the fits leave them out): "
+                        + "; ".join(e.sentence() for e in cut) if cut else ""))
     return joined

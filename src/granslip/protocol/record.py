@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
+import numpy as np
+
 
 def _column(doc: str):
     return field(metadata={"doc": doc})
@@ -83,6 +85,13 @@ class StepRecord:
     force_tol: float = _column("the force tolerance the step was settled to, over <F_c>")
     converged: int = _column("1 if the relaxation reached static equilibrium within its budget")
     unjammed: int = _column("1 if the packing unjammed in the step (P or Z below the floors)")
+    leg_end: str = _column(
+        "on a leg's last step, why it ended: 'p_max' or 'strain_max' (a compression that "
+        "reached its turnaround), 'unjammed', 'p_floor' or 'z_floor' (a decompression that "
+        "reached unjamming: the relaxation found it unjammed, P fell below p_floor P_turn, "
+        "or the non-rattler Z below z_floor), or 'step_budget' (cut: the leg's step budget "
+        "ran out first, protocol.max_steps_per_leg); empty on every other step, so a leg "
+        "without one did not end (the run stopped in it)")
     ke: float = _column("translational kinetic energy per free disk at the end, over <F_c> a")
     ke_rot: float = _column("rotational kinetic energy per free disk at the end, over <F_c> a")
     force_residual: float = _column(
@@ -202,6 +211,51 @@ CORE_DOCS = {
     "max_nonaffine": "the largest non-affine displacement of its disks (length)",
     "x": "centre of its disks, x", "y": "centre, y",
 }
+
+
+# a leg's ends (`StepRecord.leg_end`): the targets it may reach, and the cut
+LEG_TARGETS = {"compress": ("p_max", "strain_max"), "decompress": ("unjammed", "p_floor",
+                                                                   "z_floor")}
+STEP_BUDGET = "step_budget"
+
+
+@dataclass(frozen=True)
+class LegEnd:
+    """How a leg of a step table ended: ``end`` is its last row's ``leg_end`` ('' where the
+    table has no such row: the run stopped in the leg), at ``step`` and ``pressure``."""
+
+    seed: int
+    cycle: int
+    direction: str
+    end: str
+    step: int
+    pressure: float
+
+    @property
+    def reached(self) -> bool:
+        return self.end in LEG_TARGETS.get(self.direction, ())
+
+    def sentence(self) -> str:
+        how = {STEP_BUDGET: "cut by its step budget", "": "not finished"}.get(
+            self.end, f"reached {self.end}")
+        return (f"seed {self.seed} cycle {self.cycle} {self.direction}: {how} after "
+                f"{self.step + 1} steps, at P = {self.pressure:.4g}")
+
+
+def leg_ends(table: dict) -> list[LegEnd] | None:
+    """How each leg of ``table`` (columns as arrays) ended, in table order; None for a
+    table written before the step table said so (granslip 0.3 and older)."""
+    if "leg_end" not in table:
+        return None
+    seed, cycle, direction = table["seed"], table["cycle"], table["direction"]
+    if len(seed) == 0:
+        return []
+    # a leg's rows are contiguous (a seed's table is written in order; joined, seed by seed)
+    starts = np.r_[True, (seed[1:] != seed[:-1]) | (cycle[1:] != cycle[:-1])
+                   | (direction[1:] != direction[:-1])]
+    last = np.r_[np.flatnonzero(starts)[1:] - 1, len(seed) - 1]
+    return [LegEnd(int(seed[k]), int(cycle[k]), str(direction[k]), str(table["leg_end"][k]),
+                   int(table["step"][k]), float(table["pressure"][k])) for k in last]
 
 
 def columns_markdown() -> str:

@@ -36,6 +36,7 @@ jump in the step table.
 
 from __future__ import annotations
 
+import math
 import statistics
 from dataclasses import dataclass, field
 
@@ -153,6 +154,17 @@ class StepPolicy:
         steps always do)."""
         return True
 
+    def leg_steps(self, unload_strain: float | None, alpha: float) -> float:
+        """About how many steps a leg takes from the turnaround down to P = p_floor P_turn,
+        where the affine strain ``unload_strain`` (None: unknown) would unload every contact
+        and the overlaps vanish as the strain left (P as its power ``alpha``): the schedule's
+        own count, at least the strain over ``max_strain_step``."""
+        bound = unload_strain / self.pc.max_strain_step if unload_strain else 0.0
+        return max(self._leg_steps(unload_strain, alpha), bound)
+
+    def _leg_steps(self, unload_strain: float | None, alpha: float) -> float:
+        raise NotImplementedError
+
     def _bounded(self, strain: float, history: LegHistory) -> float:
         last = history.last_strain(self.smooth)
         if last is not None:
@@ -170,6 +182,13 @@ class UniformStrain(StepPolicy):
         if history.p_last < self.pc.refine_below * history.p_turn:
             step *= self.pc.refine_factor
         return step
+
+    def _leg_steps(self, unload_strain: float | None, alpha: float) -> float:
+        pc = self.pc
+        # P / P_turn = (strain left / unload_strain)^alpha
+        left = [f ** (1.0 / alpha) for f in (1.0, max(pc.refine_below, pc.p_floor), pc.p_floor)]
+        return (unload_strain or 0.0) / pc.decompress_strain_step * (
+            left[0] - left[1] + (left[1] - left[2]) / pc.refine_factor)
 
 
 def _drift(eta: float) -> float:
@@ -190,6 +209,10 @@ class OverlapFraction(StepPolicy):
     def accepts(self, history: LegHistory, meas: dict) -> bool:
         return meas["overlap_change"] <= self._limit
 
+    def _leg_steps(self, unload_strain: float | None, alpha: float) -> float:
+        # the overlaps fall by (1 - eta) a step, to p_floor^(1/alpha)
+        return math.log(self.pc.p_floor) / (alpha * math.log1p(-self.pc.step_fraction))
+
 
 class PressureFraction(StepPolicy):
     def __init__(self, pc, alpha: float):
@@ -205,6 +228,9 @@ class PressureFraction(StepPolicy):
 
     def accepts(self, history: LegHistory, meas: dict) -> bool:
         return history.pressure_change(meas["pressure"]) <= self._limit
+
+    def _leg_steps(self, unload_strain: float | None, alpha: float) -> float:
+        return math.log(self.pc.p_floor) / math.log1p(-self.pc.step_fraction)
 
 
 class PressureDrop(StepPolicy):
@@ -233,6 +259,9 @@ class PressureDrop(StepPolicy):
 
     def accepts(self, history: LegHistory, meas: dict) -> bool:
         return history.p_last - meas["pressure"] <= self._limit * history.p_turn
+
+    def _leg_steps(self, unload_strain: float | None, alpha: float) -> float:
+        return (1.0 - self.pc.p_floor) / self.pc.step_fraction
 
 
 def step_policy(pc, alpha: float) -> StepPolicy:
