@@ -34,6 +34,7 @@ plugins:
             show_root_heading: true
 exclude_docs: |
   generate.py
+  studies/data/
 markdown_extensions:
   - pymdownx.snippets:
       base_path: ["."]

@@ -10,7 +10,9 @@ The configs (the quick preset with the changes below; ``--before`` defaults to H
 - ``overlap500``: the step-overhead benchmark's point (`overhead.py`: N = 500, overlap steps
   of eta = 0.003, the quasistatic study's settings, one leg), about 40 s;
 - ``event200``: the event stepper on 200 Hertz disks, overlap steps of eta = 0.02 with the
-  avalanche study's jump refinements, one measured leg (both legs: 550 step rows), about 3 min.
+  avalanche study's jump refinements, one measured leg (both legs: 550 step rows), about 3 min;
+- ``paper-hertz``, ``paper-hooke``: the paper presets themselves (N = 4000, 2 packings),
+  5-10 min each per code on 2 cores; run only when named (``--only paper-hertz``).
 
 Prints, per config and table, the rows each code wrote and whether they are identical (else
 the columns that differ). Exit status 1 where a table differs.
@@ -33,6 +35,7 @@ from overhead import (
     write_config,
 )
 
+# the quick preset with these changes (a "preset" key names another preset)
 GOLDEN = {
     "quick": {},
     "overlap500": study_changes(500, 0.003, None),
@@ -41,7 +44,10 @@ GOLDEN = {
                  "relax.tolerance": "step", "protocol.stepper": "event",
                  "protocol.jump_refinements": 2, "protocol.loose_exit": 0.001,
                  "protocol.max_steps_per_leg": 20000, "output.snapshot_every": 0},
+    "paper-hertz": {"preset": "paper-hertz"},
+    "paper-hooke": {"preset": "paper-hooke"},
 }
+DEFAULT = ("quick", "overlap500", "event200")
 TABLES = ("steps.csv", "clusters.csv", "avalanches.csv")
 
 
@@ -68,7 +74,7 @@ def compare(a: Path, b: Path) -> list[tuple[str, int, int, str]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--before", default="HEAD", help="git revision of the reference code")
-    ap.add_argument("--only", nargs="+", choices=list(GOLDEN), default=list(GOLDEN))
+    ap.add_argument("--only", nargs="+", choices=list(GOLDEN), default=list(DEFAULT))
     ap.add_argument("--keep", default=None, help="folder to keep the runs in")
     args = ap.parse_args()
     work = Path(args.keep or tempfile.mkdtemp(prefix="granslip-golden-"))
@@ -78,7 +84,9 @@ def main() -> None:
     print(f"{'config':11s} {'table':15s} {args.before:>10s} {'working':>10s}  verdict")
     for name in args.only:
         cfg = work / f"{name}.toml"
-        write_config(cfg, dict(GOLDEN[name], **{"output.report": False}), before)
+        changes = {k: v for k, v in GOLDEN[name].items() if k != "preset"}
+        write_config(cfg, dict(changes, **{"output.report": False}), before,
+                     GOLDEN[name].get("preset", "quick"))
         dirs = []
         for label, src in (("before", before), ("after", after)):
             out = work / f"{name}-{label}"

@@ -65,14 +65,14 @@ def study_changes(n: int, eta: float, max_steps: int | None) -> dict:
     return changes
 
 
-def write_config(path: Path, changes: dict, src: Path) -> None:
-    """The quick preset with ``changes`` (dotted keys), written by the code in ``src`` (the
+def write_config(path: Path, changes: dict, src: Path, preset: str = "quick") -> None:
+    """The ``preset`` with ``changes`` (dotted keys), written by the code in ``src`` (the
     oldest: newer code reads older configs)."""
     code = ("import sys, json; from granslip import config; "
-            "cfg = config.preset('quick').with_changes(json.loads(sys.argv[1])); "
+            "cfg = config.preset(sys.argv[3]).with_changes(json.loads(sys.argv[1])); "
             "open(sys.argv[2], 'w').write(cfg.dump())")
-    subprocess.run([sys.executable, "-c", code, json.dumps(changes), str(path)], check=True,
-                   env=dict(os.environ, PYTHONPATH=str(src)))
+    subprocess.run([sys.executable, "-c", code, json.dumps(changes), str(path), preset],
+                   check=True, env=dict(os.environ, PYTHONPATH=str(src)))
 
 
 def run(src: Path, cfg: Path, out: Path) -> float:

@@ -145,7 +145,7 @@ def test_report_notes_steps_beyond_the_quasistatic_limit(analysis, tmp_path):
     assert 0 < q["share_of_steps_above"] < 1 and 0 < q["above_from_p_over_pmax"] < 1
     html = analysis.write(tmp_path / "report").read_text()
     assert "Steps beyond the quasistatic limit" in html
-    assert "a smaller protocol.decompress_strain_step approaches the limit" in html
+    assert "a smaller protocol.decompress_strain_step comes closer" in html
     assert "protocol.decompress_step picks the schedule" in html
     assert "Not quasistatic" not in html
 

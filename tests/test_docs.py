@@ -58,3 +58,20 @@ def test_the_readme_is_a_front_door():
     nav = (ROOT / "mkdocs.yml").read_text()
     for page in re.findall(r":\s+([\w/-]+\.md)", nav):
         assert (ROOT / "docs" / page).exists(), page
+
+
+def test_the_study_store_keeps_its_budget_and_its_files_read():
+    """docs/studies/data: at most 20 MB a study and 100 MB in all; every point a store file
+    of this version's format whose config the config accepts."""
+    from granslip.analysis.store import read_point
+
+    data = ROOT / "docs" / "studies" / "data"
+    sizes = {d.name: sum(p.stat().st_size for p in d.rglob("*") if p.is_file())
+             for d in data.iterdir() if d.is_dir()} if data.exists() else {}
+    assert all(size <= 20e6 for size in sizes.values()), sizes
+    assert sum(sizes.values()) <= 100e6
+    for path in data.rglob("*.json.gz"):
+        point = read_point(path)
+        assert point["point"] == path.name.removesuffix(".json.gz")
+        config.from_dict(point["config"], str(path))
+

@@ -124,7 +124,7 @@ def _cmd_sweep(args) -> int:
     from granslip import sweep
 
     results = sweep.run_sweep(args.sweep, args.out, scheduler=args.scheduler,
-                              workers=args.workers)
+                              workers=args.workers, store=args.store)
     failed = [r for r in results if r["status"] == "failed"]
     for r in results:
         print(f"{r['point']}: {r['status']}" + (f" — {r['error']}" if "error" in r else ""))
@@ -138,6 +138,16 @@ def _cmd_sweep(args) -> int:
                 print(table.read_text())
         print(f"report: {path}")
     return 1 if failed else 0
+
+
+def _cmd_study(args) -> int:
+    from granslip.analysis.sweep_report import store_report
+
+    out = store_report(args.store, args.out)
+    for table in sorted(out.glob("*.md")):
+        print(table.read_text())
+    print(f"tables, figures and results.json: {out}")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -200,7 +210,16 @@ def build_parser() -> argparse.ArgumentParser:
                     help="local processes (default: one per core); with fewer points "
                     "than processes, each point's packings share the spare ones")
     sw.add_argument("--no-report", action="store_true")
+    sw.add_argument("--store", help="a study store folder: finished points are stored there, "
+                    "and points it holds with their config are not run (overrides the sweep "
+                    "file's store)")
     sw.set_defaults(func=_cmd_sweep)
+
+    st = sub.add_parser("study", help="the studies' tables and figures from a study store "
+                        "(docs/studies/data/<study>)")
+    st.add_argument("store", help="the store folder")
+    st.add_argument("--out", help="output folder (default runs/study-<STORE's name>)")
+    st.set_defaults(func=_cmd_study)
 
     rp = sub.add_parser("report", help="figures, fits and report.html from run directories")
     rp.add_argument("run_dirs", nargs="+")
@@ -224,7 +243,7 @@ def _headless_plots() -> None:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    if args.func in (_cmd_run, _cmd_report, _cmd_sweep):
+    if args.func in (_cmd_run, _cmd_report, _cmd_sweep, _cmd_study):
         _headless_plots()
     try:
         return args.func(args)

@@ -20,6 +20,11 @@ A sweep file::
 Each point is an ordinary run directory under ``OUT/points/<name>``; a point whose run has
 finished is skipped on a rerun, one that fails is reported with its error and the others go on.
 Every point is a deterministic computation, so the results do not depend on the executor.
+
+With ``store = "FOLDER"`` (or ``granslip sweep --store FOLDER``) every finished point is also
+written to that study store (`granslip.analysis.store`), and a point the store already holds
+with the same config is not run at all: a grid too large for one machine's afternoon is
+completed in parts, and ``granslip study FOLDER`` makes its tables from the store.
 """
 
 from __future__ import annotations
@@ -47,6 +52,10 @@ class SweepSpec(Strict):
     overrides: dict[str, Any] = Field(default_factory=dict)
     grid: dict[str, list[Any]] = Field(default_factory=dict)
     points: list[dict[str, Any]] = Field(default_factory=list)
+    store: str | None = Field(None, description="a study store folder (relative to the sweep "
+                              "file): each finished point is stored there, and a point "
+                              "stored with its config is not run again "
+                              "(granslip.analysis.store)")
 
 
 def _set(data: dict, dotted: str, value) -> None:
@@ -123,14 +132,15 @@ def _on_the_cluster(tasks: list[tuple]) -> list[str]:
         return client.gather(futures)
 
 
-def run_point(cfg_data: dict, point_dir: str, workers: int = 1, on_dask: bool = False) -> dict:
+def run_point(cfg_data: dict, point_dir: str, workers: int = 1, on_dask: bool = False,
+              store: str | None = None) -> dict:
     """Run one point (a task for a process pool or a Dask worker), its packings in
     ``workers`` processes side by side, or as tasks of the Dask cluster. Never raises.
 
     A point folder that holds a run of this config is resumed (or skipped when done), one of
     this config with fewer seeds gets the others (`experiment.add_seeds`); one that holds a
     run of another config, or anything that is not a run, is left untouched and the point
-    fails with the reason."""
+    fails with the reason. With a ``store``, a finished point is stored there at once."""
     from granslip.protocol import experiment
 
     point = Path(point_dir)
@@ -145,6 +155,7 @@ def run_point(cfg_data: dict, point_dir: str, workers: int = 1, on_dask: bool = 
                 "appended to its own); move it away or give the sweep another --out")
         if resume and started == cfg and (point / "steps.csv").exists() and all(
                 (point / "seeds" / f"seed_{s}" / "done").exists() for s in cfg.seeds):
+            _store(point, store)
             return {"point": point.name, "status": "skipped"}
         where = {"workers": workers, "run_seeds": _on_the_cluster if on_dask else None}
         with open(os.devnull, "w") as devnull:
@@ -153,11 +164,19 @@ def run_point(cfg_data: dict, point_dir: str, workers: int = 1, on_dask: bool = 
             else:
                 experiment.run(None if resume else cfg, point, resume=resume, stream=devnull,
                                **where)
+        _store(point, store)
         return {"point": point.name, "status": "done"}
     except Exception as exc:  # a failed point is reported, the sweep goes on
         return {"point": point.name, "status": "failed",
                 "error": f"{type(exc).__name__}: {exc}",
                 "traceback": traceback.format_exc(limit=5)}
+
+
+def _store(point: Path, store: str | None) -> None:
+    if store:
+        from granslip.analysis import store as study_store
+
+        study_store.write_point(point, store, point.name)
 
 
 def check_sweep_dir(out: Path) -> None:
@@ -177,25 +196,34 @@ def check_sweep_dir(out: Path) -> None:
 
 
 def run_sweep(spec_path, out, scheduler: str | None = None,
-              workers: int | None = None) -> list[dict]:
+              workers: int | None = None, store=None) -> list[dict]:
     """Run every point of the sweep ``spec_path`` into ``out/points/NAME``; returns each
     point's status (done, skipped, failed with the reason). Locally ``workers`` processes
     (default: one per core) run the points, and where there are fewer points than processes
     each point's packings share the spare ones; with ``scheduler`` (a Dask address) each point
     is a task that hands its packings to the cluster. A finished point is skipped, an
-    unfinished one resumed, and one whose seeds the sweep file extends gains the others."""
+    unfinished one resumed, and one whose seeds the sweep file extends gains the others.
+    With a ``store`` (or the sweep file's), a point it holds with the point's config is
+    "stored" and not run, and every finished point is stored."""
+    from granslip.analysis import store as study_store
+
     spec, base_dir = load_spec(spec_path)
     points = expand(spec, base_dir)
+    store = Path(store) if store else (base_dir / spec.store if spec.store else None)
     out = Path(out)
     check_sweep_dir(out)
     (out / "points").mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "sweep.toml", Path(spec_path).read_text())
+    stored = [{"point": name, "status": "stored"} for name, cfg in points
+              if store and study_store.stored_config_matches(store, name, cfg)]
+    points = [(n, c) for n, c in points if n not in {r["point"] for r in stored}]
     tasks = [(cfg.model_dump(mode="json"), str(out / "points" / name)) for name, cfg in points]
+    where = str(store.resolve()) if store else None
     if scheduler:
         from distributed import Client
 
         with Client(scheduler) as client:
-            futures = [client.submit(run_point, data, d, 1, True, pure=False)
+            futures = [client.submit(run_point, data, d, 1, True, where, pure=False)
                        for data, d in tasks]
             results = client.gather(futures)
     else:
@@ -205,12 +233,15 @@ def run_sweep(spec_path, out, scheduler: str | None = None,
         # fewer points than processes: the spare ones run each point's packings side by side
         # (a point of slow packings, e.g. the event stepper's, is then not one process long)
         at_once = min(len(tasks), workers)
-        tasks = [(data, d, max(1, min(workers // at_once, len(data["seeds"]))))
+        tasks = [(data, d, max(1, min(workers // at_once, len(data["seeds"]))), False, where)
                  for data, d in tasks]
         if at_once <= 1:
             results = [run_point(*task) for task in tasks]
         else:
             results = run_tasks("granslip.sweep:run_point", tasks, at_once)
+    if store and results:
+        study_store.write_index(store)
+    results = stored + results
     lines = [f"{r['point']}: {r['status']}" + (f" ({r['error']})" if "error" in r else "")
              for r in results]
     atomic_write_text(out / "status.txt", "\n".join(lines) + "\n")

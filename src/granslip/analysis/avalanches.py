@@ -52,7 +52,6 @@ from granslip.analysis.avalanche_stats import (
 from granslip.analysis.fit import size_exponent
 from granslip.analysis.html import markdown_table
 from granslip.analysis.schedules import interval_text
-from granslip.io.rundir import read_table
 from granslip.protocol.packing import scaled_box
 
 NAN = float("nan")
@@ -96,8 +95,8 @@ class AvalancheStudy:
         self.table_name, self.size_column, self.extent_column, self.moved_column = \
             self.SIZES[size]
 
-    def _legs(self, run_dir, a) -> list[dict]:
-        table = read_table(run_dir / self.table_name)
+    def _legs(self, a) -> list[dict]:
+        table = a.records(self.table_name.removesuffix(".csv"))
         legs = []
         for leg in a.legs:
             sel = (table["seed"] == leg["seed"]) & (table["cycle"] == leg["cycle"]) \
@@ -113,10 +112,10 @@ class AvalancheStudy:
         size, ext = self.size_column, self.extent_column
         discrete = self.size != "participation"
         by = self.by
-        for name, run_dir, a in points:
-            if not (run_dir / self.table_name).exists():
+        for name, _, a in points:
+            if not a.has_records(self.table_name.removesuffix(".csv")):
                 continue
-            legs = self._legs(run_dir, a)
+            legs = self._legs(a)
             cfg = a.cfg
             psi = np.nanmean([qs.pressure_exponent(leg) for leg in legs])
             row = {"point": name, "law": cfg.contact.model, "N": cfg.system.n,
@@ -165,7 +164,7 @@ class AvalancheStudy:
             row["total_per_leg"] = boot(lambda ls: total(ls, size))
             row["largest_near_unjamming"] = boot(lambda ls: largest(ls, size, BANDS[-1]))
             row["energy_released_total"] = float(np.sum(cat(legs, "energy_released")))
-            row["cpu_seconds"] = float(sum(np.sum(t["wall_time"]) for t in a.tables))
+            row["cpu_seconds"] = a.cpu_seconds
             row["fallbacks"] = (fallbacks(legs, cfg.protocol.event_down_to)
                                 if cfg.protocol.stepper == "event" else None)
             row["_sizes"] = cat(legs, size)

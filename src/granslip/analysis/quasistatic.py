@@ -26,6 +26,8 @@ Intervals are 95 % bootstrap over legs.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.optimize import curve_fit
 
@@ -230,6 +232,30 @@ def separation(a, b) -> float | None:
         return None
     half = np.hypot(0.5 * (ia[1] - ia[0]), 0.5 * (ib[1] - ib[0]))
     return float(abs(ma - mb) / half) if half > 0 else None
+
+
+def paired_difference(legs_a: list[dict], legs_b: list[dict], value, samples: int = 1000,
+                      seed: int = 0) -> dict | None:
+    """The paired comparison of two points run on the same packings: legs matched by packing
+    and cycle (the same seed and cycle), per pair the relative change (value(b) - value(a)) /
+    value(a). Returns the mean change with its 95 % bootstrap interval over the pairs, the
+    pairs, how many fell (b < a), and the two-sided sign test's p (exact binomial); None
+    without two pairs. The pairs of one packing share its structure, so the interval over
+    pairs is narrower than one over packings would be."""
+    a = {(leg["seed"], leg["cycle"]): value(leg) for leg in legs_a}
+    pairs = [(a[k], value(leg)) for leg in legs_b if (k := (leg["seed"], leg["cycle"])) in a]
+    if len(pairs) < 2:
+        return None
+    va, vb = np.array(pairs, float).T
+    change = (vb - va) / va
+    mean, ci = mean_interval(change, samples, seed)
+    n, lower = len(change), int(np.sum(vb < va))
+    higher = int(np.sum(vb > va))
+    k, m = min(lower, higher), lower + higher
+    p = min(1.0, 2.0 * sum(math.comb(m, j) for j in range(k + 1)) / 2.0 ** m) if m else 1.0
+    return {"pairs": n, "lower": lower, "relative_change": mean,
+            "relative_change_ci95": ci, "sign_test_p": float(p),
+            "differ": bool(ci is not None and (ci[0] > 0 or ci[1] < 0))}
 
 
 def step_scaling(etas, values) -> float | None:

@@ -81,6 +81,12 @@ class Analysis:
         self.include_cut = include_cut
 
     def compute(self) -> Analysis:
+        self._read()
+        return self._analyse()
+
+    def _read(self) -> None:
+        """The runs' configs, tables and measured legs, and what the tables say of the runs
+        beyond the legs (``_summary``: `table_summary`)."""
         self.configs = [config_mod.load(d / "config.toml") for d in self.run_dirs]
         cfg = self.cfg = self.configs[0]
         for d, other in zip(self.run_dirs, self.configs):
@@ -92,6 +98,10 @@ class Analysis:
         legs = []
         for d, t in zip(self.run_dirs, self.tables):
             legs += decompression_legs(t, self.count, run=str(d))
+        self._select(legs)
+        self._summary = table_summary(self.run_dirs, self.tables, self.configs)
+
+    def _select(self, legs: list[dict]) -> None:
         self.legs = [leg for leg in legs if leg["whole"] or self.include_cut]
         self.not_whole = [{"run": leg["run"], "seed": leg["seed"], "cycle": leg["cycle"],
                            "why": leg["cut"], "included": self.include_cut}
@@ -102,7 +112,9 @@ class Analysis:
                              + "; ".join(c["why"] for c in self.not_whole)
                              + "); include them with include_cut (granslip report "
                              "--include-cut)")
-        legs = self.legs
+
+    def _analyse(self) -> Analysis:
+        cfg, legs = self.cfg, self.legs
         self.curve = SlipCurve().compute(legs)
         c = self.curve
         self.fit = PowerLawFit(self.window, self.bootstrap).compute(
@@ -117,21 +129,19 @@ class Analysis:
         self.fit_theory_x = _fit_fixed_x(c, self.x_theory)
         self.density = c.density()
         n = cfg.system.n
+        summary = self._summary
         self._results = {
             "granslip_version": __version__,
-            "runs": [str(d) for d in self.run_dirs],
-            "made_by": {str(d): _made_by(d) for d in self.run_dirs},
+            "runs": summary["runs"], "made_by": summary["made_by"],
             "N": n, "contact_model": cfg.contact.model, "mu": cfg.contact.xmu,
             "kn": cfg.contact.kn, "P0": law.p0, "seeds": [list(c_.seeds) for c_ in
                                                           self.configs],
             "legs": c.n_legs, "legs_not_whole": self.not_whole,
             "P_max": c.p_max, "P_max_over_P0": c.p_max / law.p0,
             "C": c.c,
-            "relaxations_not_converged": int(sum(
-                np.sum((t["converged"] == 0) & (t["unjammed"] == 0)) for t in self.tables)),
-            "relaxation_steps_per_quasistatic_step": float(np.mean(np.concatenate(
-                [t["relax_steps"] for t in self.tables]))),
-            "cost": _cost(self.tables),
+            **{k: summary[k] for k in ("relaxations_not_converged",
+                                       "relaxation_steps_per_quasistatic_step", "cost",
+                                       "cpu_seconds")},
             "definitions": {
                 "slip_count": self.count,
                 "slip_count_meaning": config_mod.Slips.model_fields["count"].description,
@@ -159,7 +169,7 @@ class Analysis:
                 "above_from_p_over_pmax": self.beyond_from,
                 "warning": bool(self.max_slipped_fraction > QUASISTATIC_WARNING),
             },
-            "turnarounds_above_tolerance": _turnarounds_above(self.tables, self.configs),
+            "turnarounds_above_tolerance": summary["turnarounds_above_tolerance"],
             "fit": {**self.fit.as_dict(), "A_over_C": self.fit.a / c.c,
                     "A_of_N_s": self.fit.a},
             "fit_at_theory_x": {"x": self.x_theory, "A": self.fit_theory_x.a,
@@ -216,6 +226,20 @@ class Analysis:
     def amplitude_interval(self) -> tuple[float, float] | None:
         ci = self.fit.a_boot_ci
         return None if ci is None else (ci[0] / self.curve.c, ci[1] / self.curve.c)
+
+    def has_records(self, table: str) -> bool:
+        """Whether the (first) run wrote the record table ``table`` ('avalanches',
+        'cores')."""
+        return (self.run_dirs[0] / f"{table}.csv").exists()
+
+    def records(self, table: str) -> dict[str, np.ndarray]:
+        """The rows of the (first) run's record table ``table`` ('avalanches', 'cores')."""
+        return read_table(self.run_dirs[0] / f"{table}.csv")
+
+    @property
+    def cpu_seconds(self) -> float:
+        """The runs' steps' wall-clock seconds, summed over packings (CPU time)."""
+        return self._summary["cpu_seconds"]
 
     @property
     def psi(self) -> float:
@@ -376,6 +400,27 @@ class Analysis:
                                                            default=float) + "\n")
         atomic_write_text(out / "report.html", report_html(self, png))
         return out / "report.html"
+
+
+TABLE_SUMMARY = ("runs", "made_by", "relaxations_not_converged",
+                 "relaxation_steps_per_quasistatic_step", "cost", "cpu_seconds",
+                 "turnarounds_above_tolerance")
+
+
+def table_summary(run_dirs, tables, configs) -> dict:
+    """What the step tables say of the runs beyond their legs (the `TABLE_SUMMARY` keys of
+    the results): provenance, relaxations, where the time went, turnarounds."""
+    return {
+        "runs": [str(d) for d in run_dirs],
+        "made_by": {str(d): _made_by(d) for d in run_dirs},
+        "relaxations_not_converged": int(sum(
+            np.sum((t["converged"] == 0) & (t["unjammed"] == 0)) for t in tables)),
+        "relaxation_steps_per_quasistatic_step": float(np.mean(np.concatenate(
+            [t["relax_steps"] for t in tables]))),
+        "cost": _cost(tables),
+        "cpu_seconds": float(sum(np.sum(t["wall_time"]) for t in tables)),
+        "turnarounds_above_tolerance": _turnarounds_above(tables, configs),
+    }
 
 
 def _cost(tables) -> dict:

@@ -141,13 +141,13 @@ def report_html(analysis, png: dict[str, str]) -> str:
             f"({100 * q['share_of_steps_above']:.0f} % of the fitted steps): there up to "
             f"{100 * q['max_slipped_fraction_in_fit_window']:.0f} % of the contacts "
             f"slipped in one step, against about {100 * q['quasistatic_path_fraction']:.0f}"
-            " % on the quasistatic path. In the limit the slips of a step are the sliding "
-            "population n<sub>sl</sub>(P), the contacts that slide on while the packing "
-            "unloads, and N<sub>s</sub>/C converges to their average over the leg; a "
+            " % on the quasistatic path. As the step shrinks the slips of a step approach "
+            "the sliding population n<sub>sl</sub>(P), the contacts that slide on while the "
+            "packing unloads, and N<sub>s</sub>/C their average over the leg; a "
             "step that slips more also slips contacts a smaller step would have left "
-            "sticking, so N<sub>s</sub>/C lies above its limit at these pressures and "
-            f"the fitted x is not yet the schedule's. This run took {step}; a smaller "
-            f"{key} approaches the limit (about 3000 steps per leg in the schedules "
+            "sticking, so N<sub>s</sub>/C lies above its small-step value at these "
+            f"pressures and the fitted x is not yet the schedule's. This run took {step}; "
+            f"a smaller {key} comes closer (about 3000 steps per leg in the schedules "
             "study of the documentation), and protocol.decompress_step picks the "
             "schedule, which sets x.")
     psi_ci = ex["psi_ci95_bootstrap"]
@@ -190,10 +190,12 @@ slips counted as <b>{html.escape(r['definitions']['slip_count'])}</b>
 <th>theory</th><th>paper</th></tr>{table}</table>
 <p>With x fixed at the theory value {r['fit_at_theory_x']['x']:.3f}, the fitted amplitude is
 A/C = {r['fit_at_theory_x']['A_over_C']:.4g}. The amplitude of N<sub>s</sub> itself is
-{f['A_of_N_s']:.4g}. As the step shrinks N<sub>s</sub>/C converges (the slips of a step
-tend to the sliding population n<sub>sl</sub>(P)); its exponent is then set by how the steps
-are spaced in P: x = 1/ψ + γ for uniform strain steps, 1 + γ for uniform pressure drops and γ
-for uniform relative steps, with n<sub>sl</sub> ∝ P<sup>γ</sup>.</p>
+{f['A_of_N_s']:.4g}. As the step shrinks the slips of a step tend to the sliding population
+n<sub>sl</sub>(P) and N<sub>s</sub>/C changes less and less (a limit is not shown: the
+documentation's quasistatic-limit study); its exponent depends on how the steps are spaced
+in P. The power-law account x = 1/ψ + γ for uniform strain steps, 1 + γ for uniform pressure
+drops and γ for uniform relative steps (n<sub>sl</sub> ∝ P<sup>γ</sup>) meets the fitted x for
+Hertz uniform strain steps at N = 500 only (the step-schedule study).</p>
 {exps}
 {imgs}
 <h2>Configuration</h2><pre>{cfg_text}</pre>

@@ -51,7 +51,9 @@ def step_count_exponent(leg: dict, window=qs.WINDOW, bins: int = 8) -> float:
     p_prev = np.concatenate([[leg["p_max"]], leg["pressure"][:-1]])
     mid = np.sqrt(np.clip(p_prev, 1e-300, None) * np.clip(leg["pressure"], 1e-300, None))
     sel = qs._in_window({"pressure": mid, "p_max": leg["p_max"]}, window)
-    return qs.rate_exponent([(mid[sel], leg["slips"][sel].astype(float))], bins)
+    # a condensed leg's "step" sums several (`store.condense`): its mean per step
+    per_step = leg["slips"] / leg.get("step_count", 1)
+    return qs.rate_exponent([(mid[sel], per_step[sel].astype(float))], bins)
 
 
 def sliding_population(legs: list[dict], window=qs.WINDOW) -> dict:
@@ -209,8 +211,8 @@ class ScheduleStudy:
                 "slipped_fraction_median": float(np.median(np.concatenate(
                     [leg["slipped_fraction"][qs._in_window(leg, qs.WINDOW)] for leg in legs]))),
                 "sliding": sliding_population(legs),
-                "cpu_seconds": float(sum(np.sum(t["wall_time"]) for t in a.tables)),
-                "_curve": a.curve,
+                "cpu_seconds": a.cpu_seconds,
+                "_curve": a.curve, "_legs": legs,
             })
         order = list(SCHEDULES)
         rows.sort(key=lambda r: (r["law"], r["N"], order.index(r["schedule"])
@@ -222,12 +224,14 @@ class ScheduleStudy:
         self.convergence = []
         for (law, n), by in self.groups.items():
             for schedule, rs in by.items():
-                if len(rs) >= 2:
-                    a, b = rs[-2], rs[-1]  # the two smallest steps
+                # each step against the next smaller one, on the same packings
+                for a, b in zip(rs[:-1], rs[1:]):
                     sep = qs.separation(a["ns_over_c"]["end"], b["ns_over_c"]["end"])
+                    paired = qs.paired_difference(a["_legs"], b["_legs"], _ns_over_c_end,
+                                                  self.samples)
                     self.convergence.append({"law": law, "N": n, "schedule": schedule,
                                              "steps": [a["step"], b["step"]],
-                                             "separation_end": sep})
+                                             "separation_end": sep, "paired_end": paired})
         return self
 
     # -- reading ----------------------------------------------------------------------------
@@ -238,8 +242,8 @@ class ScheduleStudy:
     def table(self) -> tuple[list[str], list[list[str]]]:
         """The schedule test as (header, rows of text)."""
         head = ["law, N", "schedule", "step", "legs", "C", "N_s/C at P/Pmax = 0.5",
-                "N_s/C (end)", "x fitted", "A", "ψ", "γ", "x predicted", "fit in interval",
-                f"x in {qs.WINDOW[0]:g} < P/Pmax < {qs.WINDOW[1]:g}", "in interval",
+                "N_s/C (end)", "x fitted", "A", "ψ", "γ", "x predicted", "overlap",
+                f"x in {qs.WINDOW[0]:g} < P/Pmax < {qs.WINDOW[1]:g}", "overlap",
                 "CPU time"]
         rows = []
         for r in self.rows:
@@ -259,9 +263,8 @@ class ScheduleStudy:
 
     def sliding_table(self) -> tuple[list[str], list[list[str]]]:
         """The sliding population as the step ends show it (`sliding_population`)."""
-        head = ["law, N", "schedule", "step", "slid in a step (median fraction)",
-                "at the limit at the end (median fraction)", "started sliding per ln P",
-                "stopped sliding per ln P"]
+        head = ["law, N", "schedule", "step", "slid in a step", "at the limit at the end",
+                "started sliding per ln P", "stopped sliding per ln P"]
         rows = []
         for r in self.rows:
             sl = r["sliding"]
@@ -274,18 +277,60 @@ class ScheduleStudy:
         return head, rows
 
     def convergence_table(self) -> tuple[list[str], list[list[str]]]:
-        head = ["law, N", "schedule", "two smallest steps",
-                "N_s/C(end) apart (combined half-widths; < 1: the same)"]
-        rows = [[f"{c['law']}, {c['N']}", SCHEDULES.get(c["schedule"], c["schedule"]),
-                 f"{c['steps'][0]}; {c['steps'][1]}",
-                 "n/a" if c["separation_end"] is None else f"{c['separation_end']:.2f}"]
-                for c in self.convergence]
+        """Each step against the next smaller one: N_s/C(end) paired by packing and cycle
+        (`quasistatic.paired_difference`), and the unpaired separation beside it."""
+        head = ["law, N", "schedule", "steps", "N_s/C(end) change, paired [95 %]",
+                "lower in", "sign test p", "unpaired (half-widths)"]
+        rows = []
+        for c in self.convergence:
+            p = c["paired_end"]
+            rows.append([
+                f"{c['law']}, {c['N']}", SCHEDULES.get(c["schedule"], c["schedule"]),
+                f"{c['steps'][0]} → {c['steps'][1]}",
+                "n/a" if p is None else
+                interval_text((100 * p["relative_change"], None if p["relative_change_ci95"]
+                               is None else [100 * v for v in p["relative_change_ci95"]]), 2)
+                + " %",
+                "n/a" if p is None else f"{p['lower']} of {p['pairs']}",
+                "n/a" if p is None else f"{p['sign_test_p']:.2g}",
+                "n/a" if c["separation_end"] is None else f"{c['separation_end']:.2f}"])
+        return head, rows
+
+    def exponent_tables(self) -> list[tuple[str, list[str], list[list[str]]]]:
+        """Per (law, N): the fitted x against the schedule's prediction, as (title, header,
+        rows) narrow enough for a docs page."""
+        window = f"x in {qs.WINDOW[0]:g} < P/Pmax < {qs.WINDOW[1]:g}"
+        out = []
+        for (law, n), by in self.groups.items():
+            rows = [[f"{SCHEDULES.get(r['schedule'], r['schedule'])} ({r['prediction']})",
+                     r["step"], interval_text((r["x"], r["x_ci95"]), 2),
+                     interval_text((r["x_predicted"], r["x_predicted_ci95"]), 2),
+                     _YES[r["x_within_prediction"]],
+                     interval_text((r["x_window"], r["x_window_ci95"]), 2),
+                     _YES[r["x_window_within_prediction"]]]
+                    for rs in by.values() for r in rs]
+            out.append((f"{law}, N = {n}", ["schedule (prediction)", "step", "x, whole leg",
+                                            "x predicted", "overlap", window, "overlap"], rows))
+        return out
+
+    def measures_table(self) -> tuple[list[str], list[list[str]]]:
+        """Per point: C, N_s/C at the end, A, ψ, γ and the CPU time."""
+        head = ["law, N", "step", "C", "N_s/C (end)", "ψ", "γ", "CPU time"]
+        rows = [[f"{r['law']}, {r['N']}", r["step"], f"{r['C']:.0f}",
+                 interval_text(r["ns_over_c"]["end"], 3), interval_text(r["psi"], 3),
+                 interval_text(r["gamma"], 2), _duration(r["cpu_seconds"])] for r in self.rows]
         return head, rows
 
     def table_markdown(self) -> str:
-        """The schedule test as markdown tables (what the CLI prints and the docs show)."""
+        """The schedule test as markdown tables of at most seven columns (what the CLI
+        prints and the docs' study page shows): per (law, N) the exponent against its
+        prediction, then every point's measures, the convergence in the step (paired) and
+        the sliding population."""
         out = []
-        for head, rows in (self.table(), self.convergence_table(), self.sliding_table()):
+        for title, head, rows in self.exponent_tables():
+            out += [f"**{title}**", ""] + markdown_table(head, rows) + [""]
+        for head, rows in (self.measures_table(), self.convergence_table(),
+                           self.sliding_table()):
             if rows:
                 out += markdown_table(head, rows) + [""]
         return "\n".join(out)
@@ -315,6 +360,10 @@ class ScheduleStudy:
 
 
 _YES = {True: "yes", False: "no", None: "n/a"}
+
+
+def _ns_over_c_end(leg: dict) -> float:
+    return float(leg["cumulative"][-1]) / leg["steps"]
 
 
 def _overlap(a, b) -> bool | None:

@@ -113,6 +113,34 @@ def sweep_report(sweep_dir, out=None, bootstrap: int = 100) -> Path:
     return out / "report.html"
 
 
+def store_report(store, out=None) -> Path:
+    """The studies of a study store (`granslip.analysis.store`), made from its stored points
+    alone: ``results.json``, the tables as markdown (``<study>.md``, what the docs' study
+    pages show) and the figures, in ``out`` (default ``runs/study-<store's name>``: the
+    store stays data)."""
+    from granslip.analysis.store import TABLES, stored_points
+
+    store = Path(store)
+    out = Path(out) if out else Path("runs") / f"study-{store.resolve().name}"
+    out.mkdir(parents=True, exist_ok=True)
+    stored = stored_points(store)
+    points = [(p.name, p, {}) for p in stored]
+    results, figs = {"store": str(store), "points": [name for name, _, _ in points]}, {}
+    for key, part in (("schedules", schedule_study(points)),
+                      ("quasistatic", quasistatic_study(points))):
+        if part:
+            results[key] = part["results"]
+            figs.update(part["figures"])
+            if "markdown" in part:
+                atomic_write_text(out / f"{key}.md", part["markdown"])
+    atomic_write_text(out / "fits.md", TABLES["fits"](stored))
+    if any(p.has_records("avalanches") for p in stored):
+        atomic_write_text(out / "avalanches.md", TABLES["avalanches"](stored))
+    hx.save_figures(figs, out, dpi=120, tight=True)
+    atomic_write_text(out / "results.json", json.dumps(results, indent=2, default=float) + "\n")
+    return out
+
+
 def _left_out_html(left_out) -> str:
     if not left_out:
         return ""

@@ -185,7 +185,7 @@ def quasistatic_study(points) -> dict | None:
                        [leg["slipped_fraction"][qs._in_window(leg, qs.WINDOW)]
                         for leg in legs]))),
                    "slipped_fraction_max": qs.slipped_fraction_in_window(legs),
-                   "cpu_seconds": float(sum(np.sum(t["wall_time"]) for t in a.tables)),
+                   "cpu_seconds": a.cpu_seconds,
                    "psi": a.exponents["psi"], "psi_ci95": a.exponents["psi_ci95_bootstrap"],
                    "measures": {}}
             for measure in qs.MEASURES:
@@ -289,8 +289,9 @@ def _verdict(summary) -> str:
     per_step = conv.get("contacts per step (N_s/C)")
     text = []
     if limit:
-        text.append("Converged as eta -> 0 (the two smallest step fractions within 2 "
-                    "half-widths, |beta| < 0.2): " + ", ".join(limit) + ".")
+        text.append("Not distinguished from step-independent (the two smallest step "
+                    "fractions within 2 combined half-widths, |beta| < 0.2; an unpaired test "
+                    "on the same packings, weak): " + ", ".join(limit) + ".")
     if grows:
         text.append("No limit: " + ", ".join(grows) + " keep growing as the step shrinks, "
                     f"nearly as 1/eta; {100 * repeated:.0f} % of the contacts that slipped in "
@@ -300,10 +301,11 @@ def _verdict(summary) -> str:
         sep = per_step["separation_end"]
         text.append(f"The paper's quantity, N_s/C (slipped contacts per step), goes as "
                     f"eta^{per_step['beta_end']:.2f} and its two smallest eta lie "
-                    f"{hx.num(sep)} half-widths apart: "
-                    + ("it has reached a limit" if sep is not None and sep < 2 else
-                       "it is still moving")
+                    f"{hx.num(sep)} combined half-widths apart: "
+                    + ("the unpaired test (weak) does not tell them apart"
+                       if sep is not None and sep < 2 else "it is still moving")
                     + " (a quarter to a third of the contacts slide in every step as the "
                     "packing unloads, so N_s/C is a strain average of the sliding "
                     "population).")
-    return " ".join(text) or "No measure converged and none grows as 1/eta."
+    return " ".join(text) or ("No measure is step-independent by the unpaired test and none "
+                              "grows as 1/eta.")
