@@ -231,15 +231,19 @@ def test_a_checkpoint_written_by_0_2_resumes_to_the_same_table(reference, tmp_pa
     assert deterministic_rows(out / "steps.csv") == deterministic_rows(reference / "steps.csv")
 
 
-def test_corrupt_checkpoint_is_named(tmp_path):
+@pytest.mark.parametrize("workers", ["1", "2"])  # in this process, and in a worker process
+def test_corrupt_checkpoint_is_named(tmp_path, workers):
     out = _interrupted_run(tmp_path, signal.SIGKILL, rows_before_signal=25)
     ck = out / "seeds" / "seed_3" / "checkpoint.npz"
     ck.write_bytes(ck.read_bytes()[:100])
     table_before = (out / "seeds" / "seed_3" / "steps.csv").read_text()
-    res = subprocess.run([sys.executable, "-m", "granslip.cli", "run", "--resume", str(out)],
-                         capture_output=True, text=True)
+    res = subprocess.run([sys.executable, "-m", "granslip.cli", "run", "--resume", str(out),
+                          "--workers", workers], capture_output=True, text=True)
     assert res.returncode == 2
     assert "checkpoint" in res.stderr and "unreadable" in res.stderr and "Delete it" in res.stderr
+    # one clear line, as the CLI gives it in-process: no worker's traceback around it
+    errors = [line for line in res.stderr.splitlines() if line.startswith("granslip: error:")]
+    assert len(errors) == 1 and "Traceback" not in res.stderr
     # nothing already written was lost
     assert (out / "seeds" / "seed_3" / "steps.csv").read_text() == table_before
 

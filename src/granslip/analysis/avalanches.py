@@ -34,6 +34,7 @@ from granslip.analysis.avalanche_stats import (
     aval_fit,
     band_rate,
     cat,
+    count,
     drops,
     fallback_text,
     fallbacks,
@@ -188,6 +189,9 @@ class AvalancheStudy:
                 self.convergence.append({
                     "group": list(key), "etas": [a["eta"], b["eta"]],
                     "per_leg_separation": qs.separation(a["per_leg"], b["per_leg"]),
+                    # the same packings at both steps: the count per leg, leg by leg
+                    "per_leg_paired": qs.paired_difference(a["_legs"], b["_legs"], count,
+                                                           self.samples, relative=False),
                     "band_separations": [qs.separation((x["rate"], x["ci95"]),
                                                        (y["rate"], y["ci95"]))
                                          for x, y in zip(a["rate_per_ln_p"],
@@ -324,6 +328,11 @@ class AvalancheStudy:
 
         if self.convergence:
             out += [""] + markdown_table(
+                ["law, N, stepper", "two smallest η", "change per leg, paired [95 %]",
+                 "lower / higher in", "sign test p"],
+                [[group(c), f"{c['etas'][0]:g}, {c['etas'][1]:g}"] + _paired_cells(
+                    c["per_leg_paired"]) for c in self.convergence])
+            out += [""] + markdown_table(
                 ["law, N, stepper", "two smallest η", "per leg apart", "rate apart, by band",
                  "τ apart", "common resolution (disks' worth)", f"per leg above {m} × it",
                  "apart", "rate apart there, by band"],
@@ -434,3 +443,12 @@ def _common(rows) -> float:
 
 def _num(v) -> str:
     return "n/a" if v is None or not np.isfinite(v) else f"{v:.3g}"
+
+
+def _paired_cells(p) -> list[str]:
+    """A paired comparison's cells (`quasistatic.paired_difference`): change, counts, p."""
+    if p is None:
+        return ["n/a", "n/a", "n/a"]
+    return [interval_text((p["change"], p["change_ci95"]), 2),
+            f"{p['lower']} / {p['higher']} of {p['pairs']}", f"{p['sign_test_p']:.2g}"]
+

@@ -235,11 +235,12 @@ def separation(a, b) -> float | None:
 
 
 def paired_difference(legs_a: list[dict], legs_b: list[dict], value, samples: int = 1000,
-                      seed: int = 0) -> dict | None:
+                      seed: int = 0, relative: bool = True) -> dict | None:
     """The paired comparison of two points run on the same packings: legs matched by packing
-    and cycle (the same seed and cycle), per pair the relative change (value(b) - value(a)) /
-    value(a). Returns the mean change with its 95 % bootstrap interval over the pairs, the
-    pairs, how many fell (b < a), and the two-sided sign test's p (exact binomial); None
+    and cycle (the same seed and cycle), per pair the change value(b) - value(a), relative to
+    value(a) with ``relative`` (counts that may be zero: absolute). Returns the mean change
+    (``change``) with its 95 % bootstrap interval over the pairs, the pairs, how many fell
+    (b < a) and rose, and the two-sided sign test's p (exact binomial, ties left out); None
     without two pairs. The pairs of one packing share its structure, so the interval over
     pairs is narrower than one over packings would be."""
     a = {(leg["seed"], leg["cycle"]): value(leg) for leg in legs_a}
@@ -247,14 +248,13 @@ def paired_difference(legs_a: list[dict], legs_b: list[dict], value, samples: in
     if len(pairs) < 2:
         return None
     va, vb = np.array(pairs, float).T
-    change = (vb - va) / va
+    change = (vb - va) / va if relative else vb - va
     mean, ci = mean_interval(change, samples, seed)
-    n, lower = len(change), int(np.sum(vb < va))
-    higher = int(np.sum(vb > va))
+    lower, higher = int(np.sum(vb < va)), int(np.sum(vb > va))
     k, m = min(lower, higher), lower + higher
     p = min(1.0, 2.0 * sum(math.comb(m, j) for j in range(k + 1)) / 2.0 ** m) if m else 1.0
-    return {"pairs": n, "lower": lower, "relative_change": mean,
-            "relative_change_ci95": ci, "sign_test_p": float(p),
+    return {"pairs": len(change), "lower": lower, "higher": higher, "relative": relative,
+            "change": mean, "change_ci95": ci, "sign_test_p": float(p),
             "differ": bool(ci is not None and (ci[0] > 0 or ci[1] < 0))}
 
 

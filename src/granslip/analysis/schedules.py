@@ -288,9 +288,8 @@ class ScheduleStudy:
                 f"{c['law']}, {c['N']}", SCHEDULES.get(c["schedule"], c["schedule"]),
                 f"{c['steps'][0]} → {c['steps'][1]}",
                 "n/a" if p is None else
-                interval_text((100 * p["relative_change"], None if p["relative_change_ci95"]
-                               is None else [100 * v for v in p["relative_change_ci95"]]), 2)
-                + " %",
+                interval_text((100 * p["change"], None if p["change_ci95"] is None
+                               else [100 * v for v in p["change_ci95"]]), 2) + " %",
                 "n/a" if p is None else f"{p['lower']} of {p['pairs']}",
                 "n/a" if p is None else f"{p['sign_test_p']:.2g}",
                 "n/a" if c["separation_end"] is None else f"{c['separation_end']:.2f}"])
@@ -321,16 +320,16 @@ class ScheduleStudy:
                  interval_text(r["gamma"], 2), _duration(r["cpu_seconds"])] for r in self.rows]
         return head, rows
 
-    def table_markdown(self) -> str:
+    def table_markdown(self, sliding: bool = True) -> str:
         """The schedule test as markdown tables of at most seven columns (what the CLI
         prints and the docs' study page shows): per (law, N) the exponent against its
-        prediction, then every point's measures, the convergence in the step (paired) and
-        the sliding population."""
+        prediction, then every point's measures, the convergence in the step (paired) and,
+        with ``sliding``, the sliding population."""
         out = []
         for title, head, rows in self.exponent_tables():
             out += [f"**{title}**", ""] + markdown_table(head, rows) + [""]
-        for head, rows in (self.measures_table(), self.convergence_table(),
-                           self.sliding_table()):
+        tables = [self.measures_table(), self.convergence_table()]
+        for head, rows in tables + ([self.sliding_table()] if sliding else []):
             if rows:
                 out += markdown_table(head, rows) + [""]
         return "\n".join(out)

@@ -34,7 +34,8 @@ import numpy as np
 
 from granslip import __version__
 from granslip import config as config_mod
-from granslip.analysis.report import TABLE_SUMMARY, Analysis
+from granslip.analysis.report import Analysis
+from granslip.analysis.run_summary import TABLE_SUMMARY
 from granslip.analysis.slips import MEASURE_COLUMNS
 from granslip.io.lammps import atomic_write_text
 from granslip.io.rundir import read_table
@@ -247,10 +248,11 @@ def fits_table(points) -> str:
         rows)) + "\n"
 
 
-def _schedule_tables(points) -> str:
+def _schedule_tables(points, sliding: bool = True) -> str:
     from granslip.analysis.schedules import ScheduleStudy
 
-    return ScheduleStudy().compute([(a.name, a) for a in points]).table_markdown()
+    study = ScheduleStudy().compute([(a.name, a) for a in points])
+    return study.table_markdown(sliding=sliding)
 
 
 def _avalanche_tables(points) -> str:
@@ -262,7 +264,51 @@ def _avalanche_tables(points) -> str:
     return AvalancheStudy(rearranging=True).compute(chosen).table_markdown()
 
 
-TABLES = {"schedules": _schedule_tables, "fits": fits_table, "avalanches": _avalanche_tables}
+def _quasistatic_tables(points) -> str:
+    """Per law and N, the points in relative steps from large η to small: N_s/C at the end,
+    each η against the next larger one paired by packing and cycle, the slipped fraction,
+    and the paper's x (the uniform strain step beside them as reference)."""
+    from granslip.analysis import quasistatic as qs
+    from granslip.analysis.html import markdown_table
+    from granslip.analysis.schedules import _ns_over_c_end, interval_text
+
+    groups: dict = {}
+    for a in points:
+        groups.setdefault((a.cfg.contact.model, a.cfg.system.n, a.cfg.relax.viscous,
+                           a.cfg.protocol.stepper), []).append(a)
+    out = []
+    for (law, n, viscous, stepper), group in sorted(groups.items(), key=lambda kv: str(kv[0])):
+        relative = sorted((a for a in group if a.cfg.protocol.decompress_step == "overlap"),
+                          key=lambda a: -a.cfg.protocol.step_fraction)
+        uniform = [a for a in group if a.cfg.protocol.decompress_step == "strain"]
+        rows, previous = [], None
+        for a in uniform + relative:
+            legs, pc = a.legs, a.cfg.protocol
+            step = (f"Δε = {pc.decompress_strain_step:g}" if pc.decompress_step == "strain"
+                    else f"η = {pc.step_fraction:g}")
+            paired = (qs.paired_difference(previous.legs, legs, _ns_over_c_end)
+                      if previous is not None and a in relative else None)
+            change = "" if paired is None else (
+                interval_text((100 * paired["change"], None if paired["change_ci95"] is None
+                               else [100 * v for v in paired["change_ci95"]]), 2)
+                + f" % ({paired['lower']} of {paired['pairs']} lower, "
+                f"p = {paired['sign_test_p']:.2g})")
+            rows.append([step, str(len(legs)), f"{a.results['C']:.0f}",
+                         interval_text(qs.ns_over_c(legs), 3), change,
+                         f"{qs.slipped_fraction_in_window(legs):.3f}",
+                         interval_text((a.x, a.x_interval), 2)])
+            if a in relative:
+                previous = a
+        out += [f"**{law}, N = {n}** (viscous = {viscous:g}, {stepper} stepper)", ""]
+        out += markdown_table(["step", "legs", "C", "N_s/C (end)",
+                               "against the larger η, paired", "slipped fraction (max)",
+                               "x"], rows) + [""]
+    return "\n".join(out)
+
+
+TABLES = {"schedules": _schedule_tables, "fits": fits_table, "avalanches": _avalanche_tables,
+          "quasistatic": _quasistatic_tables,
+          "schedule-exponents": lambda points: _schedule_tables(points, sliding=False)}
 
 
 def study_markdown(store, kind: str) -> str:
