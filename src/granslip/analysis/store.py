@@ -90,8 +90,8 @@ def expand(stored: dict, count: str, run: str) -> dict:
 
 def code_version() -> dict:
     """The installed granslip's version and, from a git checkout, its commit (with
-    ``dirty`` where the work tree differs from it)."""
-    here = Path(__file__).resolve().parent
+    ``dirty`` where the package's files in the work tree differ from it)."""
+    here = Path(__file__).resolve().parents[1]  # the package
     out = {"granslip_version": __version__, "commit": None, "dirty": None}
     try:
         def git(*args):
@@ -99,7 +99,7 @@ def code_version() -> dict:
                                   timeout=10, check=True).stdout.strip()
 
         out["commit"] = git("rev-parse", "HEAD")
-        out["dirty"] = bool(git("status", "--porcelain", "--untracked-files=no"))
+        out["dirty"] = bool(git("status", "--porcelain", "--untracked-files=no", "--", "."))
     except (OSError, subprocess.SubprocessError):
         pass
     return out
