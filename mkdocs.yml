@@ -17,6 +17,7 @@ nav:
       - The paper's ensemble: studies/paper-ensemble.md
       - The quasistatic limit: studies/quasistatic-limit.md
       - The step schedule and the exponent: studies/schedules.md
+      - The step schedule at N = 1000: studies/schedules-1000.md
       - Avalanches of the quasistatic path: studies/avalanches.md
       - Event-driven stepping: studies/event-stepping.md
   - How-to: howto.md
