@@ -207,6 +207,12 @@ def leg_totals(legs: list[dict], measure: str, u: float | None = None) -> np.nda
     return np.array(out)
 
 
+def leg_ns_over_c(leg: dict) -> float:
+    """One leg's N_s/C: its slipped contacts over its number of steps (the value its pair
+    comparisons read, `paired_difference`)."""
+    return float(leg["cumulative"][-1]) / leg["steps"]
+
+
 def ns_over_c(legs: list[dict], u: float | None = None) -> tuple[float, list | None]:
     """The paper's quantity per leg, N_s (slipped contacts from Pmax down to P = u Pmax, or
     the whole leg) over the leg's number of steps C: its mean over legs and 95 % interval."""

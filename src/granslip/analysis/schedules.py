@@ -227,7 +227,7 @@ class ScheduleStudy:
                 # each step against the next smaller one, on the same packings
                 for a, b in zip(rs[:-1], rs[1:]):
                     sep = qs.separation(a["ns_over_c"]["end"], b["ns_over_c"]["end"])
-                    paired = qs.paired_difference(a["_legs"], b["_legs"], _ns_over_c_end,
+                    paired = qs.paired_difference(a["_legs"], b["_legs"], qs.leg_ns_over_c,
                                                   self.samples)
                     self.convergence.append({"law": law, "N": n, "schedule": schedule,
                                              "steps": [a["step"], b["step"]],
@@ -360,9 +360,6 @@ class ScheduleStudy:
 
 _YES = {True: "yes", False: "no", None: "n/a"}
 
-
-def _ns_over_c_end(leg: dict) -> float:
-    return float(leg["cumulative"][-1]) / leg["steps"]
 
 
 def _overlap(a, b) -> bool | None:

@@ -270,7 +270,7 @@ def _quasistatic_tables(points) -> str:
     and the paper's x (the uniform strain step beside them as reference)."""
     from granslip.analysis import quasistatic as qs
     from granslip.analysis.html import markdown_table
-    from granslip.analysis.schedules import _ns_over_c_end, interval_text
+    from granslip.analysis.schedules import interval_text
 
     groups: dict = {}
     for a in points:
@@ -286,7 +286,7 @@ def _quasistatic_tables(points) -> str:
             legs, pc = a.legs, a.cfg.protocol
             step = (f"Δε = {pc.decompress_strain_step:g}" if pc.decompress_step == "strain"
                     else f"η = {pc.step_fraction:g}")
-            paired = (qs.paired_difference(previous.legs, legs, _ns_over_c_end)
+            paired = (qs.paired_difference(previous.legs, legs, qs.leg_ns_over_c)
                       if previous is not None and a in relative else None)
             change = "" if paired is None else (
                 interval_text((100 * paired["change"], None if paired["change_ci95"] is None
