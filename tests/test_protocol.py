@@ -305,3 +305,26 @@ def test_energy_columns_balance_for_hooke_steps(tmp_path):
     assert np.all(t["work_imposed"][dec] < 0) and np.all(t["energy_truncated"][dec] > 0)
     assert np.all(t["energy_dashpots"] <= t["energy_damped"] + 1e-15)
     assert np.all(t["elastic_tangential"] <= t["elastic_energy"])
+
+
+def test_without_the_energy_balance_every_other_number_is_the_same(tmp_path):
+    """``output.energy_balance = false`` (the paper presets) drops the bookkeeping from the
+    timestep loop: its columns are NaN, and every other cell of the step table, the forces'
+    last bits included, is the booked run's."""
+    booked = tiny(contact={"model": "hooke"},
+                  protocol={"p_max": 2.0, "decompress_strain_step": 2e-5})
+    unbooked = booked.with_changes({"output.energy_balance": False})
+    tables = {}
+    for name, cfg in (("booked", booked), ("unbooked", unbooked)):
+        with open(os.devnull, "w") as devnull:
+            experiment.run(cfg, tmp_path / name, stream=devnull)
+        tables[name] = read_table(tmp_path / name / "steps.csv")
+    a, b = tables["booked"], tables["unbooked"]
+    bookkeeping = {"work_imposed", "energy_truncated", "energy_damped", "energy_dashpots",
+                   "energy_residual"}
+    timings = {"wall_time", "dynamics_time"}
+    assert len(a["step"]) == len(b["step"]) > 50
+    for column in set(a) - bookkeeping - timings:
+        assert np.array_equal(a[column], b[column]), column
+    for column in bookkeeping:
+        assert np.all(np.isnan(b[column])) and np.all(np.isfinite(a[column][1:])), column

@@ -118,8 +118,8 @@ class RecordingStepper(RelaxStepper):
         super().__init__(*args)
         self.attempts = []
 
-    def advance(self, strain, p_unjam, max_time=None, tolerances=None):
-        out = super().advance(strain, p_unjam, max_time, tolerances)
+    def advance(self, strain, unjamming, max_time=None, tolerances=None):
+        out = super().advance(strain, unjamming, max_time, tolerances)
         self.attempts.append((strain, tolerances, out))
         return out
 

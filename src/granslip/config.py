@@ -10,7 +10,7 @@ from __future__ import annotations
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -231,10 +231,12 @@ class Protocol(Strict):
     loose_exit: float = Field(
         0.02, gt=0, le=1, description="the loose phase ends at the first relaxation that "
         "reaches static equilibrium at P >= p_floor * p_max, or that ends at P >= "
-        "loose_exit * p_max without (tight tolerances may never let a loose relaxation "
-        "converge); near the jamming point P fluctuates about the floor, and a phase that "
-        "ended there would wait at jamming in regular steps (measured: 4.6-6x the first "
-        "compression's timesteps with loose_exit = p_floor, paper-hertz)")
+        "loose_exit * p_max without, its non-rattler Z at least z_floor (tight tolerances "
+        "may never let a loose relaxation converge; the Z test keeps the transient of the "
+        "placement's overlaps from ending it); near the jamming point P fluctuates about "
+        "the floor, and a phase that ended there would wait at jamming in regular steps "
+        "(measured: 4.6-6x the first compression's timesteps with loose_exit = p_floor, "
+        "paper-hertz)")
     refine_below: float = Field(0.1, ge=0, le=1, description="below P = refine_below * "
                                 "Pmax the decompression step is multiplied by refine_factor")
     refine_factor: float = Field(
@@ -251,7 +253,13 @@ class Protocol(Strict):
     strain_max: float | None = Field(None, gt=0, lt=0.9, description="or at this "
                                      "compressive strain (if p_max is not set)")
     p_floor: float = Field(1e-3, gt=0, lt=1, description="unjamming: P below p_floor * Pmax")
-    z_floor: float = Field(2.0, ge=0, description="unjamming: non-rattler Z below this")
+    z_floor: float = Field(2.0, ge=0, description="unjamming: non-rattler Z below this "
+                           "(while P is below settling_pressure)")
+    settling_pressure: float = Field(
+        0.02, gt=0, le=1, description="a relaxation whose packing carries P above this share "
+        "of its leg's pressure scale (p_max compressing, P_turn decompressing) is jammed and "
+        "settling, never unjammed by its non-rattler Z: the rattler removal of a state in "
+        "motion can strip a jammed network (granslip.protocol.relaxation.Unjamming)")
     cycles: int = Field(3, ge=1, description="compression-decompression cycles per packing")
     discard_cycles: int = Field(2, ge=0, description="first cycles discarded as "
                                 "conditioning")
@@ -296,8 +304,11 @@ class Slips(Strict):
                                 "the limit by round-off-sized increments did not)")
     mobilized_eps: float = Field(1e-3, ge=0, lt=1, description="mobilized contact: |F_t| >= "
                                  "mu F_n (1 - eps)")
-    rattler_contacts: int = Field(2, ge=1, description="free particles with fewer contacts "
-                                  "are rattlers (removed recursively)")
+    rattler_contacts: Annotated[int, Field(ge=1)] | Literal["auto"] = Field(
+        "auto", description="free particles with fewer contacts are rattlers (removed "
+        "recursively); 'auto': d + 1 = 3 for frictionless disks (contact.xmu = 0, whose "
+        "stable particles need 3 contacts), 2 with friction (a frictional disk can be held "
+        "by 2 contacts)")
     avalanche_length: float = Field(
         1e-3, gt=0, description="an avalanche (a decompression step that jumped) moves the free "
         "disks whose non-affine displacement in the step exceeds this (in diameters): a smooth "
@@ -322,6 +333,12 @@ class Output(Strict):
     report: bool = Field(True, description="write the report at the end of the run")
     clusters: bool = Field(True, description="write clusters.csv, a row per slip cluster of a "
                            "step (at small steps a run's largest file; false: header only)")
+    energy_balance: bool = Field(
+        True, description="book each step's energy balance (work_imposed, energy_truncated, "
+        "energy_damped, energy_dashpots, energy_residual, and the avalanches' energies): the "
+        "dissipation of the dashpots, the damping and the sliding contacts is booked inside "
+        "the timestep loop, at a cost in its speed (docs/performance.md); false: those "
+        "columns are NaN, every other number is the same")
 
 
 class Config(Strict):
@@ -360,6 +377,17 @@ class Config(Strict):
         if found := problems(self):
             raise ValueError("; and ".join(found))
         return self
+
+    @property
+    def rattler_contacts(self) -> int:
+        """The rattler rule in force (`Slips.rattler_contacts`, 'auto' resolved)."""
+        rule = self.slips.rattler_contacts
+        return rule if rule != "auto" else (3 if self.contact.xmu == 0 else 2)
+
+    def canonical(self) -> Config:
+        """This config with every 'auto' resolved: configs that run the same physics compare
+        equal."""
+        return self.with_changes({"slips.rattler_contacts": self.rattler_contacts})
 
     @property
     def dt(self) -> float:

@@ -148,7 +148,8 @@ def run_point(cfg_data: dict, point_dir: str, workers: int = 1, on_dask: bool = 
     try:
         cfg = config_mod.from_dict(cfg_data)
         resume = rd.is_run()
-        started = config_mod.load(rd.config_path) if resume else None
+        started = config_mod.load(rd.config_path).canonical() if resume else None
+        cfg = cfg.canonical() if resume else cfg
         if resume and started != cfg and not experiment.adds_seeds(started, cfg):
             raise FileExistsError(
                 f"{point} holds a run of another config (a point may only gain seeds, "

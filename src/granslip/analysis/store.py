@@ -169,7 +169,7 @@ def stored_config_matches(store, name: str, cfg) -> bool:
     if not path.exists():
         return False
     stored = config_mod.from_dict(read_point(path)["config"], str(path))
-    return stored == cfg
+    return stored.canonical() == cfg.canonical()
 
 
 class StoredPoint(Analysis):

@@ -300,6 +300,9 @@ def _fmt(v):
     return v
 
 
+NOT_A_NUMBER = ["nan"]  # how Python writes a NaN into a table
+
+
 def table_chunks(path, columns, chunk_rows: int = 1_000_000, kinds=float):
     """The ``columns`` of a CSV, ``chunk_rows`` rows at a time (nothing for an empty table),
     parsed by pandas' C reader as ``kinds`` (float, or a column -> float or str mapping): a
@@ -309,7 +312,7 @@ def table_chunks(path, columns, chunk_rows: int = 1_000_000, kinds=float):
 
     try:
         for df in pd.read_csv(path, usecols=columns, dtype=kinds, keep_default_na=False,
-                              chunksize=chunk_rows):
+                              na_values=NOT_A_NUMBER, chunksize=chunk_rows):
             yield {k: df[k].to_numpy() if (kinds.get(k) if isinstance(kinds, dict) else kinds)
                    is float else df[k].to_numpy().astype(str) for k in df.columns}
     except pd.errors.EmptyDataError:
@@ -317,15 +320,19 @@ def table_chunks(path, columns, chunk_rows: int = 1_000_000, kinds=float):
 
 
 def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.ndarray]:
-    """Read a per-step CSV into numpy columns: float where every value parses as a number,
-    strings otherwise (empty cells stay empty strings); only ``columns`` if given. Parsed
+    """Read a per-step CSV into numpy columns: float where every value parses as a number
+    ('nan' is one), strings otherwise (empty cells stay empty strings); only ``columns`` if
+    given. Parsed
     ``chunk_rows`` rows at a time, so that a cluster table of 10^7 rows is never held whole
     as text (a Python string per cell)."""
     import pandas as pd
 
     def read(usecols, chunksize=None):
-        return pd.read_csv(path, dtype=str, keep_default_na=False, usecols=usecols,
-                           chunksize=chunksize)
+        return pd.read_csv(path, dtype=str, keep_default_na=False, na_values=NOT_A_NUMBER,
+                           usecols=usecols, chunksize=chunksize)
+
+    def numbers(cells):  # the 'nan' cells are NaN already
+        return (pd.to_numeric(cells, errors="coerce").notna() | cells.isna()).all()
 
     try:
         with read(columns, chunksize=100) as first:
@@ -336,8 +343,7 @@ def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.
         # the columns of numbers in the first rows parsed as floats by pandas' C reader (8x
         # faster than text converted after); a later cell that is not a number in one of
         # them leaves the table to the general reader below
-        kinds = {k: float if pd.to_numeric(head[k], errors="coerce").notna().all() else str
-                 for k in head.columns}
+        kinds = {k: float if numbers(head[k]) else str for k in head.columns}
         parts: dict[str, list] = {k: [] for k in head.columns}
         try:
             for chunk in table_chunks(path, columns, chunk_rows, kinds):
@@ -347,7 +353,7 @@ def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.
         except ValueError:
             pass
     order: list[str] = []
-    numbers: dict[str, list] = {}
+    floats: dict[str, list] = {}
     strings: dict[str, list] = {}  # text from its first chunk on: kept as read
     late: list[str] = []  # numbers first, text in a later chunk: read again whole
     try:
@@ -361,12 +367,12 @@ def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.
                 if k in strings:
                     strings[k].append(df[k].to_numpy().astype(str))
                     continue
-                v = pd.to_numeric(df[k], errors="coerce")
-                if v.notna().all():
-                    numbers.setdefault(k, []).append(v.to_numpy(dtype=float))
-                elif k in numbers:
+                if numbers(df[k]):
+                    floats.setdefault(k, []).append(
+                        pd.to_numeric(df[k], errors="coerce").to_numpy(dtype=float))
+                elif k in floats:
                     late.append(k)
-                    del numbers[k]
+                    del floats[k]
                 else:
                     strings[k] = [df[k].to_numpy().astype(str)]
     except pd.errors.EmptyDataError:
@@ -375,7 +381,7 @@ def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.
         return {}
     again = read(late) if late else {}
     return {k: again[k].to_numpy().astype(str) if k in late
-            else np.concatenate(strings[k] if k in strings else numbers[k]) for k in order}
+            else np.concatenate(strings[k] if k in strings else floats[k]) for k in order}
 
 
 def save_checkpoint(path, arrays: dict, cursor: dict) -> None:

@@ -49,7 +49,7 @@ from granslip.protocol.measurements import affine_overlap_rate
 from granslip.protocol.packing import Walls, walled_packing
 from granslip.protocol.quasistatic_step import QuasistaticStep, TakenStep
 from granslip.protocol.record import LEG_TARGETS, STEP_BUDGET, StepRecord, leg_ends
-from granslip.protocol.relaxation import make_relaxer
+from granslip.protocol.relaxation import Unjamming, make_relaxer
 from granslip.protocol.step_policies import LegHistory, step_policy
 from granslip.protocol.steppers import make_stepper
 
@@ -68,10 +68,11 @@ class ProtocolError(RuntimeError):
 
 
 def make_simulation(cfg, state) -> Simulation:
-    """The `Simulation` of ``state`` with ``cfg``'s contact law, timestep, skin, damping and
-    threads."""
+    """The `Simulation` of ``state`` with ``cfg``'s contact law, timestep, skin, damping,
+    threads and energy bookkeeping."""
     return Simulation(state, cfg.contact.law(), cfg.dt, skin=cfg.integration.skin,
-                      damping=cfg.relax.damping(), threads=cfg.integration.threads)
+                      damping=cfg.relax.damping(), threads=cfg.integration.threads,
+                      energy=cfg.output.energy_balance)
 
 
 def _prepare(cfg, seed: int):
@@ -211,16 +212,21 @@ class SeedRun:
     def compression_leg(self) -> None:
         """From loose (or unjammed) to the first static state at or above p_max (or
         strain_max). Loose steps cross jamming until a relaxation of the leg reaches static
-        equilibrium above the floor, or ends above ``loose_exit`` * p_max without (what the
-        state shows); a step that overshoots p_max by more than p_max_tolerance is undone and
-        redone at half the strain."""
+        equilibrium above the floor, or ends above ``loose_exit`` * p_max without but with a
+        non-rattler network (Z >= z_floor); a step that overshoots p_max by more than
+        p_max_tolerance is undone and redone at half the strain. A relaxation may stop as
+        unjammed (`Unjamming`; a packing near jamming can also unjam under compression, by a
+        rearrangement); a turnaround must be static."""
         pc, cur = self.cfg.protocol, self.cur
-        p_floor = pc.p_floor * pc.p_max if pc.p_max is not None else None
+        unjamming = Unjamming.of_leg(pc, pc.p_max) if pc.p_max is not None else None
         budget = step_budget(self.cfg, "compress")
         while True:
             loose = pc.p_max is not None and not cur.jammed
             strain = pc.loose_strain_step if loose else pc.compress_strain_step
-            taken = self._compression_step(strain, loose, p_floor)
+            # a loose step is below jamming: its non-rattler Z stops it whatever P its
+            # transient holds (the placement's overlaps at the first)
+            taken = self._compression_step(strain, loose, dataclasses.replace(
+                unjamming, p_settling=math.inf) if loose else unjamming)
             out, meas = taken.outcome, taken.measurements
             p = meas["pressure"]
             if loose and not out.relax.converged:
@@ -234,8 +240,9 @@ class SeedRun:
                 end = "strain_max" if strain_total >= pc.strain_max else ""
             end = end or (STEP_BUDGET if cur.step + 1 >= budget else "")
             self._record(taken, end)
-            if loose and ((p >= p_floor and out.relax.converged)
-                          or p >= pc.loose_exit * pc.p_max):
+            # a network carries the load past the loose exit, not the placement's transient
+            if loose and ((p >= unjamming.p_floor and out.relax.converged)
+                          or (p >= pc.loose_exit * pc.p_max and meas["z"] >= pc.z_floor)):
                 cur.jammed = True
             if end:
                 break
@@ -247,6 +254,17 @@ class SeedRun:
                 f"phi = {meas['phi']:.3f} after a strain of {strain_total:.3g}. Likely too "
                 "few disks for the box (system.n, system.box), a loose_strain_step too small "
                 "to reach jamming in the budget, or relaxations that never settle (relax)")
+        if end in ("p_max", "strain_max") and not out.relax.converged:
+            d = out.relax.diagnosis
+            why = "stopped as unjammed" if out.relax.unjammed else "missed its budget"
+            raise ProtocolError(
+                f"seed {self.seed} cycle {cur.cycle}: the compression reached its turnaround "
+                f"(P = {p:.4g}, phi = {meas['phi']:.4f}) in a state that is not static "
+                f"(its relaxation {why} after {out.relax.steps} timesteps"
+                f"{'; ' + d.sentence() if d else ''}). A "
+                "decompression from it would measure the relaxation, not the packing: raise "
+                "relax.max_steps, or protocol.settling_pressure if it stopped as unjammed; "
+                "the steps so far are in the step table")
         self._log_leg_end(end, budget)
         if pc.p_max is not None and cur.p_last > pc.p_max * (1.0 + pc.p_max_tolerance):
             self.rd.log(f"ERROR seed {self.seed} cycle {cur.cycle}: the compression "
@@ -256,7 +274,7 @@ class SeedRun:
                         f"{pc.p_max_tolerance:g} even after {pc.max_refinements} "
                         "refinements): lower protocol.compress_strain_step")
 
-    def _compression_step(self, strain, loose, p_floor):
+    def _compression_step(self, strain, loose, unjamming):
         """One compression step, refined while it overshoots p_max."""
         pc = self.cfg.protocol
 
@@ -264,7 +282,7 @@ class SeedRun:
             return pc.p_max is None or meas["pressure"] <= pc.p_max * (1.0 + pc.p_max_tolerance)
 
         self.last_step = self.quasistatic.take(
-            strain, p_floor, pc.loose_relax_time if loose else None, accept,
+            strain, unjamming, pc.loose_relax_time if loose else None, accept,
             pc.max_refinements if pc.p_max is not None else 0, self.last_step)
         return self.last_step
 
@@ -275,18 +293,19 @@ class SeedRun:
             self.history = LegHistory(cur.p_turn, affine_overlap_rate(self.sim, self.cfg))
         history = self.history
         policy = step_policy(pc, self.sim.law.alpha)
-        p_unjam = pc.p_floor * cur.p_turn
+        unjamming = Unjamming.of_leg(pc, cur.p_turn)
         budget = step_budget(self.cfg, "decompress")
         measured = cur.cycle >= pc.discard_cycles
         while True:
             self.quasistatic.stepper = self.stepper.for_step(measured, history)
             strain = policy.next_strain(history)
             taken = self.last_step = self.quasistatic.take(
-                -strain, p_unjam, None, lambda m: policy.accepts(history, m),
+                -strain, unjamming, None, lambda m: policy.accepts(history, m),
                 pc.jump_refinements, self.last_step,
                 hold_tolerances=self.cfg.relax.holds_planned)
             out, meas = taken.outcome, taken.measurements
-            ends = (("unjammed", out.relax.unjammed), ("p_floor", meas["pressure"] < p_unjam),
+            ends = (("unjammed", out.relax.unjammed),
+                    ("p_floor", meas["pressure"] < unjamming.p_floor),
                     ("z_floor", meas["z"] < pc.z_floor), (STEP_BUDGET, cur.step + 1 >= budget))
             end = next((name for name, now in ends if now), "")
             self._record(taken, end)
@@ -421,7 +440,7 @@ def adds_seeds(started, cfg) -> bool:
     """Whether ``cfg`` is the config a run ``started`` with plus seeds appended to its own."""
     n = len(started.seeds)
     return (len(cfg.seeds) > n and cfg.seeds[:n] == started.seeds
-            and started.model_copy(update={"seeds": cfg.seeds}) == cfg)
+            and started.model_copy(update={"seeds": cfg.seeds}).canonical() == cfg.canonical())
 
 
 def add_seeds(run_dir, seeds, stream=None, workers: int | None = None, run_seeds=None) -> Path:

@@ -142,7 +142,7 @@ def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None 
     (`State.slip_counts`), its energy balance (`energy_balance`) and, given the step's
     start, its overlap change."""
     st = sim.state
-    pk = measure.packing(sim, walls.area, cfg.slips.rattler_contacts,
+    pk = measure.packing(sim, walls.area, cfg.rattler_contacts,
                          cfg.slips.mobilized_eps, TOP, evaluation)
     sigma, p = pk.sigma, pk.pressure
     slips = st.slip_counts(cfg.slips.moved_length)
@@ -177,9 +177,14 @@ def energy_balance(sim: Simulation, start: StepStart | None, normal: float,
     (normal and tangential springs) and the kinetic: the work of its imposed moves, the
     spring energy its Coulomb truncations removed, the energy damped (of it by the contact
     dashpots), and the balance's residual, imposed work - d(elastic) - d(kinetic) -
-    truncated - damped."""
+    truncated - damped; NaN where the simulation does not book them
+    (``output.energy_balance``)."""
     st = sim.state
     elastic = normal + tangential
+    if not sim.books_energy:
+        return {"elastic_energy": elastic, "elastic_tangential": tangential,
+                **dict.fromkeys(("work_imposed", "energy_truncated", "energy_damped",
+                                 "energy_dashpots", "energy_residual"), math.nan)}
     dashpots = float(st.energy[:, DASHPOTS].sum())
     damped = dashpots + float(st.energy[:, DAMPING].sum())
     truncated = float(st.energy[:, TRUNCATIONS].sum())
@@ -197,7 +202,7 @@ def affine_overlap_rate(sim: Simulation, cfg) -> float:
     """The relative rate d ln(sum of overlaps)/d(strain) of the load-bearing contacts under an
     affine uniaxial strain along y (each overlap changes by strain * r_y^2 / r)."""
     con = measure.contacts(sim)
-    bearing = measure.coordination(sim.state, con, cfg.slips.rattler_contacts)["load_bearing"]
+    bearing = measure.coordination(sim.state, con, cfg.rattler_contacts)["load_bearing"]
     if not bearing.any():
         return 1.0
     branch = con.branch[bearing]
@@ -215,7 +220,7 @@ def start_step(sim: Simulation, cfg, walls: Walls | None = None, end: StepEnd | 
     again."""
     st = sim.state
     if end is None:
-        pk = measure.packing(sim, 1.0, cfg.slips.rattler_contacts, cfg.slips.mobilized_eps)
+        pk = measure.packing(sim, 1.0, cfg.rattler_contacts, cfg.slips.mobilized_eps)
         elastic, kinetic = measure.elastic_energy(sim), sum(measure.kinetic_energy(st))
     else:
         pk, elastic, kinetic = end.packing, end.elastic, end.kinetic

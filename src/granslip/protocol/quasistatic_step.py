@@ -5,7 +5,7 @@ strain while the caller does not accept it (an overshoot of Pmax, a jump of the 
 `SeedRun` runs its legs with it; a script can take steps of its own the same way::
 
     step = QuasistaticStep(sim, walls, cfg, make_stepper(sim, walls, cfg))
-    taken = step.take(-1e-4, p_unjam=None)
+    taken = step.take(-1e-4, unjamming=None)
     taken.measurements["pressure"], taken.outcome.relax.converged
 """
 
@@ -23,6 +23,7 @@ from granslip.protocol.measurements import (
     start_step,
 )
 from granslip.protocol.packing import Walls
+from granslip.protocol.relaxation import Unjamming
 from granslip.protocol.steppers import StepOutcome
 
 
@@ -52,13 +53,14 @@ class QuasistaticStep:
     def __init__(self, sim, walls: Walls, cfg, stepper):
         self.sim, self.walls, self.cfg, self.stepper = sim, walls, cfg, stepper
 
-    def take(self, strain: float, p_unjam: float | None, max_time: float | None = None,
+    def take(self, strain: float, unjamming: Unjamming | None, max_time: float | None = None,
              accept: Callable[[dict], bool] | None = None, refinements: int = 0,
              after: TakenStep | None = None, hold_tolerances: bool = False) -> TakenStep:
         """Apply and settle a step of ``strain`` (compressive > 0), measure; while
         ``accept(measurements)`` is False, undo it and redo it at half the strain, at most
         ``refinements`` times. ``after``: the step this one follows, when nothing has moved
         the state since it ended (its end measurements are then this step's start).
+        ``unjamming``: when the relaxation may stop as unjammed (`Unjamming`; None: never).
         ``hold_tolerances``: settle the redone steps to the first attempt's tolerances (a
         jump test compares states relaxed equally deep), not to their own."""
         sim = self.sim
@@ -72,7 +74,7 @@ class QuasistaticStep:
                 start = start_step(sim, self.cfg, self.walls, after and after.end)
             else:  # the state is the start's again
                 sim.state.reset_slip_marks(start.mobilized)
-            out = self.stepper.advance(strain, p_unjam, max_time, held)
+            out = self.stepper.advance(strain, unjamming, max_time, held)
             if attempt == 0 and hold_tolerances:
                 held = out.tolerances
             timesteps += out.timesteps

@@ -80,18 +80,41 @@ def diagnose(sim: Simulation, cfg, unit: float, tol, contact_ft=None) -> Diagnos
     st = sim.state
     nfree = max(int(np.count_nonzero(st.wall < 0)), 1)
     ke_t, ke_r, worst, ncon, rattler, sliding = measure.worst_particle(
-        sim, unit, tol.force, tol.torque, cfg.slips.rattler_contacts, contact_ft)
+        sim, unit, tol.force, tol.torque, cfg.rattler_contacts, contact_ft)
     ke, ke_rot = ke_t / nfree / unit, ke_r / nfree / unit
     if ke_rot > 10.0 * ke and ke_rot > tol.ke:
         cause = "spin"
     elif rattler:
         cause = "rattler"
-    elif sliding:
+    elif sliding and sim.law.xmu > 0:  # at mu = 0 every moving contact is "truncated"
         cause = "sliding"
     else:
         cause = "slow"
     fixed_dt = not cfg.relax.adaptive_dt and cfg.relax.method != "fire"
     return Diagnosis(ke, ke_rot, sliding, int(st.tag[worst]), rattler, ncon, cause, fixed_dt)
+
+
+@dataclass(frozen=True)
+class Unjamming:
+    """When a relaxation may stop as unjammed (`relax`): at a full check that finds P below
+    ``p_floor``, or the non-rattler Z below ``z_floor`` while P is below ``p_settling``. A
+    packing that still carries more is jammed and settling: the rattler removal of a state in
+    motion can strip its whole network (at mu = 0 with 3-contact rattlers, Z = 0 at P near
+    Pmax), and stopping there would leave it unrelaxed."""
+
+    p_floor: float
+    z_floor: float
+    p_settling: float
+
+    @classmethod
+    def of_leg(cls, protocol, p_scale: float) -> Unjamming:
+        """The test of a leg whose pressure scale is ``p_scale`` (p_max compressing, P_turn
+        decompressing)."""
+        return cls(protocol.p_floor * p_scale, protocol.z_floor,
+                   protocol.settling_pressure * p_scale)
+
+    def unjammed(self, pressure: float, z: float) -> bool:
+        return pressure < self.p_floor or (z < self.z_floor and pressure < self.p_settling)
 
 
 @dataclass(frozen=True)
@@ -186,7 +209,7 @@ def make_relaxer(sim: Simulation, cfg) -> Relaxer:
     return FireRelaxation(sim, cfg) if cfg.relax.method == "fire" else DampedRelaxation(sim, cfg)
 
 
-def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
+def relax(sim: Simulation, walls: Walls, cfg, unjamming: Unjamming | None,
           relaxer: Relaxer | None = None, max_time: float | None = None,
           tolerances: Tolerances | None = None,
           start: measure.Equilibrium | None = None) -> RelaxResult:
@@ -196,8 +219,8 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
     Converged when, at a check, the translational kinetic energy per free particle is below
     ``ke_tol <F_c> a`` and the largest net force and torque ratios are below their
     tolerances. Rattlers keep spinning without contacts, so the rotational energy is not part
-    of the criterion. With ``p_unjam`` set, a check that finds P below it or the
-    non-rattler Z below ``z_floor`` ends the relaxation as unjammed. ``max_time`` also ends it
+    of the criterion. With ``unjamming`` set, a full check that finds the packing unjammed
+    (`Unjamming`) ends the relaxation as unjammed. ``max_time`` also ends it
     after that much simulated time (a budget in time, not timesteps, so that it means the
     same for every timestep and method).
 
@@ -220,7 +243,7 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
     free = st.wall < 0
     nfree = int(free.sum())
     rmean = float(np.mean(st.radius[free]))
-    area = walls.area if p_unjam is not None else None
+    area = walls.area if unjamming is not None else None
     ke = fres = tres = math.inf
     unit = _force_unit(sim, (start or measure.equilibrium(sim)).mean_force)
     since_full = 0
@@ -247,13 +270,13 @@ def relax(sim: Simulation, walls: Walls, cfg, p_unjam: float | None,
                 or steps >= rc.max_steps):
             continue
         since_full = 0
-        eq = measure.equilibrium(sim, area, cfg.slips.rattler_contacts)
+        eq = measure.equilibrium(sim, area, cfg.rattler_contacts)
         unit = _force_unit(sim, eq.mean_force)
         ke = eq.ke / nfree / unit
         fres, tres = eq.force_residual, eq.torque_residual
         converged = ke < tol.ke and fres < tol.force and tres < tol.torque
-        unjammed = not converged and p_unjam is not None and (
-            eq.pressure < p_unjam or eq.z < cfg.protocol.z_floor)
+        unjammed = (not converged and unjamming is not None
+                    and unjamming.unjammed(eq.pressure, eq.z))
         if converged or unjammed or out_of_time or steps >= rc.max_steps:
             return RelaxResult(steps, converged, unjammed, ke, fres, tres,
                                diagnose(sim, cfg, unit, tol, eq.contact_ft), eq.evaluation)

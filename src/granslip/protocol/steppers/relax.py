@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from granslip.engine import measure
 from granslip.protocol.packing import Walls
-from granslip.protocol.relaxation import Relaxer, Tolerances, make_relaxer, relax
+from granslip.protocol.relaxation import Relaxer, Tolerances, Unjamming, make_relaxer, relax
 from granslip.protocol.steppers.base import StepOutcome, step_tolerances, strain_displacement
 
 
@@ -41,14 +41,14 @@ class RelaxStepper:
         """The stepper of a leg's next decompression step (`EventStepper.for_step`): this."""
         return self
 
-    def advance(self, strain: float, p_unjam: float | None, max_time: float | None = None,
+    def advance(self, strain: float, unjamming: Unjamming | None, max_time: float | None = None,
                 tolerances: Tolerances | None = None) -> StepOutcome:
         """Strain by ``strain`` (compressive > 0) and relax, to ``tolerances`` where given
         (a refinement settled as the step it refines), else to the step's own."""
         self.apply_strain(strain)
         tol, perturbation = self.tolerances()
         tol = tolerances or tol
-        res = relax(self.sim, self.walls, self.cfg, p_unjam, self.relaxer, max_time=max_time,
+        res = relax(self.sim, self.walls, self.cfg, unjamming, self.relaxer, max_time=max_time,
                     tolerances=tol, start=self._strained)
         return StepOutcome(res, strain, perturbation, tol, res.steps,
                            end_evaluation=res.evaluation)

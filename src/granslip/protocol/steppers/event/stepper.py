@@ -142,18 +142,18 @@ class EventStepper:
         self.solver = None  # the relax stepper moves the packing on: this linearization is stale
         return self.relax_stepper
 
-    def advance(self, strain: float, p_unjam, max_time=None,
+    def advance(self, strain: float, unjamming, max_time=None,
                 tolerances: Tolerances | None = None) -> StepOutcome:
         """`RelaxStepper.advance`'s contract: settled to ``tolerances`` where given."""
         if strain > 0:  # compression: the relax stepper's business
             self.solver = None
-            return self.relax_stepper.advance(strain, p_unjam, max_time, tolerances)
+            return self.relax_stepper.advance(strain, unjamming, max_time, tolerances)
         # one BLAS thread: a threaded BLAS splits its sums by the thread count, so a step's
         # numbers would depend on the machine's cores (its matrices gain nothing from threads)
         with threadpool_limits(1, user_api="blas"):
-            return self._decompress(strain, p_unjam, tolerances)
+            return self._decompress(strain, unjamming, tolerances)
 
-    def _decompress(self, strain: float, p_unjam,
+    def _decompress(self, strain: float, unjamming,
                     tolerances: Tolerances | None = None) -> StepOutcome:
         sim, cfg, walls = self.sim, self.cfg, self.walls
         st = sim.state
@@ -187,7 +187,7 @@ class EventStepper:
                 # a mechanism or a near one (a disk nearly free to turn or move), or moves
                 # without end: the linear path is no guide, damped dynamics take the rest,
                 # settled as deep as the whole step would be (`relax.refinement_tolerance`)
-                out = self.relax_stepper.advance(-(target - done) / walls.height, p_unjam,
+                out = self.relax_stepper.advance(-(target - done) / walls.height, unjamming,
                                                  None, tol if cfg.relax.holds_planned else None)
                 return StepOutcome(out.relax, strain, out.perturbation, out.tolerances,
                                    timesteps + out.timesteps, events + 1,
@@ -209,7 +209,7 @@ class EventStepper:
             con, contact_ft = corrected.contacts, corrected.contact_ft
             if not corrected.converged:
                 failed = st.copy()
-                res = relax(sim, walls, cfg, p_unjam, self.relaxer, tolerances=tol)
+                res = relax(sim, walls, cfg, unjamming, self.relaxer, tolerances=tol)
                 timesteps += res.steps
                 if self._rearranged(failed, res):
                     fallback = fallback or self._classified_at(failed, con)

@@ -49,7 +49,7 @@ class TangentSolver:
     def __init__(self, sim, cfg, wall_motion: np.ndarray, con=None):
         st = sim.state
         con = measure.contacts(sim) if con is None else con
-        coord = measure.coordination(st, con, cfg.slips.rattler_contacts)
+        coord = measure.coordination(st, con, cfg.rattler_contacts)
         self.moving = (st.wall < 0) & ~coord["rattler"]
         self.rattler = coord["rattler"]
         self.wall = wall_motion
