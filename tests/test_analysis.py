@@ -74,6 +74,7 @@ def analysis(tiny_ensemble):
     return Analysis([tiny_ensemble], bootstrap=50).compute()
 
 
+@pytest.mark.slow
 def test_figures_have_their_content(analysis):
     figs = analysis.figures()
     assert set(figs) == {"hysteresis", "cumulative_slips", "slip_density", "isostaticity",
@@ -110,6 +111,7 @@ def test_figures_have_their_content(analysis):
     assert ax.get_xscale() == "log" and ax2.get_yscale() == "log"
 
 
+@pytest.mark.slow
 def test_report_is_self_contained(analysis, tmp_path):
     path = analysis.write(tmp_path / "report")
     text = path.read_text()
@@ -123,6 +125,7 @@ def test_report_is_self_contained(analysis, tmp_path):
         assert (tmp_path / "report" / f"{name}.pdf").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_one_leg_has_no_bootstrap_interval(tiny_run, tmp_path):
     """With one measured leg there is nothing to resample: the interval is null with the
     reason in results.json, and the report says so instead of printing [nan, nan]."""
@@ -137,6 +140,7 @@ def test_one_leg_has_no_bootstrap_interval(tiny_run, tmp_path):
     assert "needs &gt;= 2 legs" in text and not re.search(r"\bnan\b", text)
 
 
+@pytest.mark.slow
 def test_report_notes_steps_beyond_the_quasistatic_limit(analysis, tmp_path):
     """The tiny preset's uniform steps slip most contacts at low pressure: the report says
     where, what it means for the count, and which key changes it."""

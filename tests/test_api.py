@@ -21,6 +21,7 @@ def readme_example() -> str:
     return m.group(1)
 
 
+@pytest.mark.slow
 def test_the_readme_example_runs_as_written(tmp_path):
     (tmp_path / "example.py").write_text(readme_example())
     res = subprocess.run([sys.executable, "example.py"], cwd=tmp_path, capture_output=True,

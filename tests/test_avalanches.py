@@ -196,6 +196,7 @@ def test_size_exponent_recovers_a_power_law():
     assert np.isnan(size_exponent(np.array([2, 3]), 2))
 
 
+@pytest.mark.slow
 def test_avalanche_records_of_a_run(tmp_path):
     """Relative steps with a narrow band mark jumps: each is a row of avalanches.csv whose
     released energy (work of the strain less the elastic energy gained) is what sliding and

@@ -38,6 +38,7 @@ def _sim(cfg, state, walls_array):
     return sim, Walls.from_array(walls_array)
 
 
+@pytest.mark.slow
 def test_linear_prediction_is_second_order_and_its_corrector_lands_on_the_relaxation(
         static_packing):
     cfg, base, walls_array = static_packing
@@ -453,6 +454,7 @@ def test_a_fallback_to_dynamics_settles_as_deep_as_its_whole_step(static_packing
     assert outs["own"].force_tol < 0.9 * planned.force  # the remainder perturbs less
 
 
+@pytest.mark.slow
 def test_the_relax_stepper_takes_conditioning_legs_and_the_steps_below_event_down_to(
         tmp_path):
     """With ``protocol.event_conditioning = false`` the conditioning cycle and the

@@ -22,6 +22,7 @@ def residual(sim):
     return measure.residuals(sim.state, ft, con)
 
 
+@pytest.mark.slow
 def test_fire_relaxes_a_compressed_packing_faster_than_damped_md():
     base = periodic_packing(300, 0.86, seed=7, max_overlap=0.05)
     steps = {}

@@ -49,6 +49,7 @@ def frictionless(model: str, side_walls: str):
                 relax={"max_steps": 200000})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model, side_walls", [("hooke", "periodic"), ("hertz", "particles")])
 def test_a_frictionless_packing_relaxes_down_to_unjamming(tmp_path, model, side_walls):
     cfg = frictionless(model, side_walls)

@@ -168,6 +168,7 @@ def walled_datafile(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fix_freeze", [False, True])
 def test_frozen_wall_deck_agrees_with_lammps(walled_datafile, tmp_path, fix_freeze):
     """A deck whose wall types are left out of the integrator (and, with fix freeze, take the

@@ -105,6 +105,7 @@ def cut_run(tmp_path_factory):
     return out, stream.getvalue()
 
 
+@pytest.mark.slow
 def test_a_cut_leg_is_recorded_and_said(cut_run):
     out, console = cut_run
     t = read_table(out / "steps.csv")
@@ -121,6 +122,7 @@ def test_a_cut_leg_is_recorded_and_said(cut_run):
     assert (out / "log.txt").read_text().count(said) == 2
 
 
+@pytest.mark.slow
 def test_a_cut_leg_is_left_out_of_the_fits_unless_asked(cut_run, tmp_path):
     out, _ = cut_run
     with pytest.raises(ValueError, match="no measured decompression leg reached its target"):
@@ -166,6 +168,7 @@ def test_a_compression_that_never_jams_is_an_error(tmp_path):
     assert rows["phi"][-1] < 0.7 and rows["pressure"][-1] < pc.p_floor * pc.p_max
 
 
+@pytest.mark.slow
 def test_the_report_of_a_run_stopped_in_its_measured_leg(tiny_run, tmp_path, capsys):
     """A run killed two steps into its measured decompression: the report says the leg did
     not finish and draws what it can, here and with the leg included."""
@@ -191,6 +194,7 @@ def test_the_report_of_a_run_stopped_in_its_measured_leg(tiny_run, tmp_path, cap
     assert "cycle 1 decompress: not finished after 2 steps" in results["legs_not_whole"][0]["why"]
 
 
+@pytest.mark.slow
 def test_a_worker_reports_the_protocol_error_as_one_line(tmp_path):
     """Seeds in worker processes: the same error, its message alone (no worker traceback)."""
     loose = {"system": {"n": 64, "box": [57.0, 400.0]},

@@ -125,6 +125,7 @@ def test_a_run_without_its_cluster_table_keeps_every_other_table(reference, tmp_
         assert deterministic_rows(out / name) == deterministic_rows(reference / name), name
 
 
+@pytest.mark.slow
 def test_seeds_added_to_a_run_give_the_run_started_with_all(reference, tiny_ensemble,
                                                              tmp_path):
     """Seed 3's run given seed 4 by a sweep point and seed 5 on the command line (3 again is
@@ -205,6 +206,7 @@ def _interrupted_run(tmp_path, sig, rows_before_signal):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_resume_after_interrupt_gives_same_numbers(reference, tmp_path, sig):
     out = _interrupted_run(tmp_path, sig, rows_before_signal=25)
@@ -217,6 +219,7 @@ def test_resume_after_interrupt_gives_same_numbers(reference, tmp_path, sig):
     assert "resumed" in (out / "log.txt").read_text()
 
 
+@pytest.mark.slow
 def test_a_checkpoint_written_by_0_2_resumes_to_the_same_table(reference, tmp_path):
     """The cursor of a 0.2 checkpoint (no schema, no avalanche table) is migrated: the
     resumed run's step table is the uninterrupted one's."""
@@ -231,6 +234,7 @@ def test_a_checkpoint_written_by_0_2_resumes_to_the_same_table(reference, tmp_pa
     assert deterministic_rows(out / "steps.csv") == deterministic_rows(reference / "steps.csv")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", ["1", "2"])  # in this process, and in a worker process
 def test_corrupt_checkpoint_is_named(tmp_path, workers):
     out = _interrupted_run(tmp_path, signal.SIGKILL, rows_before_signal=25)
@@ -248,6 +252,7 @@ def test_corrupt_checkpoint_is_named(tmp_path, workers):
     assert (out / "seeds" / "seed_3" / "steps.csv").read_text() == table_before
 
 
+@pytest.mark.slow
 def test_parallel_seeds_give_the_same_tables(tmp_path):
     cfg = tiny(seeds=[3, 4])
     experiment.run(cfg, tmp_path / "serial", stream=open(os.devnull, "w"), workers=1)
@@ -286,6 +291,7 @@ def test_a_turnaround_far_above_p_max_is_an_error_in_the_log(tmp_path):
     assert "ERROR" in log and "turned around" in log and "compress_strain_step" in log
 
 
+@pytest.mark.slow
 def test_energy_columns_balance_for_hooke_steps(tmp_path):
     """Each quasistatic step of a Hooke run: the work of its strain equals the change of the
     elastic and kinetic energy plus what sliding and damping dissipated, to the integrator's
@@ -307,6 +313,7 @@ def test_energy_columns_balance_for_hooke_steps(tmp_path):
     assert np.all(t["elastic_tangential"] <= t["elastic_energy"])
 
 
+@pytest.mark.slow
 def test_without_the_energy_balance_every_other_number_is_the_same(tmp_path):
     """``output.energy_balance = false`` (the paper presets) drops the bookkeeping from the
     timestep loop: its columns are NaN, and every other cell of the step table, the forces'

@@ -24,6 +24,7 @@ def decompression(tmp_path, mode):
     return t, dec, p_turn
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["overlap", "pressure"])
 def test_each_step_holds_its_fraction_down_to_unjamming(tmp_path, mode):
     t, dec, p_turn = decompression(tmp_path, mode)
@@ -48,6 +49,7 @@ def test_each_step_holds_its_fraction_down_to_unjamming(tmp_path, mode):
     assert steps[-10:].mean() < 0.3 * steps[:10].mean()
 
 
+@pytest.mark.slow
 def test_uniform_pressure_steps_hold_their_drop_down_to_unjamming(tmp_path):
     """'pressure_drop': every step takes the same Delta P = eta P_turn off, within +-30 %,
     from the turnaround to the last step before unjamming (which may take less: what is
@@ -68,6 +70,7 @@ def test_uniform_pressure_steps_hold_their_drop_down_to_unjamming(tmp_path):
     assert abs(np.median(ratio) - 1.0) < 0.06
 
 
+@pytest.mark.slow
 def test_uniform_steps_do_not_hold_a_fraction(tmp_path):
     """The paper's uniform strain steps: the relative overlap change of a step grows more
     than tenfold towards unjamming (what the overlap mode is there to prevent), and it grows
@@ -154,6 +157,7 @@ def test_a_refinement_is_settled_as_deep_as_the_step_it_refines(static_packing, 
     assert taken.outcome is stepper.attempts[-1][2]
 
 
+@pytest.mark.slow
 def test_a_run_settles_its_jump_refinements_to_the_planned_steps_tolerances(tmp_path):
     """``relax.refinement_tolerance = "planned"`` (the default) reaches the decompression
     legs: a step taken at once settles to its own perturbation's tolerance, a refined one

@@ -26,6 +26,7 @@ def run(cfg, out):
     return read_table(out / "steps.csv")
 
 
+@pytest.mark.slow
 def test_spin_left_undamped_is_named_as_the_cause(tmp_path):
     t = run(undamped_contacts(0.0, 20_000), tmp_path / "undamped")
     miss = t["miss_cause"] != ""

@@ -63,6 +63,7 @@ def reference_coordination(state, i, j, rattler_contacts=2):
     return float(counts[alive].sum() / alive.sum()), free & ~alive, active
 
 
+@pytest.mark.slow
 def test_contacts_equal_numpy_indexing_to_the_bit(slipping_packing):
     sim = slipping_packing[0]
     con, ft = measure.contacts_and_forces(sim)

@@ -37,6 +37,7 @@ def swept(tmp_path_factory):
     return here
 
 
+@pytest.mark.slow
 def test_a_sweep_stores_its_points_and_skips_what_its_store_holds(swept, capsys):
     store = swept / "store"
     assert sorted(p.name for p in store.glob("*.json.gz")) == [
@@ -53,6 +54,7 @@ def test_a_sweep_stores_its_points_and_skips_what_its_store_holds(swept, capsys)
     assert not any((swept / "again" / "points").iterdir())
 
 
+@pytest.mark.slow
 def test_the_studies_from_the_store_are_those_from_the_runs(swept):
     """The strain and pressure-drop legs are shorter than MAX_NODES: stored whole, the same
     rows; the overlap point's are condensed: the same within its intervals."""

@@ -75,6 +75,7 @@ def local_sweep(sweep_file, tmp_path_factory):
     return out, run_sweep(sweep_file, out, workers=2)
 
 
+@pytest.mark.slow
 def test_failed_point_is_reported_and_others_finish(local_sweep):
     out, results = local_sweep
     status = {r["point"]: r for r in results}
@@ -90,6 +91,7 @@ def test_rerun_skips_finished_points(sweep_file, local_sweep):
     assert sum(r["status"] == "skipped" for r in again) == 6
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_identical_results(sweep_file, local_sweep, tmp_path):
     distributed = pytest.importorskip("distributed")
     out, _ = local_sweep
@@ -105,6 +107,7 @@ def test_dask_cluster_gives_identical_results(sweep_file, local_sweep, tmp_path)
             assert a == b, d.name  # identical but for the timing columns
 
 
+@pytest.mark.slow
 def test_a_points_packings_share_the_spare_processes_or_the_cluster(tmp_path):
     """A sweep of one point of two packings runs them side by side: with two local
     processes, or as two tasks of a Dask cluster; its tables are those of the packings run
@@ -144,6 +147,7 @@ def test_combined_report(local_sweep):
     assert path.read_text().count("<img") == 5
 
 
+@pytest.mark.slow
 def test_sweep_through_a_scheduler_and_workers_in_their_own_processes(sweep_file, local_sweep,
                                                                       tmp_path):
     """As on a cluster: `dask scheduler` and `dask worker` started as separate processes (on
@@ -188,6 +192,7 @@ def test_sweep_through_a_scheduler_and_workers_in_their_own_processes(sweep_file
                 tmp_path / "cluster" / "points" / d.name / "steps.csv"), d.name
 
 
+@pytest.mark.slow
 def test_a_sweep_of_two_schedules_reports_both_studies(tmp_path):
     """Relative steps beside uniform strain steps make a quasistatic-limit study (its table)
     and a schedule comparison: the report shows both, not one in place of the other."""
@@ -205,6 +210,7 @@ def test_a_sweep_of_two_schedules_reports_both_studies(tmp_path):
     assert "<h2>The step schedule and the exponent of N_s/C</h2>" in page
 
 
+@pytest.mark.slow
 def test_the_avalanche_study_over_packings_beside_the_one_over_legs(tmp_path, monkeypatch):
     """Points with packings enough get a second avalanche table whose bootstrap draws
     packings, each with all its legs; with fewer packings only the one over legs shows."""

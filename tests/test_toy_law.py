@@ -28,6 +28,7 @@ def sliding_gas(law):
     return st, Simulation(st, law, dt=2e-4, skin=0.4)
 
 
+@pytest.mark.slow
 def test_toy_law_is_hooke_with_a_doubled_tangential_spring():
     toy = ContactLaw(toy_law.TOY.name, **PARAMS)
     hooke = ContactLaw("hooke", **{**PARAMS, "kt": 2 * PARAMS["kt"],
