@@ -4,6 +4,8 @@ import importlib.util
 import re
 from pathlib import Path
 
+import pytest
+
 from granslip import config, config_text
 from granslip.protocol.record import CLUSTER_COLUMNS, CLUSTER_DOCS, COLUMN_DOCS, COLUMNS
 
@@ -17,6 +19,7 @@ def generator():
     return mod
 
 
+@pytest.mark.slow
 def test_generated_pages_are_current():
     for name, make in generator().PAGES.items():
         assert (ROOT / "docs" / name).read_text() == make(), \

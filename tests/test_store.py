@@ -81,6 +81,7 @@ def _numbers(tree) -> list[float]:
     return [float(tree)] if isinstance(tree, int | float) and tree is not None else []
 
 
+@pytest.mark.slow
 def test_a_long_leg_keeps_its_sums_at_the_nodes(swept):
     """The overlap point's legs (eta = 0.01: ~460 steps) are longer than the grid: the
     nodes are steps of the leg, and N_s, the strain and the step count sum exactly."""
@@ -102,6 +103,7 @@ def test_a_long_leg_keeps_its_sums_at_the_nodes(swept):
     assert abs(a.x - raw.x) < 0.01 and abs(a.psi - raw.psi) < 0.02
 
 
+@pytest.mark.slow
 def test_the_avalanche_records_travel_with_the_point(swept):
     """The overlap point's avalanches and cores: the store holds the measured legs' rows,
     and the avalanche study counts the same avalanches per leg from it."""

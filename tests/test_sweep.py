@@ -85,6 +85,7 @@ def test_failed_point_is_reported_and_others_finish(local_sweep):
     assert "failed" in (out / "status.txt").read_text()
 
 
+@pytest.mark.slow
 def test_rerun_skips_finished_points(sweep_file, local_sweep):
     out, _ = local_sweep
     again = run_sweep(sweep_file, out, workers=1)
@@ -134,6 +135,7 @@ def test_a_points_packings_share_the_spare_processes_or_the_cluster(tmp_path):
         assert deterministic_rows(one / table) == deterministic_rows(dask / table), table
 
 
+@pytest.mark.slow
 def test_combined_report(local_sweep):
     out, _ = local_sweep
     path = sweep_report(out, bootstrap=20)
