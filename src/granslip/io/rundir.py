@@ -322,17 +322,18 @@ def table_chunks(path, columns, chunk_rows: int = 1_000_000, kinds=float):
 def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.ndarray]:
     """Read a per-step CSV into numpy columns: float where every value parses as a number
     ('nan' is one), strings otherwise (empty cells stay empty strings); only ``columns`` if
-    given. Parsed
-    ``chunk_rows`` rows at a time, so that a cluster table of 10^7 rows is never held whole
-    as text (a Python string per cell)."""
+    given. Parsed ``chunk_rows`` rows at a time, so that a cluster table of 10^7 rows is
+    never held whole as text (a Python string per cell)."""
     import pandas as pd
 
     def read(usecols, chunksize=None):
         return pd.read_csv(path, dtype=str, keep_default_na=False, na_values=NOT_A_NUMBER,
                            usecols=usecols, chunksize=chunksize)
 
-    def numbers(cells):  # the 'nan' cells are NaN already
-        return (pd.to_numeric(cells, errors="coerce").notna() | cells.isna()).all()
+    def floats_of(cells):
+        """The cells as floats, or None where one is not a number (a 'nan' is NaN already)."""
+        v = pd.to_numeric(cells, errors="coerce")
+        return v.to_numpy(dtype=float) if (v.notna() | cells.isna()).all() else None
 
     try:
         with read(columns, chunksize=100) as first:
@@ -343,7 +344,7 @@ def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.
         # the columns of numbers in the first rows parsed as floats by pandas' C reader (8x
         # faster than text converted after); a later cell that is not a number in one of
         # them leaves the table to the general reader below
-        kinds = {k: float if numbers(head[k]) else str for k in head.columns}
+        kinds = {k: str if floats_of(head[k]) is None else float for k in head.columns}
         parts: dict[str, list] = {k: [] for k in head.columns}
         try:
             for chunk in table_chunks(path, columns, chunk_rows, kinds):
@@ -367,9 +368,9 @@ def read_table(path, columns=None, chunk_rows: int = 1_000_000) -> dict[str, np.
                 if k in strings:
                     strings[k].append(df[k].to_numpy().astype(str))
                     continue
-                if numbers(df[k]):
-                    floats.setdefault(k, []).append(
-                        pd.to_numeric(df[k], errors="coerce").to_numpy(dtype=float))
+                v = floats_of(df[k])
+                if v is not None:
+                    floats.setdefault(k, []).append(v)
                 elif k in floats:
                     late.append(k)
                     del floats[k]

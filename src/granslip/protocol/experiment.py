@@ -219,14 +219,15 @@ class SeedRun:
         rearrangement); a turnaround must be static."""
         pc, cur = self.cfg.protocol, self.cur
         unjamming = Unjamming.of_leg(pc, pc.p_max) if pc.p_max is not None else None
+        # a loose step is below jamming: its non-rattler Z stops it whatever P its transient
+        # holds (the placement's overlaps at the first)
+        below_jamming = unjamming and dataclasses.replace(unjamming, p_settling=math.inf)
         budget = step_budget(self.cfg, "compress")
         while True:
             loose = pc.p_max is not None and not cur.jammed
             strain = pc.loose_strain_step if loose else pc.compress_strain_step
-            # a loose step is below jamming: its non-rattler Z stops it whatever P its
-            # transient holds (the placement's overlaps at the first)
-            taken = self._compression_step(strain, loose, dataclasses.replace(
-                unjamming, p_settling=math.inf) if loose else unjamming)
+            taken = self._compression_step(strain, loose,
+                                           below_jamming if loose else unjamming)
             out, meas = taken.outcome, taken.measurements
             p = meas["pressure"]
             if loose and not out.relax.converged:

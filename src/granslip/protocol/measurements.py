@@ -171,6 +171,11 @@ def measure_packing(sim: Simulation, walls: Walls, cfg, start: StepStart | None 
     return StepEnd(meas, pk, normal + tangential, kinetic)
 
 
+# the balance's columns that only the bookkeeping inside the timestep loop can give
+BOOKED = ("work_imposed", "energy_truncated", "energy_damped", "energy_dashpots",
+          "energy_residual")
+
+
 def energy_balance(sim: Simulation, start: StepStart | None, normal: float,
                    tangential: float, kinetic: float) -> dict:
     """The step's energy bookkeeping (`State.energy`), given the elastic energy at its end
@@ -183,8 +188,7 @@ def energy_balance(sim: Simulation, start: StepStart | None, normal: float,
     elastic = normal + tangential
     if not sim.books_energy:
         return {"elastic_energy": elastic, "elastic_tangential": tangential,
-                **dict.fromkeys(("work_imposed", "energy_truncated", "energy_damped",
-                                 "energy_dashpots", "energy_residual"), math.nan)}
+                **dict.fromkeys(BOOKED, math.nan)}
     dashpots = float(st.energy[:, DASHPOTS].sum())
     damped = dashpots + float(st.energy[:, DAMPING].sum())
     truncated = float(st.energy[:, TRUNCATIONS].sum())
